@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(wheelleg VERSION 0.1.0 LANGUAGES CXX)
+
+# Options (all prefixed WHEELLEG_).
+option(WHEELLEG_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(WHEELLEG_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(WHEELLEG_WERROR "Treat warnings as errors" OFF)
+option(WHEELLEG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(WheellegTargets)
+
+# Dependencies: Debian packages only, found through their CMake / pkg-config targets.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)   # libeigen3-dev
+find_package(yaml-cpp REQUIRED)               # libyaml-cpp-dev
+find_package(nlohmann_json 3 REQUIRED)        # nlohmann-json3-dev
+find_package(Threads REQUIRED)
+
+# Modules, in dependency order (dependencies point one way).
+add_subdirectory(common)
+add_subdirectory(dynamics)
+#add_subdirectory(lqr)
+#add_subdirectory(robot)
+#add_subdirectory(apps)
+
+if(WHEELLEG_BUILD_TESTS)
+  find_package(GTest REQUIRED)                # libgtest-dev, libgmock-dev
+  enable_testing()
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(WHEELLEG_BUILD_BENCH)
+  find_package(benchmark REQUIRED)            # libbenchmark-dev
+  #add_subdirectory(bench)
+endif()
+
+include(CMakePackageConfigHelpers)
+install(EXPORT wheellegTargets NAMESPACE wheelleg:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)
+configure_package_config_file(cmake/wheellegConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wheellegConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)

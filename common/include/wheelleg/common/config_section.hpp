@@ -1,0 +1,104 @@
+#pragma once
+/// @file config_section.hpp
+/// Strict, validated reading of YAML configuration files.
+///
+/// Every value is read through a ConfigSection, which knows the file it came from and the dotted
+/// key path ("dynamics.wheel.mass_kg"). A bad value throws ConfigError with a message of the form
+///
+///     config/dm_balance.yaml: dynamics.wheel.mass_kg = -0.6: must be in (0, 100] (allowed range)
+///
+/// naming the file, the key, the value and the allowed range. Keys that are present but never
+/// read are rejected by Finish() ("unknown key"), so a typo never silently falls back to a
+/// default. Configuration time only: this throws, and is never used on the real-time path.
+
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "wheelleg/common/range.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace wheelleg::common {
+
+/// A configuration value, key or file that is wrong. what() names file, key, value and range.
+class ConfigError : public std::runtime_error {
+ public:
+  explicit ConfigError(const std::string& message) : std::runtime_error(message) {}
+};
+
+/// A view of one YAML mapping with the keys read from it tracked.
+class ConfigSection {
+ public:
+  /// Parses a YAML file; throws ConfigError if it cannot be read or parsed, or is not a mapping.
+  static ConfigSection LoadFile(const std::string& file_path);
+  /// Parses YAML text; `source_name` is used in error messages in place of a file name.
+  static ConfigSection FromString(const std::string& yaml_text, const std::string& source_name);
+
+  ConfigSection(const ConfigSection&);
+  ConfigSection& operator=(const ConfigSection&);
+  ConfigSection(ConfigSection&&) noexcept;
+  ConfigSection& operator=(ConfigSection&&) noexcept;
+  ~ConfigSection();
+
+  [[nodiscard]] bool Has(std::string_view key) const;
+
+  /// Required sub-mapping.
+  [[nodiscard]] ConfigSection Section(std::string_view key) const;
+  /// Optional sub-mapping.
+  [[nodiscard]] std::optional<ConfigSection> OptionalSection(std::string_view key) const;
+
+  /// Required finite number within `range`.
+  [[nodiscard]] double Number(std::string_view key, const Range& range) const;
+  /// Optional number (default when absent); validated when present.
+  [[nodiscard]] double NumberOr(std::string_view key, double default_value,
+                                const Range& range) const;
+  /// Required integer in [min_value, max_value].
+  [[nodiscard]] long Integer(std::string_view key, long min_value, long max_value) const;
+  /// Required sequence of numbers, each within `range`; `count` 0 means any non-zero length.
+  [[nodiscard]] std::vector<double> Numbers(std::string_view key, std::size_t count,
+                                            const Range& range) const;
+  /// Required string; if `allowed` is non-empty the value must be one of them.
+  [[nodiscard]] std::string String(std::string_view key,
+                                   const std::vector<std::string>& allowed = {}) const;
+  /// Optional string.
+  [[nodiscard]] std::string StringOr(std::string_view key, const std::string& default_value,
+                                     const std::vector<std::string>& allowed = {}) const;
+  /// Required boolean.
+  [[nodiscard]] bool Bool(std::string_view key) const;
+  /// Optional boolean.
+  [[nodiscard]] bool BoolOr(std::string_view key, bool default_value) const;
+
+  /// Keys of this mapping, in file order (for sections keyed by name, e.g. motors).
+  [[nodiscard]] std::vector<std::string> Keys() const;
+  /// Marks a key as consumed without reading it through this class.
+  void MarkRead(std::string_view key) const;
+
+  /// Throws ConfigError for the first key present but never read ("unknown key").
+  void Finish() const;
+
+  /// Throws ConfigError "<file>: <path.key> = <value_text>: <problem>" (cross-field checks).
+  [[noreturn]] void Fail(std::string_view key, const std::string& value_text,
+                         const std::string& problem) const;
+
+  /// Dotted key path of this section ("" at the top level).
+  [[nodiscard]] const std::string& path() const;
+  /// File (or source name) this section came from.
+  [[nodiscard]] const std::string& file() const;
+  /// Dotted path of a key inside this section.
+  [[nodiscard]] std::string KeyPath(std::string_view key) const;
+
+ private:
+  struct Impl;
+  explicit ConfigSection(std::unique_ptr<Impl> impl);
+  [[nodiscard]] YAML::Node Get(std::string_view key) const;  // required: throws if missing
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace wheelleg::common

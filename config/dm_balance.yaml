@@ -1,0 +1,32 @@
+# DM-balanceV1 desktop wheel-legged robot: the robot of seed 001 section 4.1.3 `get_k_length`.
+# Sources of every number: docs/robots.md. The model is the seed's lumped planar robot (both
+# wheels and both legs act as one); units are in the key names.
+name: dm_balance
+
+dynamics:
+  gravity_mps2: 9.8                 # seed get_k_length: g = 9.8
+  wheel:
+    radius_m: 0.0603                # R1
+    mass_kg: 0.6                    # mw1
+    inertia: {model: solid_disk}    # Iw1 = 0.5 mw1 R1^2
+  leg:
+    mass_kg: 0.045                  # mp1
+    com_ratio: 0.5                  # L1 = LM1 = leg_length / 2
+    inertia: {model: rod_with_width, width_m: 0.048}   # Ip1 = mp1 ((L1 + LM1)^2 + 0.048^2) / 12
+  body:
+    mass_kg: 1.44                   # M1
+    com_offset_m: 0.011             # l1
+    inertia: {model: box, length_m: 0.135, height_m: 0.066}  # IM1 = M1 (0.135^2 + 0.066^2) / 12
+  leg_length_range_m: [0.065, 0.18] # DM-bot ps2_task.c leg-command clamp
+
+limits:
+  wheel_torque_max_nm: 2.0          # two DM6215 wheels clamped at 1 N*m each (DM-bot)
+  hip_torque_max_nm: 4.0            # lumped Tp: DM4310 joints clamped at 3 N*m, leaving room for F
+  theta_max_rad: 0.8                # planning bound on the leg angle
+  phi_max_rad: 0.5                  # planning bound on body pitch
+
+lqr:
+  q: [1, 0.07, 10, 5, 300, 0.6]     # seed get_k_length: Q = diag([1 0.07 10 5 300 0.6])
+  r: [20, 1]                        # seed get_k_length: R = [20 0; 0 1]
+  schedule_step_m: 0.005            # K(L0) sampled every 5 mm over leg_length_range_m
+  fit_degree: 3                     # cubic, as the seed's companion script (get_k.m)

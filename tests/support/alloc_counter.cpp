@@ -1,0 +1,63 @@
+#include "alloc_counter.hpp"
+
+#include <cstdlib>
+#include <new>
+
+#if defined(__SANITIZE_ADDRESS__)
+#define WHEELLEG_COUNT_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define WHEELLEG_COUNT_MALLOC 0
+#else
+#define WHEELLEG_COUNT_MALLOC 1
+#endif
+#else
+#define WHEELLEG_COUNT_MALLOC 1
+#endif
+
+namespace {
+thread_local std::size_t g_allocations = 0;
+}
+
+namespace wheelleg::testing {
+AllocationScope::AllocationScope() : start_(g_allocations) {}
+std::size_t AllocationScope::count() const { return g_allocations - start_; }
+std::size_t ThreadAllocationCount() { return g_allocations; }
+bool MallocIsCounted() { return WHEELLEG_COUNT_MALLOC != 0; }
+}  // namespace wheelleg::testing
+
+#if WHEELLEG_COUNT_MALLOC
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* malloc(std::size_t size) {
+  ++g_allocations;
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  ++g_allocations;
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) {
+  ++g_allocations;
+  return __libc_realloc(p, size);
+}
+}
+// operator new goes through malloc, which is counted above.
+#else
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#endif
