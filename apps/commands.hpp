@@ -1,0 +1,16 @@
+#pragma once
+/// @file commands.hpp
+/// Every `wheelleg` subcommand: each is defined in its own cmd_<name>.cpp and listed in main.cpp.
+/// A subcommand gets the arguments after its name, writes results to `out` (JSON with --json)
+/// and diagnostics to `err`, and returns the exit code (0 ok, 1 failure, 2 usage error). It may
+/// throw UsageError or common::ConfigError; main() turns those into a message and exit code.
+
+#include <ostream>
+#include <span>
+#include <string>
+
+namespace wheelleg::apps {
+
+using Args = std::span<const std::string>;
+
+}  // namespace wheelleg::apps

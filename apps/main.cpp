@@ -1,0 +1,50 @@
+// wheelleg: the project's command-line tool. `wheelleg --help` lists the subcommands.
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+#include "wheelleg/common/config_section.hpp"
+
+namespace wheelleg::apps {
+namespace {
+
+std::vector<Subcommand> AllSubcommands() {
+  return {
+      // Each module's subcommands are added here, e.g.
+      // {"lqr", "LQR gain of a model at one leg length", RunLqr},
+  };
+}
+
+int Main(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  const auto commands = AllSubcommands();
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    std::cout << "usage: wheelleg <subcommand> [flags]   (wheelleg <subcommand> --help)\n\n";
+    for (const auto& c : commands) std::cout << "  " << c.name << "\t" << c.summary << "\n";
+    return args.empty() ? 2 : 0;
+  }
+  for (const auto& c : commands) {
+    if (c.name != args[0]) continue;
+    try {
+      return c.run(std::span<const std::string>(args).subspan(1), std::cout, std::cerr);
+    } catch (const UsageError& e) {
+      std::cerr << "wheelleg " << c.name << ": " << e.what() << "\n";
+      return 2;
+    } catch (const common::ConfigError& e) {
+      std::cerr << "wheelleg " << c.name << ": configuration error: " << e.what() << "\n";
+      return 1;
+    } catch (const std::exception& e) {
+      std::cerr << "wheelleg " << c.name << ": error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::cerr << "wheelleg: unknown subcommand '" << args[0] << "' (see wheelleg --help)\n";
+  return 2;
+}
+
+}  // namespace
+}  // namespace wheelleg::apps
+
+int main(int argc, char** argv) { return wheelleg::apps::Main(argc, argv); }
