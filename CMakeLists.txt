@@ -40,7 +40,7 @@ if(WHEELLEG_BUILD_TESTS)
 endif()
 if(WHEELLEG_BUILD_BENCH)
   find_package(benchmark REQUIRED)            # libbenchmark-dev
-  #add_subdirectory(bench)
+  add_subdirectory(bench)
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -1,0 +1,9 @@
+# Google Benchmark programs (not tests: run them by hand or with scripts/wheelleg bench).
+function(wheelleg_add_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark benchmark::benchmark_main)
+  wheelleg_set_warnings(${name})
+endfunction()
+
+# One line per module's benchmark program:
