@@ -28,8 +28,8 @@ find_package(Threads REQUIRED)
 # Modules, in dependency order (dependencies point one way).
 add_subdirectory(common)
 add_subdirectory(dynamics)
-#add_subdirectory(lqr)
-#add_subdirectory(robot)
+add_subdirectory(lqr)
+add_subdirectory(robot)
 add_subdirectory(apps)
 
 if(WHEELLEG_BUILD_TESTS)

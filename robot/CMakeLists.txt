@@ -1,0 +1,3 @@
+wheelleg_add_module(robot
+  SOURCES src/robot_config.cpp
+  PUBLIC_DEPS wheelleg::dynamics wheelleg::lqr wheelleg::common)
