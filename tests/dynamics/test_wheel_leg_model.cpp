@@ -267,25 +267,11 @@ TEST(WheelLegModel, LinearizationIsJacobianAtEquilibriumAndMatchesLagrangian) {
     model.Jacobians(WheelLegState::Zero(), WheelLegInput::Zero(), L0, nullptr, &fx, &fu);
     EXPECT_EQ((a - fx).norm(), 0.0);
     EXPECT_EQ((b - fu).norm(), 0.0);
-    // Hand linearization of the Lagrangian at q = 0: M0 qdd = K q + G u with
-    // M0 = [[mpL^2+Ip+MH^2, mpL+MH, -MHl], [mpL+MH, mw+Iw/R^2+mp+M, -Ml], [-MHl, -Ml, Ml^2+IM]],
-    // K = diag((mpL+MH) g, 0, M g l), G = [[-1, 1], [1/R, 0], [0, 1]].
-    const WheelLegPhysical p = model.PhysicalAt(L0);
-    const double H = p.L + p.LM, s1 = p.mp * p.L + p.M * H;
-    Eigen::Matrix3d m0;
-    m0 << p.mp * p.L * p.L + p.Ip + p.M * H * H, s1, -p.M * H * p.l,  //
-        s1, p.mw + p.Iw / (p.R * p.R) + p.mp + p.M, -p.M * p.l,      //
-        -p.M * H * p.l, -p.M * p.l, p.M * p.l * p.l + p.IM;
-    const Eigen::Matrix3d k = Eigen::Vector3d(s1 * p.g, 0, p.M * p.g * p.l).asDiagonal();
-    Eigen::Matrix<double, 3, 2> g;
-    g << -1, 1, 1 / p.R, 0, 0, 1;
-    const Eigen::Matrix3d aq = m0.inverse() * k;
-    const Eigen::Matrix<double, 3, 2> bq = m0.inverse() * g;
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) EXPECT_NEAR(a(2 * r + 1, 2 * c), aq(r, c), 1e-9 * (1 + std::abs(aq(r, c))));
-      for (int c = 0; c < 2; ++c) EXPECT_NEAR(b(2 * r + 1, c), bq(r, c), 1e-9 * (1 + std::abs(bq(r, c))));
-      EXPECT_EQ(a(2 * r, 2 * r + 1), 1.0);
-    }
+    WheelLegStateMatrix a_lag;
+    WheelLegInputMatrix b_lag;
+    testing::LagrangianLinearization(model.PhysicalAt(L0), &a_lag, &b_lag);
+    EXPECT_LE(testing::MaxScaledError(a, a_lag), 1e-10) << "L0 = " << L0;
+    EXPECT_LE(testing::MaxScaledError(b, b_lag), 1e-10) << "L0 = " << L0;
   }
 }
 
