@@ -30,6 +30,7 @@ add_subdirectory(common)
 add_subdirectory(dynamics)
 add_subdirectory(lqr)
 add_subdirectory(robot)
+add_subdirectory(mpc)
 add_subdirectory(apps)
 
 if(WHEELLEG_BUILD_TESTS)

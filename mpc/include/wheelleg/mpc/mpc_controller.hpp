@@ -1,0 +1,173 @@
+#pragma once
+/// @file mpc_controller.hpp
+/// Receding-horizon nonlinear MPC of the wheel-leg robot: the collocation NLP of
+/// transcription.hpp solved by Ipopt (3.11.9, MUMPS), with the continuous-time LQR at the current
+/// leg length as terminal cost (x_N' P(L0) x_N) and as fallback (u = -K(L0) x, saturated).
+///
+/// State x, input u, units and signs: dynamics/wheel_leg_model.hpp. Reference: theta, phi and
+/// their rates 0; x_ref(t) = position_m + speed_mps * t, dx_ref = speed_mps (t from the solve).
+///
+/// Threading: Debian's Ipopt 3.11 links MUMPS, which is not thread-safe, and 3.11 has no lock
+/// around it. At most one Ipopt solve runs at a time in the process: Solve() takes the process-wide
+/// IpoptSolveSlot without blocking; if another solve holds it, Solve() returns kSolverBusy with
+/// the LQR input. Run exactly one MPC per process (other Ipopt users in separate processes).
+///
+/// Failure handling: every outcome other than kOptimal / kAcceptable (deadline, iteration limit,
+/// infeasible, restoration failure, non-finite result, defect above max_defect, invalid state,
+/// busy solver) applies the saturated LQR input, counts the reason and reports it. Solve() never
+/// throws and never returns a non-finite torque (non-finite state entries are treated as 0 by the
+/// fallback). It does allocate (Ipopt allocates internally): run it in a non-real-time thread and
+/// hand u0 and K_mpc to the fast loop (u = u0 + K_mpc (x - x0)).
+
+#include <Eigen/Core>
+#include <array>
+#include <chrono>
+#include <memory>
+#include <vector>
+
+#include "wheelleg/dynamics/wheel_leg_model.hpp"
+#include "wheelleg/lqr/wheel_leg_lqr.hpp"
+#include "wheelleg/mpc/transcription.hpp"
+
+namespace wheelleg::mpc {
+
+enum class MpcStatus {
+  kOptimal,            ///< Ipopt Solve_Succeeded, defects within max_defect
+  kAcceptable,         ///< Ipopt Solved_To_Acceptable_Level, defects within max_defect
+  kDeadline,           ///< the wall-clock deadline stopped Ipopt (intermediate callback)
+  kMaxIterations,      ///< max_iterations reached
+  kInfeasible,         ///< Ipopt detected local infeasibility
+  kRestorationFailed,  ///< Ipopt's restoration phase failed
+  kNotConverged,       ///< any other Ipopt outcome (step failure, search direction too small...)
+  kDefectTooLarge,     ///< converged by Ipopt's tolerances but max defect > max_defect
+  kNonFiniteResult,    ///< NaN / inf in the solution
+  kInvalidState,       ///< the measured state has a non-finite entry
+  kInvalidLegLength,   ///< leg length non-finite or outside the model's range
+  kSolverBusy,         ///< another Ipopt solve is running in this process
+  kSolverError,        ///< Ipopt reported an internal or option error
+};
+inline constexpr int kNumMpcStatus = 13;
+const char* ToString(MpcStatus status);
+/// True if the MPC's own input was applied (kOptimal, kAcceptable).
+[[nodiscard]] inline bool MpcSucceeded(MpcStatus s) {
+  return s == MpcStatus::kOptimal || s == MpcStatus::kAcceptable;
+}
+
+/// Process-wide slot for one Ipopt solve at a time. Acquisition never blocks.
+class IpoptSolveSlot {
+ public:
+  IpoptSolveSlot();
+  ~IpoptSolveSlot();
+  IpoptSolveSlot(const IpoptSolveSlot&) = delete;
+  IpoptSolveSlot& operator=(const IpoptSolveSlot&) = delete;
+  [[nodiscard]] bool acquired() const { return acquired_; }
+
+ private:
+  bool acquired_;
+};
+
+enum class MpcModelKind {
+  kNonlinear,   ///< the wheel-leg equations
+  kLinearized,  ///< A x + B u, linearized upright at the current leg length (for validation)
+};
+
+struct MpcOptions {
+  TranscriptionOptions transcription;
+  MpcModelKind model = MpcModelKind::kNonlinear;
+  double deadline_s = 0.008;        ///< wall clock per solve (inf: none)
+  int max_iterations = 30;
+  double tolerance = 1e-6;          ///< Ipopt tol
+  double acceptable_tolerance = 1e-4;
+  double max_defect = 1e-6;         ///< a solution with a larger collocation defect is rejected
+  bool warm_start = true;           ///< shifted primal and dual of the previous success
+  double solve_period_s = 0.02;     ///< time between solves, for the warm-start shift
+  bool compute_sensitivity = true;  ///< K_mpc = du0/dx0 from the KKT system (UMFPACK)
+  bool use_state_bounds = true;     ///< |theta| <= theta_max, |phi| <= phi_max
+  bool use_input_bounds = true;     ///< |T|, |Tp| <= torque limits
+};
+
+struct MpcReference {
+  double position_m = 0.0;
+  double speed_mps = 0.0;
+};
+
+using Gain = Eigen::Matrix<double, kNu, kNx>;
+
+/// Result of one Solve. Horizon-sized members are allocated once by the controller.
+struct MpcSolution {
+  MpcStatus status = MpcStatus::kNotConverged;
+  bool fallback = true;            ///< u0 is the saturated LQR input
+  Input u0 = Input::Zero();        ///< the input to apply now (N*m)
+  Input u0_mpc = Input::Zero();    ///< the MPC's first input (NaN if no solution)
+  Gain k_mpc = Gain::Zero();       ///< du0/dx0 (valid if has_sensitivity)
+  bool has_sensitivity = false;
+  int iterations = 0;
+  double solve_time_s = 0.0;       ///< wall clock of Solve()
+  double objective = 0.0;
+  double max_defect = 0.0;         ///< max |c(w)| of the returned trajectory
+  Eigen::MatrixXd x_pred;          ///< 6 x (N + 1), states at the nodes
+  Eigen::MatrixXd u_pred;          ///< 2 x (N + 1), inputs at the nodes
+  Eigen::MatrixXd x_mid;           ///< Hermite-Simpson: 6 x N midpoint states (else empty)
+  Eigen::MatrixXd u_mid;           ///< Hermite-Simpson: 2 x N midpoint inputs
+};
+
+class MpcController {
+ public:
+  /// Throws std::invalid_argument / common::ConfigError on bad options or if the LQR at the
+  /// model's nominal leg length cannot be designed.
+  MpcController(const dynamics::WheelLegModel& model, const dynamics::WheelLegLimits& limits,
+                const lqr::LqrDesign& design, const MpcOptions& options);
+  ~MpcController();
+  MpcController(const MpcController&) = delete;
+  MpcController& operator=(const MpcController&) = delete;
+
+  /// One receding-horizon step from measured state x at leg length L0. Never throws.
+  const MpcSolution& Solve(const State& x, const MpcReference& reference, double leg_length_m);
+
+  /// Saturated LQR input -sat(K(L0) x) with the gain of the last leg length (non-finite state
+  /// entries count as 0).
+  [[nodiscard]] Input LqrInput(const State& x) const;
+  [[nodiscard]] const Gain& lqr_gain() const { return k_lqr_; }
+  [[nodiscard]] const StateMatrix& terminal_cost() const { return p_lqr_; }
+  [[nodiscard]] const MpcOptions& options() const { return options_; }
+  [[nodiscard]] const Transcription& transcription() const { return *transcription_; }
+
+  /// Number of fallbacks per reason (indexed by MpcStatus) and in total.
+  [[nodiscard]] const std::array<int, kNumMpcStatus>& fallback_counts() const {
+    return fallback_counts_;
+  }
+  [[nodiscard]] int total_fallbacks() const;
+  [[nodiscard]] int solves() const { return solves_; }
+  /// Forget the previous solution: the next solve starts cold (LQR rollout).
+  void ResetWarmStart() { have_warm_start_ = false; }
+  /// The decision vector of the last solve (for tests: num_variables()).
+  [[nodiscard]] const std::vector<double>& last_primal() const { return primal_; }
+
+  struct IpoptState;  // Ipopt objects (private, mpc/src)
+
+ private:
+  bool UpdateLegLength(double leg_length_m);
+  void ColdStart(const State& x0);
+  void ShiftWarmStart();
+  bool ComputeSensitivity();
+  void Finish(MpcStatus status, const State& x, std::chrono::steady_clock::time_point start);
+
+  const dynamics::WheelLegModel* model_;
+  dynamics::WheelLegLimits limits_;
+  lqr::LqrDesign design_;
+  MpcOptions options_;
+  std::unique_ptr<Transcription> transcription_;
+  NonlinearWheelLeg nonlinear_;
+  LinearWheelLeg linear_;
+  double leg_length_m_ = -1.0;
+  Gain k_lqr_ = Gain::Zero();
+  StateMatrix p_lqr_ = StateMatrix::Zero();
+  MpcSolution solution_;
+  std::array<int, kNumMpcStatus> fallback_counts_{};
+  int solves_ = 0;
+  bool have_warm_start_ = false;
+  std::vector<double> primal_, lambda_, z_lower_, z_upper_;
+  std::unique_ptr<IpoptState> ipopt_;
+};
+
+}  // namespace wheelleg::mpc

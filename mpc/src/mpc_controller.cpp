@@ -1,0 +1,558 @@
+#include "wheelleg/mpc/mpc_controller.hpp"
+
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+
+#include <Eigen/Sparse>
+#include <Eigen/UmfPackSupport>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace wheelleg::mpc {
+namespace {
+
+std::atomic<bool> g_ipopt_busy{false};
+
+using Clock = std::chrono::steady_clock;
+
+/// The Ipopt TNLP: every callback forwards to the Transcription; solution and multipliers are
+/// copied into the controller's buffers in finalize_solution.
+class CollocationTnlp final : public Ipopt::TNLP {
+ public:
+  CollocationTnlp(Transcription* transcription, std::vector<double>* primal,
+                  std::vector<double>* lambda, std::vector<double>* z_lower,
+                  std::vector<double>* z_upper)
+      : t_(transcription), primal_(primal), lambda_(lambda), z_lower_(z_lower), z_upper_(z_upper) {}
+
+  void Arm(Clock::time_point deadline, bool warm) {
+    deadline_ = deadline;
+    warm_ = warm;
+    deadline_hit_ = false;
+    have_solution_ = false;
+    iterations_ = 0;
+    objective_ = std::numeric_limits<double>::quiet_NaN();
+  }
+  [[nodiscard]] bool deadline_hit() const { return deadline_hit_; }
+  [[nodiscard]] bool have_solution() const { return have_solution_; }
+  [[nodiscard]] double objective() const { return objective_; }
+  [[nodiscard]] int iterations() const { return iterations_; }
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
+                    Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override {
+    n = t_->num_variables();
+    m = t_->num_constraints();
+    nnz_jac_g = t_->jacobian_nonzeros();
+    nnz_h_lag = t_->hessian_nonzeros();
+    index_style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    t_->Bounds(x_l, x_u);
+    for (Ipopt::Index i = 0; i < m; ++i) g_l[i] = g_u[i] = 0.0;
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
+                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m,
+                          bool init_lambda, Ipopt::Number* lambda) override {
+    if (init_x) std::copy(primal_->begin(), primal_->begin() + n, x);
+    if (init_z) {
+      std::copy(z_lower_->begin(), z_lower_->begin() + n, z_L);
+      std::copy(z_upper_->begin(), z_upper_->begin() + n, z_U);
+    }
+    if (init_lambda) std::copy(lambda_->begin(), lambda_->begin() + m, lambda);
+    return true;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj) override {
+    if (new_x) t_->Prepare(x);
+    obj = t_->Objective(x);
+    return std::isfinite(obj);
+  }
+  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool new_x,
+                   Ipopt::Number* grad_f) override {
+    if (new_x) t_->Prepare(x);
+    t_->ObjectiveGradient(x, grad_f);
+    return true;
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index,
+              Ipopt::Number* g) override {
+    if (new_x) t_->Prepare(x);
+    t_->Constraints(x, g);
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index, Ipopt::Index,
+                  Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
+    if (values == nullptr) {
+      t_->JacobianStructure(iRow, jCol);
+      return true;
+    }
+    if (new_x) t_->Prepare(x);
+    t_->JacobianValues(values);
+    return true;
+  }
+  bool eval_h(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
+              Ipopt::Index, const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* iRow,
+              Ipopt::Index* jCol, Ipopt::Number* values) override {
+    if (values == nullptr) {
+      t_->HessianStructure(iRow, jCol);
+      return true;
+    }
+    if (new_x) t_->Prepare(x);
+    t_->HessianValues(x, obj_factor, lambda, values);
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number* z_L, const Ipopt::Number* z_U, Ipopt::Index m,
+                         const Ipopt::Number*, const Ipopt::Number* lambda,
+                         Ipopt::Number obj_value, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
+    std::copy(x, x + n, primal_->begin());
+    std::copy(z_L, z_L + n, z_lower_->begin());
+    std::copy(z_U, z_U + n, z_upper_->begin());
+    std::copy(lambda, lambda + m, lambda_->begin());
+    objective_ = obj_value;
+    have_solution_ = true;
+  }
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    iterations_ = std::max(iterations_, static_cast<int>(iter));
+    if (Clock::now() >= deadline_) {
+      deadline_hit_ = true;
+      return false;
+    }
+    return true;
+  }
+
+ private:
+  Transcription* t_;
+  std::vector<double>* primal_;
+  std::vector<double>* lambda_;
+  std::vector<double>* z_lower_;
+  std::vector<double>* z_upper_;
+  Clock::time_point deadline_{};
+  bool warm_ = false;
+  bool deadline_hit_ = false;
+  bool have_solution_ = false;
+  double objective_ = 0.0;
+  int iterations_ = 0;
+};
+
+Input Saturate(const Input& u, const dynamics::WheelLegLimits& limits) {
+  Input out = u;
+  out(0) = std::clamp(out(0), -limits.wheel_torque_max_nm, limits.wheel_torque_max_nm);
+  out(1) = std::clamp(out(1), -limits.hip_torque_max_nm, limits.hip_torque_max_nm);
+  return out;
+}
+
+MpcStatus FromIpopt(Ipopt::ApplicationReturnStatus status, bool deadline_hit) {
+  using S = Ipopt::ApplicationReturnStatus;
+  if (deadline_hit) return MpcStatus::kDeadline;
+  switch (status) {
+    case S::Solve_Succeeded:
+      return MpcStatus::kOptimal;
+    case S::Solved_To_Acceptable_Level:
+      return MpcStatus::kAcceptable;
+    case S::Maximum_Iterations_Exceeded:
+      return MpcStatus::kMaxIterations;
+    case S::Infeasible_Problem_Detected:
+      return MpcStatus::kInfeasible;
+    case S::Restoration_Failed:
+      return MpcStatus::kRestorationFailed;
+    case S::User_Requested_Stop:
+      return MpcStatus::kDeadline;
+    case S::Invalid_Number_Detected:
+      return MpcStatus::kNonFiniteResult;
+    case S::Invalid_Option:
+    case S::Invalid_Problem_Definition:
+    case S::Unrecoverable_Exception:
+    case S::NonIpopt_Exception_Thrown:
+    case S::Insufficient_Memory:
+    case S::Internal_Error:
+      return MpcStatus::kSolverError;
+    default:
+      return MpcStatus::kNotConverged;
+  }
+}
+
+State FiniteOrZero(const State& x) {
+  State out = x;
+  for (int i = 0; i < kNx; ++i) {
+    if (!std::isfinite(out(i))) out(i) = 0.0;
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* ToString(MpcStatus status) {
+  switch (status) {
+    case MpcStatus::kOptimal: return "optimal";
+    case MpcStatus::kAcceptable: return "acceptable";
+    case MpcStatus::kDeadline: return "deadline";
+    case MpcStatus::kMaxIterations: return "max_iterations";
+    case MpcStatus::kInfeasible: return "infeasible";
+    case MpcStatus::kRestorationFailed: return "restoration_failed";
+    case MpcStatus::kNotConverged: return "not_converged";
+    case MpcStatus::kDefectTooLarge: return "defect_too_large";
+    case MpcStatus::kNonFiniteResult: return "non_finite_result";
+    case MpcStatus::kInvalidState: return "invalid_state";
+    case MpcStatus::kInvalidLegLength: return "invalid_leg_length";
+    case MpcStatus::kSolverBusy: return "solver_busy";
+    case MpcStatus::kSolverError: return "solver_error";
+  }
+  return "unknown";
+}
+
+IpoptSolveSlot::IpoptSolveSlot() : acquired_(!g_ipopt_busy.exchange(true)) {}
+IpoptSolveSlot::~IpoptSolveSlot() {
+  if (acquired_) g_ipopt_busy.store(false);
+}
+
+struct MpcController::IpoptState {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<CollocationTnlp> nlp;
+};
+
+MpcController::MpcController(const dynamics::WheelLegModel& model,
+                             const dynamics::WheelLegLimits& limits,
+                             const lqr::LqrDesign& design, const MpcOptions& options)
+    : model_(&model),
+      limits_(limits),
+      design_(design),
+      options_(options),
+      transcription_(std::make_unique<Transcription>(options.transcription)),
+      nonlinear_(model, model.params().leg_length_min_m),
+      linear_(StateMatrix::Zero(), InputMatrix::Zero()) {
+  if (!(options.max_iterations >= 1)) {
+    throw std::invalid_argument("mpc: max_iterations = " + std::to_string(options.max_iterations) +
+                                ", must be >= 1");
+  }
+  if (!(options.deadline_s > 0.0)) {
+    throw std::invalid_argument("mpc: deadline_s = " + std::to_string(options.deadline_s) +
+                                ", must be > 0");
+  }
+  if (!(std::isfinite(options.solve_period_s) && options.solve_period_s >= 0.0)) {
+    throw std::invalid_argument("mpc: solve_period_s must be finite and >= 0");
+  }
+  const double nominal_m = 0.5 * (model.params().leg_length_min_m + model.params().leg_length_max_m);
+  if (!UpdateLegLength(nominal_m)) {
+    throw std::invalid_argument("mpc: the LQR terminal cost cannot be designed at L0 = " +
+                                std::to_string(nominal_m) + " m");
+  }
+  const Transcription& t = *transcription_;
+  primal_.assign(t.num_variables(), 0.0);
+  z_lower_.assign(t.num_variables(), 0.0);
+  z_upper_.assign(t.num_variables(), 0.0);
+  lambda_.assign(t.num_constraints(), 0.0);
+  const int n = options.transcription.horizon_intervals;
+  solution_.x_pred.setZero(kNx, n + 1);
+  solution_.u_pred.setZero(kNu, n + 1);
+  if (t.stride() == 2) {
+    solution_.x_mid.setZero(kNx, n);
+    solution_.u_mid.setZero(kNu, n);
+  }
+  Eigen::Matrix2d r = design.r_diag.asDiagonal();
+  StateMatrix q = design.q_diag.asDiagonal();
+  transcription_->SetWeights(q, r, p_lqr_);
+  BoxLimits box;
+  if (options.use_input_bounds) {
+    box.wheel_torque_max_nm = limits.wheel_torque_max_nm;
+    box.hip_torque_max_nm = limits.hip_torque_max_nm;
+  }
+  if (options.use_state_bounds) {
+    box.theta_max_rad = limits.theta_max_rad;
+    box.phi_max_rad = limits.phi_max_rad;
+  }
+  transcription_->SetLimits(box);
+
+  ipopt_ = std::make_unique<IpoptState>();
+  ipopt_->nlp = new CollocationTnlp(transcription_.get(), &primal_, &lambda_, &z_lower_, &z_upper_);
+  ipopt_->app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *ipopt_->app->Options();
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("sb", "yes");
+  o.SetStringValue("linear_solver", "mumps");
+  o.SetStringValue("hessian_approximation", "exact");
+  o.SetStringValue("mu_strategy", "monotone");
+  o.SetStringValue("nlp_scaling_method", "none");
+  o.SetStringValue("fixed_variable_treatment", "make_parameter");
+  o.SetNumericValue("tol", options.tolerance);
+  o.SetNumericValue("acceptable_tol", options.acceptable_tolerance);
+  o.SetIntegerValue("acceptable_iter", 3);
+  o.SetNumericValue("constr_viol_tol", 0.1 * options.max_defect);
+  o.SetNumericValue("acceptable_constr_viol_tol", 0.1 * options.max_defect);
+  o.SetIntegerValue("max_iter", options.max_iterations);
+  o.SetIntegerValue("mumps_mem_percent", 5);
+  o.SetNumericValue("warm_start_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+  if (ipopt_->app->Initialize() != Ipopt::Solve_Succeeded) {
+    throw std::runtime_error("mpc: Ipopt initialization failed");
+  }
+}
+
+MpcController::~MpcController() = default;
+
+int MpcController::total_fallbacks() const {
+  int total = 0;
+  for (int c : fallback_counts_) total += c;
+  return total;
+}
+
+bool MpcController::UpdateLegLength(double leg_length_m) {
+  if (leg_length_m == leg_length_m_) return true;
+  const dynamics::WheelLegParams& p = model_->params();
+  if (!std::isfinite(leg_length_m) || leg_length_m < p.leg_length_min_m ||
+      leg_length_m > p.leg_length_max_m) {
+    return false;
+  }
+  const lqr::RiccatiResult lqr = lqr::DesignWheelLegLqr(*model_, leg_length_m, design_, 0.0);
+  if (!lqr.ok()) return false;
+  k_lqr_ = lqr.K;
+  p_lqr_ = lqr.P;
+  leg_length_m_ = leg_length_m;
+  nonlinear_.set_leg_length_m(leg_length_m);
+  linear_ = LinearWheelLeg::Linearized(*model_, leg_length_m);
+  return true;
+}
+
+Input MpcController::LqrInput(const State& x) const {
+  return Saturate(-(k_lqr_ * FiniteOrZero(x)), limits_);
+}
+
+void MpcController::ColdStart(const State& x0) {
+  Transcription& t = *transcription_;
+  const CollocationModel& m = options_.model == MpcModelKind::kNonlinear
+                                  ? static_cast<const CollocationModel&>(nonlinear_)
+                                  : static_cast<const CollocationModel&>(linear_);
+  const double dt = options_.transcription.interval_s / t.stride();
+  State x = x0;
+  const double th = limits_.theta_max_rad, ph = limits_.phi_max_rad;
+  for (int j = 0; j < t.num_points(); ++j) {
+    const Input u = options_.use_input_bounds ? Saturate(-(k_lqr_ * x), limits_)
+                                              : Input(-(k_lqr_ * x));
+    Eigen::Map<State>(primal_.data() + Transcription::Offset(j)) = x;
+    Eigen::Map<Input>(primal_.data() + Transcription::Offset(j) + kNx) = u;
+    // RK4 step of the rollout, clamped into the state bounds (a guess only).
+    State k1, k2, k3, k4;
+    m.Dynamics(x, u, &k1);
+    m.Dynamics(x + 0.5 * dt * k1, u, &k2);
+    m.Dynamics(x + 0.5 * dt * k2, u, &k3);
+    m.Dynamics(x + dt * k3, u, &k4);
+    x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    if (!x.allFinite()) x = x0;
+    if (options_.use_state_bounds) {
+      x(0) = std::clamp(x(0), -th, th);
+      x(4) = std::clamp(x(4), -ph, ph);
+    }
+  }
+  std::fill(lambda_.begin(), lambda_.end(), 0.0);
+  std::fill(z_lower_.begin(), z_lower_.end(), 0.0);
+  std::fill(z_upper_.begin(), z_upper_.end(), 0.0);
+}
+
+void MpcController::ShiftWarmStart() {
+  const Transcription& t = *transcription_;
+  const double h = options_.transcription.interval_s;
+  const int num_points = t.num_points();
+  const int num_intervals = options_.transcription.horizon_intervals;
+  // Linear interpolation at a fractional index, holding the last value beyond the end.
+  auto shift = [](std::vector<double>* v, int count, int width, double by) {
+    for (int j = 0; j < count; ++j) {
+      const double s = std::min(j + by, static_cast<double>(count - 1));
+      const int lo = static_cast<int>(std::floor(s));
+      const int hi = std::min(lo + 1, count - 1);
+      const double a = s - lo;
+      for (int i = 0; i < width; ++i) {
+        (*v)[j * width + i] = (1.0 - a) * (*v)[lo * width + i] + a * (*v)[hi * width + i];
+      }
+    }
+  };
+  const double by_points = options_.solve_period_s / (h / t.stride());
+  shift(&primal_, num_points, kNz, by_points);
+  shift(&z_lower_, num_points, kNz, by_points);
+  shift(&z_upper_, num_points, kNz, by_points);
+  shift(&lambda_, num_intervals, t.num_constraints() / num_intervals,
+        options_.solve_period_s / h);
+}
+
+bool MpcController::ComputeSensitivity() {
+  // KKT system at the solution with x0 and the active bounds as equalities:
+  //   [H J' E'; J 0 0; E 0 0] d = [0; 0; e_x0], then du0/dx0 = d(u0 indices).
+  Transcription& t = *transcription_;
+  const int n = t.num_variables();
+  const int m = t.num_constraints();
+  std::vector<double> lo(n), hi(n);
+  t.Bounds(lo.data(), hi.data());
+  std::vector<int> fixed;
+  for (int i = 0; i < n; ++i) {
+    if (lo[i] == hi[i]) {
+      fixed.push_back(i);
+    } else if ((lo[i] > -kNoBound && z_lower_[i] > primal_[i] - lo[i]) ||
+               (hi[i] < kNoBound && z_upper_[i] > hi[i] - primal_[i])) {
+      fixed.push_back(i);
+    }
+  }
+  const int ne = static_cast<int>(fixed.size());
+  const int size = n + m + ne;
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(2 * t.hessian_nonzeros() + 2 * t.jacobian_nonzeros() + 2 * ne);
+  std::vector<int> hr(t.hessian_nonzeros()), hc(t.hessian_nonzeros());
+  std::vector<double> hv(t.hessian_nonzeros());
+  t.HessianStructure(hr.data(), hc.data());
+  t.HessianValues(primal_.data(), 1.0, lambda_.data(), hv.data());
+  for (std::size_t i = 0; i < hv.size(); ++i) {
+    triplets.emplace_back(hr[i], hc[i], hv[i]);
+    if (hr[i] != hc[i]) triplets.emplace_back(hc[i], hr[i], hv[i]);
+  }
+  std::vector<int> jr(t.jacobian_nonzeros()), jc(t.jacobian_nonzeros());
+  std::vector<double> jv(t.jacobian_nonzeros());
+  t.JacobianStructure(jr.data(), jc.data());
+  t.Prepare(primal_.data());
+  t.JacobianValues(jv.data());
+  for (std::size_t i = 0; i < jv.size(); ++i) {
+    triplets.emplace_back(n + jr[i], jc[i], jv[i]);
+    triplets.emplace_back(jc[i], n + jr[i], jv[i]);
+  }
+  for (int e = 0; e < ne; ++e) {
+    triplets.emplace_back(n + m + e, fixed[e], 1.0);
+    triplets.emplace_back(fixed[e], n + m + e, 1.0);
+  }
+  Eigen::SparseMatrix<double> kkt(size, size);
+  kkt.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> lu;
+  lu.compute(kkt);
+  if (lu.info() != Eigen::Success) return false;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, kNx);
+  for (int e = 0; e < ne; ++e) {
+    if (fixed[e] < kNx) rhs(n + m + e, fixed[e]) = 1.0;  // x0 entries are the first 6 variables
+  }
+  const Eigen::MatrixXd d = lu.solve(rhs);
+  if (lu.info() != Eigen::Success || !d.allFinite()) return false;
+  solution_.k_mpc = d.block<kNu, kNx>(kNx, 0);
+  return true;
+}
+
+void MpcController::Finish(MpcStatus status, const State& x, Clock::time_point start) {
+  MpcSolution& s = solution_;
+  s.status = status;
+  s.fallback = !MpcSucceeded(status);
+  if (s.fallback) {
+    s.u0 = LqrInput(x);
+    ++fallback_counts_[static_cast<int>(status)];
+    have_warm_start_ = false;
+  } else {
+    s.u0 = Saturate(s.u0_mpc, limits_);
+  }
+  s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+const MpcSolution& MpcController::Solve(const State& x, const MpcReference& reference,
+                                        double leg_length_m) {
+  const Clock::time_point start = Clock::now();
+  ++solves_;
+  MpcSolution& s = solution_;
+  s.iterations = 0;
+  s.has_sensitivity = false;
+  s.k_mpc.setZero();
+  s.u0_mpc.setConstant(std::numeric_limits<double>::quiet_NaN());
+  s.objective = std::numeric_limits<double>::quiet_NaN();
+  s.max_defect = std::numeric_limits<double>::quiet_NaN();
+  if (!x.allFinite() || !std::isfinite(reference.position_m) ||
+      !std::isfinite(reference.speed_mps)) {
+    Finish(MpcStatus::kInvalidState, x, start);
+    return s;
+  }
+  if (!UpdateLegLength(leg_length_m)) {
+    Finish(MpcStatus::kInvalidLegLength, x, start);
+    return s;
+  }
+  IpoptSolveSlot slot;
+  if (!slot.acquired()) {
+    Finish(MpcStatus::kSolverBusy, x, start);
+    return s;
+  }
+  MpcStatus status = MpcStatus::kSolverError;
+  try {
+    Transcription& t = *transcription_;
+    t.SetModel(options_.model == MpcModelKind::kNonlinear
+                   ? static_cast<const CollocationModel*>(&nonlinear_)
+                   : static_cast<const CollocationModel*>(&linear_));
+    Eigen::Matrix2d r = design_.r_diag.asDiagonal();
+    StateMatrix q = design_.q_diag.asDiagonal();
+    t.SetWeights(q, r, p_lqr_);
+    t.SetInitialState(x);
+    for (int j = 0; j < t.num_points(); ++j) {
+      State ref = State::Zero();
+      ref(2) = reference.position_m + reference.speed_mps * t.PointTime(j);
+      ref(3) = reference.speed_mps;
+      t.SetReference(j, ref);
+    }
+    const bool warm = options_.warm_start && have_warm_start_;
+    if (warm) {
+      ShiftWarmStart();
+    } else {
+      ColdStart(x);
+    }
+    Eigen::Map<State>(primal_.data()) = x;
+    Ipopt::OptionsList& o = *ipopt_->app->Options();
+    o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
+    o.SetNumericValue("mu_init", warm ? 1e-4 : 0.1);
+    const auto deadline =
+        std::isfinite(options_.deadline_s)
+            ? start + std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>(options_.deadline_s))
+            : Clock::time_point::max();
+    ipopt_->nlp->Arm(deadline, warm);
+    const Ipopt::ApplicationReturnStatus ipopt_status =
+        ipopt_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(ipopt_->nlp));
+    status = FromIpopt(ipopt_status, ipopt_->nlp->deadline_hit());
+    s.iterations = ipopt_->nlp->iterations();
+    if (ipopt_->nlp->have_solution()) {
+      bool finite = true;
+      for (double v : primal_) finite = finite && std::isfinite(v);
+      if (!finite) {
+        status = MpcStatus::kNonFiniteResult;
+      } else {
+        s.objective = ipopt_->nlp->objective();
+        s.max_defect = t.MaxDefect(primal_.data());
+        for (int k = 0; k <= options_.transcription.horizon_intervals; ++k) {
+          const int j = k * t.stride();
+          s.x_pred.col(k) = Eigen::Map<const State>(primal_.data() + Transcription::Offset(j));
+          s.u_pred.col(k) =
+              Eigen::Map<const Input>(primal_.data() + Transcription::Offset(j) + kNx);
+          if (t.stride() == 2 && k < options_.transcription.horizon_intervals) {
+            s.x_mid.col(k) =
+                Eigen::Map<const State>(primal_.data() + Transcription::Offset(j + 1));
+            s.u_mid.col(k) =
+                Eigen::Map<const Input>(primal_.data() + Transcription::Offset(j + 1) + kNx);
+          }
+        }
+        s.u0_mpc = s.u_pred.col(0);
+        if (MpcSucceeded(status) && !(s.max_defect <= options_.max_defect)) {
+          status = MpcStatus::kDefectTooLarge;
+        }
+      }
+    } else if (MpcSucceeded(status)) {
+      status = MpcStatus::kNotConverged;
+    }
+    if (MpcSucceeded(status)) {
+      have_warm_start_ = true;
+      if (options_.compute_sensitivity) s.has_sensitivity = ComputeSensitivity();
+    }
+  } catch (...) {
+    status = MpcStatus::kSolverError;
+  }
+  Finish(status, x, start);
+  return s;
+}
+
+}  // namespace wheelleg::mpc
