@@ -250,6 +250,10 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   z_lower_.assign(t.num_variables(), 0.0);
   z_upper_.assign(t.num_variables(), 0.0);
   lambda_.assign(t.num_constraints(), 0.0);
+  for (int j = 0; j < t.num_points(); ++j) point_times_.push_back(t.PointTime(j));
+  for (int k = 0; k < options.transcription.horizon_intervals; ++k) {
+    interval_times_.push_back(t.PointTime(k * t.stride()) + 0.5 * t.IntervalLength(k));
+  }
   const int n = options.transcription.horizon_intervals;
   solution_.x_pred.setZero(kNx, n + 1);
   solution_.u_pred.setZero(kNu, n + 1);
@@ -333,7 +337,6 @@ void MpcController::ColdStart(const State& x0) {
   const CollocationModel& m = options_.model == MpcModelKind::kNonlinear
                                   ? static_cast<const CollocationModel&>(nonlinear_)
                                   : static_cast<const CollocationModel&>(linear_);
-  const double dt = options_.transcription.interval_s / t.stride();
   State x = x0;
   const double th = limits_.theta_max_rad, ph = limits_.phi_max_rad;
   for (int j = 0; j < t.num_points(); ++j) {
@@ -341,13 +344,25 @@ void MpcController::ColdStart(const State& x0) {
                                               : Input(-(k_lqr_ * x));
     Eigen::Map<State>(primal_.data() + Transcription::Offset(j)) = x;
     Eigen::Map<Input>(primal_.data() + Transcription::Offset(j) + kNx) = u;
-    // RK4 step of the rollout, clamped into the state bounds (a guess only).
-    State k1, k2, k3, k4;
-    m.Dynamics(x, u, &k1);
-    m.Dynamics(x + 0.5 * dt * k1, u, &k2);
-    m.Dynamics(x + 0.5 * dt * k2, u, &k3);
-    m.Dynamics(x + dt * k3, u, &k4);
-    x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    // RK4 sub-steps of at most 1 ms (the LQR's fast poles make a coarse step unstable),
+    // clamped into the state bounds: a guess only.
+    if (j + 1 == t.num_points()) break;
+    const double dt = t.PointTime(j + 1) - t.PointTime(j);
+    const int substeps = std::max(1, static_cast<int>(std::ceil(dt / 1e-3)));
+    const double ds = dt / substeps;
+    for (int i = 0; i < substeps; ++i) {
+      // The feedback is re-evaluated every sub-step: held over a whole interval, the fast LQR
+      // poles (|s| > 300 rad/s on dm_balance) make the sampled loop unstable.
+      const Input ui = options_.use_input_bounds ? Saturate(-(k_lqr_ * x), limits_)
+                                                 : Input(-(k_lqr_ * x));
+      const Input& u_hold = ui;
+      State k1, k2, k3, k4;
+      m.Dynamics(x, u_hold, &k1);
+      m.Dynamics(x + 0.5 * ds * k1, u_hold, &k2);
+      m.Dynamics(x + 0.5 * ds * k2, u_hold, &k3);
+      m.Dynamics(x + ds * k3, u_hold, &k4);
+      x += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
     if (!x.allFinite()) x = x0;
     if (options_.use_state_bounds) {
       x(0) = std::clamp(x(0), -th, th);
@@ -360,28 +375,31 @@ void MpcController::ColdStart(const State& x0) {
 }
 
 void MpcController::ShiftWarmStart() {
+  // The previous solution, read at t + solve_period_s (linear interpolation in time, the last
+  // value held beyond the horizon): points for primal and bound multipliers, interval
+  // mid-times for the defect multipliers.
   const Transcription& t = *transcription_;
-  const double h = options_.transcription.interval_s;
-  const int num_points = t.num_points();
+  const double shift_s = options_.solve_period_s;
   const int num_intervals = options_.transcription.horizon_intervals;
-  // Linear interpolation at a fractional index, holding the last value beyond the end.
-  auto shift = [](std::vector<double>* v, int count, int width, double by) {
+  auto shift = [](std::vector<double>* v, int width, const std::vector<double>& times,
+                  double by_s) {
+    const int count = static_cast<int>(times.size());
+    int lo = 0;
     for (int j = 0; j < count; ++j) {
-      const double s = std::min(j + by, static_cast<double>(count - 1));
-      const int lo = static_cast<int>(std::floor(s));
+      const double target = std::min(times[j] + by_s, times.back());
+      while (lo + 1 < count - 1 && times[lo + 1] <= target) ++lo;
       const int hi = std::min(lo + 1, count - 1);
-      const double a = s - lo;
+      const double span = times[hi] - times[lo];
+      const double a = span > 0.0 ? std::clamp((target - times[lo]) / span, 0.0, 1.0) : 0.0;
       for (int i = 0; i < width; ++i) {
         (*v)[j * width + i] = (1.0 - a) * (*v)[lo * width + i] + a * (*v)[hi * width + i];
       }
     }
   };
-  const double by_points = options_.solve_period_s / (h / t.stride());
-  shift(&primal_, num_points, kNz, by_points);
-  shift(&z_lower_, num_points, kNz, by_points);
-  shift(&z_upper_, num_points, kNz, by_points);
-  shift(&lambda_, num_intervals, t.num_constraints() / num_intervals,
-        options_.solve_period_s / h);
+  shift(&primal_, kNz, point_times_, shift_s);
+  shift(&z_lower_, kNz, point_times_, shift_s);
+  shift(&z_upper_, kNz, point_times_, shift_s);
+  shift(&lambda_, t.num_constraints() / num_intervals, interval_times_, shift_s);
 }
 
 bool MpcController::ComputeSensitivity() {

@@ -100,14 +100,29 @@ Transcription::Transcription(const TranscriptionOptions& options) : options_(opt
     throw std::invalid_argument("mpc transcription: interval_s = " +
                                 std::to_string(options.interval_s) + ", must be > 0");
   }
+  if (!(std::isfinite(options.first_interval_s) && options.first_interval_s >= 0.0 &&
+        options.first_interval_s <= options.interval_s)) {
+    throw std::invalid_argument("mpc transcription: first_interval_s = " +
+                                std::to_string(options.first_interval_s) +
+                                ", must be in [0, interval_s]");
+  }
   const int n = options.horizon_intervals;
-  const double h = options.interval_s;
+  intervals_s_.assign(n, options.interval_s);
+  if (options.first_interval_s > 0.0) {
+    double h_k = options.first_interval_s;
+    for (int k = 0; k < n; ++k, h_k *= 2.0) intervals_s_[k] = std::min(options.interval_s, h_k);
+  }
   stride_ = options.scheme == CollocationScheme::kTrapezoidal ? 1 : 2;
   num_points_ = stride_ * n + 1;
   rows_per_interval_ = kNx * stride_;
   reference_.setZero(kNx, num_points_);
   quad_weights_.assign(num_points_, 0.0);
+  point_times_s_.assign(num_points_, 0.0);
   for (int k = 0; k < n; ++k) {
+    const double h = intervals_s_[k];
+    const double t0 = point_times_s_[stride_ * k];
+    if (stride_ == 2) point_times_s_[2 * k + 1] = t0 + 0.5 * h;
+    point_times_s_[stride_ * (k + 1)] = t0 + h;
     if (stride_ == 1) {
       quad_weights_[k] += 0.5 * h;
       quad_weights_[k + 1] += 0.5 * h;
@@ -219,8 +234,8 @@ void Transcription::ObjectiveGradient(const double* w, double* gradient) const {
 void Transcription::Constraints(const double* w, double* c) const {
   const RowBlock* blocks[2];
   const int num_blocks = Blocks(options_.scheme, blocks);
-  const double h = options_.interval_s;
   for (int k = 0; k < options_.horizon_intervals; ++k) {
+    const double h = intervals_s_[k];
     for (int bl = 0; bl < num_blocks; ++bl) {
       Eigen::Map<State> defect(c + rows_per_interval_ * k + kNx * bl);
       defect.setZero();
@@ -244,9 +259,9 @@ void Transcription::JacobianStructure(int* rows, int* cols) const {
 void Transcription::JacobianValues(double* values) const {
   const RowBlock* blocks[2];
   const int num_blocks = Blocks(options_.scheme, blocks);
-  const double h = options_.interval_s;
   int idx = 0;
   for (int k = 0; k < options_.horizon_intervals; ++k) {
+    const double h = intervals_s_[k];
     for (int bl = 0; bl < num_blocks; ++bl) {
       for (int r = 0; r < kNx; ++r) {
         for (int t = 0; t < blocks[bl]->num_terms; ++t) {
@@ -274,7 +289,6 @@ void Transcription::HessianValues(const double* w, double objective_factor, cons
                                   double* values) {
   const RowBlock* blocks[2];
   const int num_blocks = Blocks(options_.scheme, blocks);
-  const double h = options_.interval_s;
   int idx = 0;
   for (int j = 0; j < num_points_; ++j) {
     // Multiplier weights on f_j: sum over the row blocks that contain point j of b * lambda.
@@ -283,6 +297,7 @@ void Transcription::HessianValues(const double* w, double objective_factor, cons
     const int k_max = std::min(options_.horizon_intervals - 1, j / stride_);
     for (int k = k_min; k <= k_max; ++k) {
       const int first = stride_ * k;
+      const double h = intervals_s_[k];
       for (int bl = 0; bl < num_blocks; ++bl) {
         for (int t = 0; t < blocks[bl]->num_terms; ++t) {
           const Term& term = blocks[bl]->terms[t];
@@ -312,8 +327,8 @@ double Transcription::MaxDefect(const double* w) {
   State block;
   const RowBlock* blocks[2];
   const int num_blocks = Blocks(options_.scheme, blocks);
-  const double h = options_.interval_s;
   for (int k = 0; k < options_.horizon_intervals; ++k) {
+    const double h = intervals_s_[k];
     for (int bl = 0; bl < num_blocks; ++bl) {
       block.setZero();
       for (int t = 0; t < blocks[bl]->num_terms; ++t) {

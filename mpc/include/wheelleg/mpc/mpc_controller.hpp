@@ -167,6 +167,7 @@ class MpcController {
   int solves_ = 0;
   bool have_warm_start_ = false;
   std::vector<double> primal_, lambda_, z_lower_, z_upper_;
+  std::vector<double> point_times_, interval_times_;
   std::unique_ptr<IpoptState> ipopt_;
 };
 

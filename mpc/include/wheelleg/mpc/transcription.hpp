@@ -15,8 +15,10 @@
 ///   trapezoidal, rows 6k..6k+5:  x_{k+1} - x_k - h/2 (f_k + f_{k+1})
 ///   Hermite-Simpson, rows 12k..12k+5:   x_{k+1} - x_k - h/6 (f_k + 4 f_m + f_{k+1})
 ///                    rows 12k+6..12k+11: x_m - (x_k + x_{k+1})/2 - h/8 (f_k - f_{k+1})
+/// Intervals h_k (uniform or graded, see TranscriptionOptions), h = h_k in the defects above.
 /// Objective: sum_j q_j [(x_j - r_j)' Q (x_j - r_j) + u_j' R u_j] + (x_N - r_N)' P (x_N - r_N),
-/// q_j the trapezoidal (h/2, h, ..., h, h/2) or Simpson (h/6, 4h/6, h/3, ..., h/6) weights, so the
+/// q_j the trapezoidal (h/2, h, ..., h, h/2) or Simpson (h/6, 4h/6, h/3, ..., h/6) weights
+/// (summed per interval with its own h_k), so the
 /// sum approximates the integral of the LQR's running cost over the horizon T = N h.
 /// Bounds: x_0 fixed to the measured state (lb = ub); |theta|, |phi| and |T|, |Tp| bounded at the
 /// other points (a non-finite limit means "no bound", passed to Ipopt as +-1e20).
@@ -93,10 +95,14 @@ class LinearWheelLeg final : public CollocationModel {
   InputMatrix b_;
 };
 
+/// Interval lengths: uniform h = interval_s, or (first_interval_s > 0) graded
+/// h_k = min(interval_s, first_interval_s * 2^k): short intervals first, where the first input
+/// is decided and the fast closed-loop modes live, long ones later (docs/mpc.md, "grid").
 struct TranscriptionOptions {
   int horizon_intervals = 20;             ///< N
-  double interval_s = 0.02;               ///< h
+  double interval_s = 0.02;               ///< h (the longest interval)
   CollocationScheme scheme = CollocationScheme::kTrapezoidal;
+  double first_interval_s = 0.0005;       ///< 0: uniform grid
 };
 
 /// Box limits used as NLP bounds (non-finite: unbounded).
@@ -125,7 +131,11 @@ class Transcription {
   /// Points per interval (1 trapezoidal, 2 Hermite-Simpson): node k is point k * stride.
   [[nodiscard]] int stride() const { return stride_; }
   /// Time of point j from the first node, seconds.
-  [[nodiscard]] double PointTime(int j) const { return 0.5 * options_.interval_s * j * (2.0 / stride_); }
+  [[nodiscard]] double PointTime(int j) const { return point_times_s_[j]; }
+  /// Length of interval k, seconds.
+  [[nodiscard]] double IntervalLength(int k) const { return intervals_s_[k]; }
+  /// Horizon T = sum of the intervals, seconds.
+  [[nodiscard]] double horizon_s() const { return point_times_s_.back(); }
   /// Quadrature weight q_j of point j (seconds).
   [[nodiscard]] double QuadratureWeight(int j) const { return quad_weights_[j]; }
 
@@ -174,6 +184,8 @@ class Transcription {
   BoxLimits limits_;
   Eigen::Matrix<double, kNx, Eigen::Dynamic> reference_;
   std::vector<double> quad_weights_;
+  std::vector<double> intervals_s_;
+  std::vector<double> point_times_s_;
   // Per-point cache.
   std::vector<State> f_;
   std::vector<StateMatrix> fx_;
