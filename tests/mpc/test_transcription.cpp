@@ -64,13 +64,17 @@ TEST(Transcription, RejectsBadOptions) {
   EXPECT_THROW(Transcription({10, 0.0, CollocationScheme::kTrapezoidal}), std::invalid_argument);
   EXPECT_THROW(Transcription({10, std::nan(""), CollocationScheme::kHermiteSimpson}),
                std::invalid_argument);
+  EXPECT_THROW(Transcription({10, 0.02, CollocationScheme::kTrapezoidal, 0.03}),
+               std::invalid_argument);
+  EXPECT_THROW(Transcription({10, 0.02, CollocationScheme::kTrapezoidal, -1e-3}),
+               std::invalid_argument);
 }
 
 TEST(Transcription, DefectsOfALinearModelByHand) {
   // f(x, u) = A x + B u with A = I (each state grows at rate 1), B = 0: with x_k = 1 and
   // x_{k+1} = 2 (h = 0.1) the trapezoidal defect is 2 - 1 - 0.05 (1 + 2) = 0.85.
   const LinearWheelLeg model(StateMatrix::Identity(), InputMatrix::Zero());
-  Transcription t({1, 0.1, CollocationScheme::kTrapezoidal});
+  Transcription t({1, 0.1, CollocationScheme::kTrapezoidal, 0.0});
   t.SetModel(&model);
   std::vector<double> w(16, 0.0);
   for (int i = 0; i < 6; ++i) {
@@ -83,7 +87,7 @@ TEST(Transcription, DefectsOfALinearModelByHand) {
   for (double v : c) EXPECT_NEAR(v, 0.85, 1e-15);
   // Hermite-Simpson with x_m = 1.5: collocation 2 - 1 - (0.1/6)(1 + 6 + 2) = 0.85;
   // interpolation 1.5 - 1.5 - (0.1/8)(1 - 2) = 0.0125.
-  Transcription hs({1, 0.1, CollocationScheme::kHermiteSimpson});
+  Transcription hs({1, 0.1, CollocationScheme::kHermiteSimpson, 0.0});
   hs.SetModel(&model);
   std::vector<double> w3(24, 0.0), c3(12);
   for (int i = 0; i < 6; ++i) {
@@ -97,6 +101,24 @@ TEST(Transcription, DefectsOfALinearModelByHand) {
     EXPECT_NEAR(c3[i], 0.85, 1e-15);
     EXPECT_NEAR(c3[6 + i], 0.0125, 1e-15);
   }
+}
+
+TEST(Transcription, GradedGridDoublesUpToTheLongestInterval) {
+  // first 1 ms, longest 5 ms, N = 5: 1, 2, 4, 5, 5 ms; Hermite-Simpson midpoints halfway.
+  Transcription t({5, 0.005, CollocationScheme::kHermiteSimpson, 0.001});
+  const double expected[5] = {0.001, 0.002, 0.004, 0.005, 0.005};
+  double time = 0.0;
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_DOUBLE_EQ(t.IntervalLength(k), expected[k]);
+    EXPECT_NEAR(t.PointTime(2 * k + 1), time + 0.5 * expected[k], 1e-15);
+    time += expected[k];
+    EXPECT_NEAR(t.PointTime(2 * k + 2), time, 1e-15);
+  }
+  EXPECT_NEAR(t.horizon_s(), 0.017, 1e-15);
+  // Simpson weights sum to the horizon.
+  double sum = 0.0;
+  for (int j = 0; j < t.num_points(); ++j) sum += t.QuadratureWeight(j);
+  EXPECT_NEAR(sum, 0.017, 1e-15);
 }
 
 class TranscriptionDerivatives : public ::testing::TestWithParam<CollocationScheme> {};
