@@ -293,6 +293,8 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   o.SetNumericValue("acceptable_constr_viol_tol", 0.1 * options.max_defect);
   o.SetIntegerValue("max_iter", options.max_iterations);
   o.SetIntegerValue("mumps_mem_percent", 5);
+  o.SetIntegerValue("mumps_scaling", 0);
+  o.SetIntegerValue("mumps_permuting_scaling", 0);
   o.SetNumericValue("warm_start_bound_push", 1e-6);
   o.SetNumericValue("warm_start_bound_frac", 1e-6);
   o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
@@ -374,12 +376,11 @@ void MpcController::ColdStart(const State& x0) {
   std::fill(z_upper_.begin(), z_upper_.end(), 0.0);
 }
 
-void MpcController::ShiftWarmStart() {
+void MpcController::ShiftWarmStart(double shift_s) {
   // The previous solution, read at t + solve_period_s (linear interpolation in time, the last
   // value held beyond the horizon): points for primal and bound multipliers, interval
   // mid-times for the defect multipliers.
   const Transcription& t = *transcription_;
-  const double shift_s = options_.solve_period_s;
   const int num_intervals = options_.transcription.horizon_intervals;
   auto shift = [](std::vector<double>* v, int width, const std::vector<double>& times,
                   double by_s) {
@@ -466,7 +467,7 @@ void MpcController::Finish(MpcStatus status, const State& x, Clock::time_point s
   if (s.fallback) {
     s.u0 = LqrInput(x);
     ++fallback_counts_[static_cast<int>(status)];
-    have_warm_start_ = false;
+    if (solves_since_saved_ >= 0) ++solves_since_saved_;
   } else {
     s.u0 = Saturate(s.u0_mpc, limits_);
   }
@@ -514,9 +515,17 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
       ref(3) = reference.speed_mps;
       t.SetReference(j, ref);
     }
-    const bool warm = options_.warm_start && have_warm_start_;
+    // Warm start: the last successful solution (kept across failed solves), shifted by the time
+    // since it, as long as that is less than half the horizon.
+    const double since_s = (solves_since_saved_ + 1) * options_.solve_period_s;
+    const bool warm = options_.warm_start && solves_since_saved_ >= 0 &&
+                      since_s < 0.5 * t.horizon_s();
     if (warm) {
-      ShiftWarmStart();
+      primal_ = saved_primal_;
+      lambda_ = saved_lambda_;
+      z_lower_ = saved_z_lower_;
+      z_upper_ = saved_z_upper_;
+      ShiftWarmStart(since_s);
     } else {
       ColdStart(x);
     }
@@ -563,7 +572,11 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
       status = MpcStatus::kNotConverged;
     }
     if (MpcSucceeded(status)) {
-      have_warm_start_ = true;
+      saved_primal_ = primal_;
+      saved_lambda_ = lambda_;
+      saved_z_lower_ = z_lower_;
+      saved_z_upper_ = z_upper_;
+      solves_since_saved_ = 0;
       if (options_.compute_sensitivity) s.has_sensitivity = ComputeSensitivity();
     }
   } catch (...) {

@@ -12,6 +12,10 @@
 /// IpoptSolveSlot without blocking; if another solve holds it, Solve() returns kSolverBusy with
 /// the LQR input. Run exactly one MPC per process (other Ipopt users in separate processes).
 ///
+/// Warm start: the last successful primal and dual solution, shifted in time by the solves since
+/// it (solve_period_s each), kept across failed solves; cold start (RK4 rollout of the saturated
+/// LQR) when there is none or it is older than half the horizon.
+///
 /// Failure handling: every outcome other than kOptimal / kAcceptable (deadline, iteration limit,
 /// infeasible, restoration failure, non-finite result, defect above max_defect, invalid state,
 /// busy solver) applies the saturated LQR input, counts the reason and reports it. Solve() never
@@ -139,7 +143,7 @@ class MpcController {
   [[nodiscard]] int total_fallbacks() const;
   [[nodiscard]] int solves() const { return solves_; }
   /// Forget the previous solution: the next solve starts cold (LQR rollout).
-  void ResetWarmStart() { have_warm_start_ = false; }
+  void ResetWarmStart() { solves_since_saved_ = -1; }
   /// The decision vector of the last solve (for tests: num_variables()).
   [[nodiscard]] const std::vector<double>& last_primal() const { return primal_; }
 
@@ -148,7 +152,7 @@ class MpcController {
  private:
   bool UpdateLegLength(double leg_length_m);
   void ColdStart(const State& x0);
-  void ShiftWarmStart();
+  void ShiftWarmStart(double shift_s);
   bool ComputeSensitivity();
   void Finish(MpcStatus status, const State& x, std::chrono::steady_clock::time_point start);
 
@@ -165,8 +169,9 @@ class MpcController {
   MpcSolution solution_;
   std::array<int, kNumMpcStatus> fallback_counts_{};
   int solves_ = 0;
-  bool have_warm_start_ = false;
+  int solves_since_saved_ = -1;  ///< solves since the saved solution (-1: none)
   std::vector<double> primal_, lambda_, z_lower_, z_upper_;
+  std::vector<double> saved_primal_, saved_lambda_, saved_z_lower_, saved_z_upper_;
   std::vector<double> point_times_, interval_times_;
   std::unique_ptr<IpoptState> ipopt_;
 };
