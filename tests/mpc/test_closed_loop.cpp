@@ -91,7 +91,7 @@ TEST(ClosedLoop, AppliedTorquesNeverExceedTheLimits) {
   const dynamics::WheelLegModel model(robot.dynamics);
   ClosedLoopOptions o = Deterministic(ControllerKind::kLqr, 1.0);
   o.keep_log = true;
-  const ClosedLoopResult r = RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.6), o);
+  const ClosedLoopResult r = RunClosedLoop(model, robot.limits, robot.lqr, Tilt(1.0), o);
   bool saturated = false;
   for (const ClosedLoopSample& s : r.log) {
     EXPECT_LE(std::abs(s.u(0)), robot.limits.wheel_torque_max_nm);
