@@ -4,7 +4,8 @@ target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wheelleg_cli PUBLIC wheelleg::common)
 wheelleg_set_warnings(wheelleg_cli)
 
-add_executable(wheelleg main.cpp)
-target_link_libraries(wheelleg PRIVATE wheelleg_cli)
+add_executable(wheelleg main.cpp cmd_mpc.cpp)
+target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::mpc wheelleg::robot
+  nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg)
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -13,4 +13,7 @@ namespace wheelleg::apps {
 
 using Args = std::span<const std::string>;
 
+/// wheelleg mpc step|sim|roa (apps/cmd_mpc.cpp).
+int RunMpc(Args args, std::ostream& out, std::ostream& err);
+
 }  // namespace wheelleg::apps

@@ -14,6 +14,7 @@ std::vector<Subcommand> AllSubcommands() {
   return {
       // Each module's subcommands are added here, e.g.
       // {"lqr", "LQR gain of a model at one leg length", RunLqr},
+      {"mpc", "nonlinear MPC: one solve, a closed loop, MPC vs LQR region of attraction", RunMpc},
   };
 }
 

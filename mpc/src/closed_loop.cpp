@@ -78,6 +78,7 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
     MpcOptions mo = options.mpc;
     mo.solve_period_s = solve_every * dt;
     mpc = std::make_unique<MpcController>(model, limits, design, mo);
+    mpc->WarmUp(l_start);
   }
   // LQR gain for the kLqr controller, re-designed when the leg length moved by > 0.5 mm.
   lqr::WheelLegGain k_lqr = lqr::WheelLegGain::Zero();

@@ -474,6 +474,20 @@ void MpcController::Finish(MpcStatus status, const State& x, Clock::time_point s
   s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+void MpcController::WarmUp(double leg_length_m) {
+  const double deadline_s = options_.deadline_s;
+  const int solves = solves_;
+  const auto counts = fallback_counts_;
+  options_.deadline_s = std::numeric_limits<double>::infinity();
+  State x = State::Zero();
+  x(0) = 0.05;
+  (void)Solve(x, {}, leg_length_m);
+  options_.deadline_s = deadline_s;
+  solves_ = solves;
+  fallback_counts_ = counts;
+  ResetWarmStart();
+}
+
 const MpcSolution& MpcController::Solve(const State& x, const MpcReference& reference,
                                         double leg_length_m) {
   const Clock::time_point start = Clock::now();

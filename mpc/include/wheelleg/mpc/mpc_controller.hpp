@@ -142,6 +142,10 @@ class MpcController {
   }
   [[nodiscard]] int total_fallbacks() const;
   [[nodiscard]] int solves() const { return solves_; }
+  /// A dry solve at start-up (no deadline, not counted; from a small leg tilt at L0), so the
+  /// first real solve does not pay for Ipopt's and MUMPS's first-call setup and page faults.
+  /// Leaves no warm start behind. Never throws.
+  void WarmUp(double leg_length_m);
   /// Forget the previous solution: the next solve starts cold (LQR rollout).
   void ResetWarmStart() { solves_since_saved_ = -1; }
   /// The decision vector of the last solve (for tests: num_variables()).

@@ -1,0 +1,269 @@
+// wheelleg mpc step|sim|roa: one MPC solve, a closed-loop run, or the region of attraction of
+// MPC vs saturated LQR. Model, limits and LQR weights come from --robot (robot::LoadRobotConfig).
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <ostream>
+
+#include "command_line.hpp"
+#include "commands.hpp"
+#include "wheelleg/mpc/closed_loop.hpp"
+#include "wheelleg/mpc/mpc_controller.hpp"
+#include "wheelleg/robot/robot_config.hpp"
+
+namespace wheelleg::apps {
+namespace {
+
+using common::Range;
+
+std::vector<FlagSpec> MpcFlags() {
+  return {
+      {"robot", "FILE", "robot description (config/*.yaml)", "", true},
+      {"horizon", "N", "number of collocation intervals", "20", false},
+      {"dt", "H_S", "longest interval length", "0.02", false},
+      {"first-dt", "H_S", "first interval (intervals double up to --dt); 0: uniform grid",
+       "0.0005", false},
+      {"scheme", "NAME", "trapezoidal | hermite-simpson", "trapezoidal", false},
+      {"deadline-ms", "MS", "wall-clock limit per solve; 0: none", "8", false},
+      {"max-iter", "N", "Ipopt iteration limit per solve", "30", false},
+      {"json", "", "machine-readable result on stdout", "", false},
+  };
+}
+
+std::vector<FlagSpec> With(std::vector<FlagSpec> base, const std::vector<FlagSpec>& more) {
+  base.insert(base.end(), more.begin(), more.end());
+  return base;
+}
+
+mpc::MpcOptions ReadMpcOptions(const CommandLine& cl) {
+  mpc::MpcOptions o;
+  o.transcription.horizon_intervals = static_cast<int>(cl.IntegerOr("horizon", 20, 1, 2000));
+  o.transcription.interval_s = cl.NumberOr("dt", 0.02, Range::Positive(1.0));
+  o.transcription.first_interval_s =
+      cl.NumberOr("first-dt", 0.0005, Range::Closed(0.0, o.transcription.interval_s));
+  o.transcription.scheme = cl.Choice("scheme", {"trapezoidal", "hermite-simpson"},
+                                     "trapezoidal") == "trapezoidal"
+                               ? mpc::CollocationScheme::kTrapezoidal
+                               : mpc::CollocationScheme::kHermiteSimpson;
+  const double deadline_ms = cl.NumberOr("deadline-ms", 8.0, Range::NonNegative(1e6));
+  o.deadline_s = deadline_ms > 0 ? 1e-3 * deadline_ms : std::numeric_limits<double>::infinity();
+  o.max_iterations = static_cast<int>(cl.IntegerOr("max-iter", 30, 1, 10000));
+  return o;
+}
+
+nlohmann::json Matrix(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+double LegLength(const CommandLine& cl, const robot::RobotConfig& robot) {
+  const auto& p = robot.dynamics;
+  return cl.NumberOr("leg-length", 0.5 * (p.leg_length_min_m + p.leg_length_max_m),
+                     Range::Closed(p.leg_length_min_m, p.leg_length_max_m));
+}
+
+int RunStep(Args args, std::ostream& out) {
+  CommandLine cl("wheelleg mpc step [flags]", "One MPC solve from a measured state.",
+                 With(MpcFlags(), {{"leg-length", "L_M", "virtual leg length", "mid range", false},
+                                   {"state", "LIST", "th,dth,x,dx,phi,dphi (rad, rad/s, m, m/s)",
+                                    "", true}}));
+  if (!cl.Parse(args, out)) return 0;
+  const robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
+  const double leg = LegLength(cl, robot);
+  const std::vector<double> sv = cl.Numbers("state", 6, Range::Finite());
+  const mpc::State x = Eigen::Map<const mpc::State>(sv.data());
+  const dynamics::WheelLegModel model(robot.dynamics);
+  mpc::MpcController controller(model, robot.limits, robot.lqr, ReadMpcOptions(cl));
+  controller.WarmUp(leg);
+  const mpc::MpcSolution& s = controller.Solve(x, {}, leg);
+  if (cl.Has("json")) {
+    nlohmann::json j;
+    j["robot"] = robot.name;
+    j["leg_length_m"] = leg;
+    j["scheme"] = mpc::ToString(controller.options().transcription.scheme);
+    j["u0"] = {s.u0(0), s.u0(1)};
+    j["fallback"] = s.fallback;
+    j["u_lqr"] = {controller.LqrInput(x)(0), controller.LqrInput(x)(1)};
+    j["status"] = mpc::ToString(s.status);
+    j["iterations"] = s.iterations;
+    j["solve_time_s"] = s.solve_time_s;
+    j["objective"] = s.objective;
+    j["max_defect"] = s.max_defect;
+    j["K_mpc"] = s.has_sensitivity ? Matrix(s.k_mpc) : nlohmann::json(nullptr);
+    j["K_lqr"] = Matrix(controller.lqr_gain());
+    nlohmann::json times = nlohmann::json::array();
+    for (int k = 0; k <= controller.options().transcription.horizon_intervals; ++k) {
+      times.push_back(controller.transcription().PointTime(k * controller.transcription().stride()));
+    }
+    j["t_pred_s"] = times;
+    j["x_pred"] = Matrix(s.x_pred.transpose());
+    j["u_pred"] = Matrix(s.u_pred.transpose());
+    out << j.dump(2) << "\n";
+  } else {
+    out << robot.name << " L0 = " << leg << " m, "
+        << mpc::ToString(controller.options().transcription.scheme) << "\n"
+        << "status " << mpc::ToString(s.status) << (s.fallback ? " (LQR fallback)" : "")
+        << ", " << s.iterations << " iterations, " << 1e3 * s.solve_time_s << " ms\n"
+        << "u0 = [" << s.u0(0) << ", " << s.u0(1) << "] N*m, max defect " << s.max_defect
+        << "\n";
+    if (s.has_sensitivity) out << "K_mpc (du0/dx0) =\n" << s.k_mpc << "\n";
+  }
+  return s.fallback ? 1 : 0;
+}
+
+mpc::ClosedLoopOptions ReadLoopOptions(const CommandLine& cl, const robot::RobotConfig& robot) {
+  mpc::ClosedLoopOptions o;
+  o.mpc = ReadMpcOptions(cl);
+  o.duration_s = cl.NumberOr("duration", 3.0, Range::Positive(600.0));
+  o.leg_length_m = LegLength(cl, robot);
+  o.mpc_period_s = cl.NumberOr("mpc-period", 0.01, Range::Closed(0.001, 1.0));
+  o.delay_s = 1e-3 * cl.NumberOr("delay-ms", 0.0, Range::NonNegative(1000.0));
+  return o;
+}
+
+std::vector<FlagSpec> LoopFlags() {
+  return {{"leg-length", "L_M", "virtual leg length", "mid range", false},
+          {"duration", "S", "simulated time", "3", false},
+          {"mpc-period", "S", "time between MPC solves", "0.01", false},
+          {"delay-ms", "MS", "input transport delay", "0", false}};
+}
+
+int RunSim(Args args, std::ostream& out) {
+  std::vector<FlagSpec> flags = With(MpcFlags(), LoopFlags());
+  flags.push_back({"controller", "NAME", "mpc | lqr", "mpc", false});
+  flags.push_back({"theta0", "RAD", "initial leg angle (other states 0)", "", true});
+  flags.push_back({"speed", "MPS", "forward speed command", "0", false});
+  flags.push_back({"log", "FILE", "CSV log of every 1 ms step", "", false});
+  CommandLine cl("wheelleg mpc sim [flags]", "Closed loop of the nonlinear model (RK4, 1 kHz).",
+                 flags);
+  if (!cl.Parse(args, out)) return 0;
+  const robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
+  mpc::ClosedLoopOptions o = ReadLoopOptions(cl, robot);
+  o.controller = cl.Choice("controller", {"mpc", "lqr"}, "mpc") == "mpc"
+                     ? mpc::ControllerKind::kMpc
+                     : mpc::ControllerKind::kLqr;
+  o.reference.speed_mps = cl.NumberOr("speed", 0.0, Range::Closed(-10.0, 10.0));
+  o.keep_log = cl.Has("log");
+  mpc::State x0 = mpc::State::Zero();
+  x0(0) = cl.Number("theta0", Range::Closed(-1.5, 1.5));
+  std::ofstream log_file;
+  if (o.keep_log) {
+    log_file.open(cl.Get("log"));
+    if (!log_file) throw UsageError("--log: cannot write '" + cl.Get("log") + "'");
+  }
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const mpc::ClosedLoopResult r = mpc::RunClosedLoop(model, robot.limits, robot.lqr, x0, o);
+  if (o.keep_log) log_file << mpc::ClosedLoopLogCsv(r.log);
+  const mpc::SolveTimeStats st = mpc::SolveTimeStats::From(r.solve_times_s);
+  const double mean_iter =
+      r.iterations.empty()
+          ? 0.0
+          : std::accumulate(r.iterations.begin(), r.iterations.end(), 0.0) /
+                static_cast<double>(r.iterations.size());
+  if (cl.Has("json")) {
+    nlohmann::json j;
+    j["robot"] = robot.name;
+    j["controller"] = mpc::ToString(o.controller);
+    j["theta0"] = x0(0);
+    j["recovered"] = r.recovered;
+    j["fell"] = r.fell;
+    j["max_abs_theta"] = r.max_abs_theta_rad;
+    j["max_abs_pitch"] = r.max_abs_pitch_rad;
+    j["settle_time_s"] = std::isnan(r.settle_time_s) ? nlohmann::json(nullptr)
+                                                     : nlohmann::json(r.settle_time_s);
+    j["solves"] = r.solves;
+    j["fallbacks"] = r.fallbacks;
+    nlohmann::json reasons = nlohmann::json::object();
+    for (int i = 0; i < mpc::kNumMpcStatus; ++i) {
+      if (r.fallback_counts[i]) {
+        reasons[mpc::ToString(static_cast<mpc::MpcStatus>(i))] = r.fallback_counts[i];
+      }
+    }
+    j["fallback_reasons"] = reasons;
+    j["solve_time_s"] = {{"median", st.median_s}, {"p99", st.p99_s}, {"max", st.max_s}};
+    j["mean_iterations"] = mean_iter;
+    out << j.dump(2) << "\n";
+  } else {
+    out << robot.name << " " << mpc::ToString(o.controller) << " from theta0 = " << x0(0)
+        << " rad: " << (r.recovered ? "recovered" : (r.fell ? "FELL" : "not settled"))
+        << ", max |theta| " << r.max_abs_theta_rad << " rad, max |pitch| "
+        << r.max_abs_pitch_rad << " rad, settle " << r.settle_time_s << " s\n";
+    if (o.controller == mpc::ControllerKind::kMpc) {
+      out << r.solves << " solves, " << r.fallbacks << " fallbacks, solve time median "
+          << 1e3 * st.median_s << " ms, p99 " << 1e3 * st.p99_s << " ms, max "
+          << 1e3 * st.max_s << " ms, " << mean_iter << " iterations/solve\n";
+    }
+  }
+  return r.recovered ? 0 : 1;
+}
+
+int RunRoa(Args args, std::ostream& out) {
+  std::vector<FlagSpec> flags = With(MpcFlags(), LoopFlags());
+  flags.push_back({"torque-scale", "F", "multiply both torque limits by F", "1", false});
+  flags.push_back({"max-theta", "RAD", "upper end of the search", "1.2", false});
+  flags.push_back({"resolution", "RAD", "bisection resolution", "0.01", false});
+  CommandLine cl("wheelleg mpc roa [flags]",
+                 "Largest initial leg angle recovered by the MPC and by the saturated LQR.",
+                 flags);
+  if (!cl.Parse(args, out)) return 0;
+  robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
+  const double scale = cl.NumberOr("torque-scale", 1.0, Range::Positive(100.0));
+  robot.limits.wheel_torque_max_nm *= scale;
+  robot.limits.hip_torque_max_nm *= scale;
+  mpc::ClosedLoopOptions o = ReadLoopOptions(cl, robot);
+  if (!cl.Has("duration")) o.duration_s = 4.0;
+  if (!cl.Has("deadline-ms")) o.mpc.deadline_s = std::numeric_limits<double>::infinity();
+  const double max_theta = cl.NumberOr("max-theta", 1.2, Range::Positive(1.5));
+  const double resolution = cl.NumberOr("resolution", 0.01, Range::Positive(0.5));
+  const dynamics::WheelLegModel model(robot.dynamics);
+  o.controller = mpc::ControllerKind::kLqr;
+  const double lqr_max =
+      mpc::MaxRecoverableTheta0(model, robot.limits, robot.lqr, o, max_theta, resolution);
+  o.controller = mpc::ControllerKind::kMpc;
+  const double mpc_max =
+      mpc::MaxRecoverableTheta0(model, robot.limits, robot.lqr, o, max_theta, resolution);
+  if (cl.Has("json")) {
+    nlohmann::json j;
+    j["robot"] = robot.name;
+    j["torque_scale"] = scale;
+    j["wheel_torque_max_nm"] = robot.limits.wheel_torque_max_nm;
+    j["hip_torque_max_nm"] = robot.limits.hip_torque_max_nm;
+    j["search_max_theta0"] = max_theta;
+    j["resolution_rad"] = resolution;
+    j["mpc_max_theta0"] = mpc_max;
+    j["lqr_max_theta0"] = lqr_max;
+    out << j.dump(2) << "\n";
+  } else {
+    out << robot.name << " (torque limits x" << scale << "): MPC recovers up to " << mpc_max
+        << " rad, saturated LQR up to " << lqr_max << " rad (search to " << max_theta
+        << " rad, resolution " << resolution << " rad)\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int RunMpc(Args args, std::ostream& out, std::ostream&) {
+  const std::string usage =
+      "usage: wheelleg mpc step|sim|roa [flags]   (wheelleg mpc <mode> --help)\n"
+      "  step  one MPC solve from a measured state\n"
+      "  sim   closed loop (MPC or LQR) from an initial leg angle\n"
+      "  roa   largest recoverable initial leg angle, MPC vs saturated LQR\n";
+  if (args.empty()) throw UsageError("missing mode step|sim|roa\n" + usage);
+  if (args[0] == "--help" || args[0] == "-h") {
+    out << usage;
+    return 0;
+  }
+  if (args[0] == "step") return RunStep(args.subspan(1), out);
+  if (args[0] == "sim") return RunSim(args.subspan(1), out);
+  if (args[0] == "roa") return RunRoa(args.subspan(1), out);
+  throw UsageError("unknown mode '" + args[0] + "' (step, sim or roa)");
+}
+
+}  // namespace wheelleg::apps
