@@ -1,10 +1,10 @@
 # The `wheelleg` command-line tool: one binary, one source file per subcommand.
-add_library(wheelleg_cli STATIC command_line.cpp)
+add_library(wheelleg_cli STATIC command_line.cpp json_output.cpp)
 target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wheelleg_cli PUBLIC wheelleg::common)
+target_link_libraries(wheelleg_cli PUBLIC wheelleg::common Eigen3::Eigen nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg_cli)
 
-add_executable(wheelleg main.cpp)
-target_link_libraries(wheelleg PRIVATE wheelleg_cli)
+add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp)
+target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot)
 wheelleg_set_warnings(wheelleg)
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

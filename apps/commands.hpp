@@ -13,4 +13,7 @@ namespace wheelleg::apps {
 
 using Args = std::span<const std::string>;
 
+int RunLqr(Args args, std::ostream& out, std::ostream& err);    // cmd_lqr.cpp
+int RunGains(Args args, std::ostream& out, std::ostream& err);  // cmd_gains.cpp
+
 }  // namespace wheelleg::apps

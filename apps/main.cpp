@@ -12,8 +12,8 @@ namespace {
 
 std::vector<Subcommand> AllSubcommands() {
   return {
-      // Each module's subcommands are added here, e.g.
-      // {"lqr", "LQR gain of a model at one leg length", RunLqr},
+      {"lqr", "LQR design of a seed model, or of a robot at one leg length", RunLqr},
+      {"gains", "LQR gain schedule K(L0) of a robot, fitted, as JSON and a C header", RunGains},
   };
 }
 
