@@ -7,3 +7,7 @@ function(wheelleg_add_bench name)
 endfunction()
 
 # One line per module's benchmark program:
+wheelleg_add_bench(bench_dynamics SOURCES dynamics_bench.cpp DEPS wheelleg::dynamics wheelleg::robot)
+wheelleg_add_bench(bench_lqr SOURCES lqr_bench.cpp DEPS wheelleg::lqr wheelleg::robot)
+target_compile_definitions(bench_dynamics PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(bench_lqr PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
