@@ -243,4 +243,12 @@ void ConfigSection::Finish() const {
   }
 }
 
+void RequireInRange(const std::string& source, const std::string& name, double value,
+                    const Range& range) {
+  if (!range.Contains(value)) {
+    throw ConfigError(source + ": " + name + " = " + FormatNumber(value) + ": out of range, allowed " +
+                      range.ToString());
+  }
+}
+
 }  // namespace wheelleg::common

@@ -21,12 +21,7 @@ TwoWheelParams TwoWheelParams::Seed001() {
 
 void TwoWheelParams::Validate() const {
   const common::Range r = common::Range::Positive(1e4);
-  auto check = [&](const char* name, double v) {
-    if (!r.Contains(v)) {
-      throw common::ConfigError(std::string("two-wheel parameters: ") + name + " = " +
-                                common::FormatNumber(v) + ": out of range, allowed " + r.ToString());
-    }
-  };
+  auto check = [&](const char* name, double v) { common::RequireInRange("two-wheel parameters", name, v, r); };
   check("body_mass_kg", body_mass_kg);
   check("wheel_mass_kg", wheel_mass_kg);
   check("wheel_radius_m", wheel_radius_m);

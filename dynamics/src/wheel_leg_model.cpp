@@ -79,10 +79,7 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
 
 void WheelLegParams::Validate() const {
   auto check = [](const char* name, double v, const Range& r) {
-    if (!r.Contains(v)) {
-      throw ConfigError(std::string("parameters: ") + name + " = " + FormatNumber(v) +
-                        ": out of range, allowed " + r.ToString());
-    }
+    common::RequireInRange("parameters", name, v, r);
   };
   check("gravity_mps2", gravity_mps2, Range::Closed(9.7, 9.9));
   check("wheel_radius_m", wheel_radius_m, Range::Positive(1.0));

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "finite_difference.hpp"
+#include "model_derivative_check.hpp"
 #include "wheelleg/dynamics/cart_pole_model.hpp"
 
 namespace wheelleg::dynamics {
@@ -29,42 +29,37 @@ TEST(CartPoleModel, EquilibriumSymmetryAndDerivatives) {
   model.Dynamics(CartPoleState::Zero(), CartPoleInput::Zero(), &f);
   EXPECT_EQ(f.norm(), 0.0);
   testing::SampleGenerator gen(3);
-  double worst_j = 0.0, worst_h = 0.0;
+  std::vector<Eigen::VectorXd> samples;
   for (int i = 0; i < 150; ++i) {
-    Eigen::VectorXd z = gen.Uniform(Eigen::VectorXd::Constant(5, -2.0), Eigen::VectorXd::Constant(5, 2.0));
-    const CartPoleState x = z.head<4>();
-    const CartPoleInput u = z.tail<1>();
+    samples.push_back(gen.Uniform(Eigen::VectorXd::Constant(5, -2.0), Eigen::VectorXd::Constant(5, 2.0)));
     CartPoleState f1, f2;
-    model.Dynamics(x, u, &f1);
-    model.Dynamics(-x, -u, &f2);
+    model.Dynamics(samples.back().head<4>(), samples.back().tail<1>(), &f1);
+    model.Dynamics(-samples.back().head<4>(), -samples.back().tail<1>(), &f2);
     EXPECT_LE((f1 + f2).norm(), 1e-12 * (1 + f1.norm()));
-    Eigen::Matrix4d fx;
-    Eigen::Matrix<double, 4, 1> fu;
-    model.Jacobians(x, u, nullptr, &fx, &fu);
-    auto eval = [&](const Eigen::VectorXd& zz) {
-      CartPoleState out;
-      model.Dynamics(zz.head<4>(), zz.tail<1>(), &out);
-      return Eigen::VectorXd(out);
-    };
-    Eigen::MatrixXd jac(4, 5);
-    jac << fx, fu;
-    worst_j = std::max(worst_j, testing::MaxScaledError(jac, testing::CentralDifferenceJacobian(eval, z)));
-    std::array<Eigen::Matrix<double, 5, 5>, 4> h;
-    model.Hessians(x, u, &h);
-    for (int r = 0; r < 4; ++r) {
-      auto grad = [&](const Eigen::VectorXd& zz) {
-        Eigen::Matrix4d gx;
-        Eigen::Matrix<double, 4, 1> gu;
-        model.Jacobians(zz.head<4>(), zz.tail<1>(), nullptr, &gx, &gu);
-        Eigen::VectorXd g(5);
-        g << gx.row(r).transpose(), gu.row(r);
-        return g;
-      };
-      worst_h = std::max(worst_h, testing::MaxScaledError(h[r], testing::CentralDifferenceOfGradient(grad, z)));
-    }
   }
-  EXPECT_LE(worst_j, 1e-7);
-  EXPECT_LE(worst_h, 1e-6);
+  const auto e = testing::CheckModelDerivatives<4>(
+      [&](const Eigen::VectorXd& z) {
+        CartPoleState out;
+        model.Dynamics(z.head<4>(), z.tail<1>(), &out);
+        return Eigen::VectorXd(out);
+      },
+      [&](const Eigen::VectorXd& z) {
+        Eigen::Matrix4d fx;
+        Eigen::Matrix<double, 4, 1> fu;
+        model.Jacobians(z.head<4>(), z.tail<1>(), nullptr, &fx, &fu);
+        Eigen::MatrixXd j(4, 5);
+        j << fx, fu;
+        return j;
+      },
+      [&](const Eigen::VectorXd& z) {
+        std::array<Eigen::Matrix<double, 5, 5>, 4> h;
+        model.Hessians(z.head<4>(), z.tail<1>(), &h);
+        return h;
+      },
+      samples);
+  EXPECT_LE(e.jacobian, 1e-7);
+  EXPECT_LE(e.hessian, 1e-6);
+  EXPECT_LE(e.asymmetry, 1e-12);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "finite_difference.hpp"
+#include "model_derivative_check.hpp"
 #include "wheelleg/dynamics/two_wheel_model.hpp"
 
 namespace wheelleg::dynamics {
@@ -64,42 +64,37 @@ TEST(TwoWheelModel, DecoupledSubsystems) {
 TEST(TwoWheelModel, DerivativesAndSymmetry) {
   const TwoWheelModel model(TwoWheelParams::Seed001());
   testing::SampleGenerator gen(5);
-  double worst_j = 0.0, worst_h = 0.0;
+  std::vector<Eigen::VectorXd> samples;
   for (int i = 0; i < 150; ++i) {
-    Eigen::VectorXd z = gen.Uniform(Eigen::VectorXd::Constant(8, -1.5), Eigen::VectorXd::Constant(8, 1.5));
-    const TwoWheelState x = z.head<6>();
-    const TwoWheelInput u = z.tail<2>();
+    samples.push_back(gen.Uniform(Eigen::VectorXd::Constant(8, -1.5), Eigen::VectorXd::Constant(8, 1.5)));
     TwoWheelState f1, f2;
-    model.Dynamics(x, u, &f1);
-    model.Dynamics(-x, -u, &f2);
+    model.Dynamics(samples.back().head<6>(), samples.back().tail<2>(), &f1);
+    model.Dynamics(-samples.back().head<6>(), -samples.back().tail<2>(), &f2);
     EXPECT_LE((f1 + f2).norm(), 1e-12 * (1 + f1.norm()));
-    Eigen::Matrix<double, 6, 6> fx;
-    Eigen::Matrix<double, 6, 2> fu;
-    model.Jacobians(x, u, nullptr, &fx, &fu);
-    auto eval = [&](const Eigen::VectorXd& zz) {
-      TwoWheelState out;
-      model.Dynamics(zz.head<6>(), zz.tail<2>(), &out);
-      return Eigen::VectorXd(out);
-    };
-    Eigen::MatrixXd jac(6, 8);
-    jac << fx, fu;
-    worst_j = std::max(worst_j, testing::MaxScaledError(jac, testing::CentralDifferenceJacobian(eval, z)));
-    std::array<Eigen::Matrix<double, 8, 8>, 6> h;
-    model.Hessians(x, u, &h);
-    for (int r = 0; r < 6; ++r) {
-      auto grad = [&](const Eigen::VectorXd& zz) {
-        Eigen::Matrix<double, 6, 6> gx;
-        Eigen::Matrix<double, 6, 2> gu;
-        model.Jacobians(zz.head<6>(), zz.tail<2>(), nullptr, &gx, &gu);
-        Eigen::VectorXd g(8);
-        g << gx.row(r).transpose(), gu.row(r).transpose();
-        return g;
-      };
-      worst_h = std::max(worst_h, testing::MaxScaledError(h[r], testing::CentralDifferenceOfGradient(grad, z)));
-    }
   }
-  EXPECT_LE(worst_j, 1e-7);
-  EXPECT_LE(worst_h, 1e-6);
+  const auto e = testing::CheckModelDerivatives<6>(
+      [&](const Eigen::VectorXd& z) {
+        TwoWheelState out;
+        model.Dynamics(z.head<6>(), z.tail<2>(), &out);
+        return Eigen::VectorXd(out);
+      },
+      [&](const Eigen::VectorXd& z) {
+        Eigen::Matrix<double, 6, 6> fx;
+        Eigen::Matrix<double, 6, 2> fu;
+        model.Jacobians(z.head<6>(), z.tail<2>(), nullptr, &fx, &fu);
+        Eigen::MatrixXd j(6, 8);
+        j << fx, fu;
+        return j;
+      },
+      [&](const Eigen::VectorXd& z) {
+        std::array<Eigen::Matrix<double, 8, 8>, 6> h;
+        model.Hessians(z.head<6>(), z.tail<2>(), &h);
+        return h;
+      },
+      samples);
+  EXPECT_LE(e.jacobian, 1e-7);
+  EXPECT_LE(e.hessian, 1e-6);
+  EXPECT_LE(e.asymmetry, 1e-12);
 }
 
 }  // namespace

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "alloc_counter.hpp"
-#include "finite_difference.hpp"
+#include "model_derivative_check.hpp"
 #include "wheel_leg_test_params.hpp"
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
 
@@ -191,55 +191,43 @@ TEST(WheelLegModel, ClosedFormMatchesIndependentLagrangian) {
   }
 }
 
-TEST(WheelLegModel, JacobiansMatchCentralDifferences) {
+TEST(WheelLegModel, JacobiansAndHessiansMatchCentralDifferences) {
   const WheelLegModel model(SeedGetKLengthParams());
   SampleGenerator gen(17);
-  double worst = 0.0;
+  // Each sample has its own leg length, so each one is checked on its own.
+  double worst_j = 0.0, worst_h = 0.0, worst_sym = 0.0;
   for (int i = 0; i < kSamples; ++i) {
     const Sample s = Draw(&gen);
-    WheelLegState f;
-    WheelLegStateMatrix fx;
-    WheelLegInputMatrix fu;
-    model.Jacobians(s.x, s.u, s.leg_length_m, &f, &fx, &fu);
     Eigen::VectorXd z(8);
     z << s.x, s.u;
-    auto eval = [&](const Eigen::VectorXd& zz) {
-      WheelLegState out;
-      model.Dynamics(zz.head<6>(), zz.tail<2>(), s.leg_length_m, &out);
-      return Eigen::VectorXd(out);
-    };
-    Eigen::MatrixXd analytic(6, 8);
-    analytic << fx, fu;
-    worst = std::max(worst, testing::MaxScaledError(analytic, testing::CentralDifferenceJacobian(eval, z)));
+    const double l0 = s.leg_length_m;
+    const auto e = testing::CheckModelDerivatives<6>(
+        [&](const Eigen::VectorXd& zz) {
+          WheelLegState out;
+          model.Dynamics(zz.head<6>(), zz.tail<2>(), l0, &out);
+          return Eigen::VectorXd(out);
+        },
+        [&](const Eigen::VectorXd& zz) {
+          WheelLegStateMatrix fx;
+          WheelLegInputMatrix fu;
+          model.Jacobians(zz.head<6>(), zz.tail<2>(), l0, nullptr, &fx, &fu);
+          Eigen::MatrixXd j(6, 8);
+          j << fx, fu;
+          return j;
+        },
+        [&](const Eigen::VectorXd& zz) {
+          std::array<WheelLegZMatrix, 6> h;
+          model.Hessians(zz.head<6>(), zz.tail<2>(), l0, &h);
+          return h;
+        },
+        {z});
+    worst_j = std::max(worst_j, e.jacobian);
+    worst_h = std::max(worst_h, e.hessian);
+    worst_sym = std::max(worst_sym, e.asymmetry);
   }
-  EXPECT_LE(worst, 1e-7);
-}
-
-TEST(WheelLegModel, HessiansMatchCentralDifferencesOfJacobian) {
-  const WheelLegModel model(SeedGetKLengthParams());
-  SampleGenerator gen(19);
-  double worst = 0.0;
-  for (int i = 0; i < kSamples; ++i) {
-    const Sample s = Draw(&gen);
-    std::array<WheelLegZMatrix, 6> hess;
-    model.Hessians(s.x, s.u, s.leg_length_m, &hess);
-    for (int r = 0; r < 6; ++r) {
-      auto grad = [&](const Eigen::VectorXd& zz) {
-        WheelLegStateMatrix fx;
-        WheelLegInputMatrix fu;
-        model.Jacobians(zz.head<6>(), zz.tail<2>(), s.leg_length_m, nullptr, &fx, &fu);
-        Eigen::VectorXd g(8);
-        g << fx.row(r).transpose(), fu.row(r).transpose();
-        return g;
-      };
-      Eigen::VectorXd z(8);
-      z << s.x, s.u;
-      const Eigen::MatrixXd fd = testing::CentralDifferenceOfGradient(grad, z);
-      worst = std::max(worst, testing::MaxScaledError(hess[r], fd));
-      EXPECT_LE((hess[r] - hess[r].transpose()).norm(), 1e-12 * (1 + hess[r].norm()));
-    }
-  }
-  EXPECT_LE(worst, 1e-6);
+  EXPECT_LE(worst_j, 1e-7);
+  EXPECT_LE(worst_h, 1e-6);
+  EXPECT_LE(worst_sym, 1e-12);
 }
 
 TEST(WheelLegModel, WeightedHessianIsTheWeightedSum) {

@@ -101,4 +101,9 @@ class ConfigSection {
   std::unique_ptr<Impl> impl_;
 };
 
+/// Throws ConfigError "<source>: <name> = <value>: out of range, allowed <range>" unless `value`
+/// is inside `range` (for validating parameter structs built in code rather than read from YAML).
+void RequireInRange(const std::string& source, const std::string& name, double value,
+                    const Range& range);
+
 }  // namespace wheelleg::common
