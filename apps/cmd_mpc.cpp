@@ -8,6 +8,7 @@
 
 #include "command_line.hpp"
 #include "commands.hpp"
+#include "json_output.hpp"
 #include "wheelleg/mpc/closed_loop.hpp"
 #include "wheelleg/mpc/mpc_controller.hpp"
 #include "wheelleg/robot/robot_config.hpp"
@@ -52,16 +53,6 @@ mpc::MpcOptions ReadMpcOptions(const CommandLine& cl) {
   return o;
 }
 
-nlohmann::json Matrix(const Eigen::MatrixXd& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int i = 0; i < m.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
 double LegLength(const CommandLine& cl, const robot::RobotConfig& robot) {
   const auto& p = robot.dynamics;
   return cl.NumberOr("leg-length", 0.5 * (p.leg_length_min_m + p.leg_length_max_m),
@@ -83,7 +74,7 @@ int RunStep(Args args, std::ostream& out) {
   controller.WarmUp(leg);
   const mpc::MpcSolution& s = controller.Solve(x, {}, leg);
   if (cl.Has("json")) {
-    nlohmann::json j;
+    nlohmann::ordered_json j;
     j["robot"] = robot.name;
     j["leg_length_m"] = leg;
     j["scheme"] = mpc::ToString(controller.options().transcription.scheme);
@@ -95,15 +86,15 @@ int RunStep(Args args, std::ostream& out) {
     j["solve_time_s"] = s.solve_time_s;
     j["objective"] = s.objective;
     j["max_defect"] = s.max_defect;
-    j["K_mpc"] = s.has_sensitivity ? Matrix(s.k_mpc) : nlohmann::json(nullptr);
-    j["K_lqr"] = Matrix(controller.lqr_gain());
-    nlohmann::json times = nlohmann::json::array();
+    j["K_mpc"] = s.has_sensitivity ? ToJson(Eigen::MatrixXd(s.k_mpc)) : nlohmann::ordered_json(nullptr);
+    j["K_lqr"] = ToJson(Eigen::MatrixXd(controller.lqr_gain()));
+    nlohmann::ordered_json times = nlohmann::ordered_json::array();
     for (int k = 0; k <= controller.options().transcription.horizon_intervals; ++k) {
       times.push_back(controller.transcription().PointTime(k * controller.transcription().stride()));
     }
     j["t_pred_s"] = times;
-    j["x_pred"] = Matrix(s.x_pred.transpose());
-    j["u_pred"] = Matrix(s.u_pred.transpose());
+    j["x_pred"] = ToJson(Eigen::MatrixXd(s.x_pred.transpose()));
+    j["u_pred"] = ToJson(Eigen::MatrixXd(s.u_pred.transpose()));
     out << j.dump(2) << "\n";
   } else {
     out << robot.name << " L0 = " << leg << " m, "
@@ -167,7 +158,7 @@ int RunSim(Args args, std::ostream& out) {
           : std::accumulate(r.iterations.begin(), r.iterations.end(), 0.0) /
                 static_cast<double>(r.iterations.size());
   if (cl.Has("json")) {
-    nlohmann::json j;
+    nlohmann::ordered_json j;
     j["robot"] = robot.name;
     j["controller"] = mpc::ToString(o.controller);
     j["theta0"] = x0(0);
@@ -175,11 +166,11 @@ int RunSim(Args args, std::ostream& out) {
     j["fell"] = r.fell;
     j["max_abs_theta"] = r.max_abs_theta_rad;
     j["max_abs_pitch"] = r.max_abs_pitch_rad;
-    j["settle_time_s"] = std::isnan(r.settle_time_s) ? nlohmann::json(nullptr)
-                                                     : nlohmann::json(r.settle_time_s);
+    j["settle_time_s"] = std::isnan(r.settle_time_s) ? nlohmann::ordered_json(nullptr)
+                                                     : nlohmann::ordered_json(r.settle_time_s);
     j["solves"] = r.solves;
     j["fallbacks"] = r.fallbacks;
-    nlohmann::json reasons = nlohmann::json::object();
+    nlohmann::ordered_json reasons = nlohmann::ordered_json::object();
     for (int i = 0; i < mpc::kNumMpcStatus; ++i) {
       if (r.fallback_counts[i]) {
         reasons[mpc::ToString(static_cast<mpc::MpcStatus>(i))] = r.fallback_counts[i];
@@ -229,7 +220,7 @@ int RunRoa(Args args, std::ostream& out) {
   const double mpc_max =
       mpc::MaxRecoverableTheta0(model, robot.limits, robot.lqr, o, max_theta, resolution);
   if (cl.Has("json")) {
-    nlohmann::json j;
+    nlohmann::ordered_json j;
     j["robot"] = robot.name;
     j["torque_scale"] = scale;
     j["wheel_torque_max_nm"] = robot.limits.wheel_torque_max_nm;

@@ -13,7 +13,8 @@ namespace wheelleg::apps {
 
 using Args = std::span<const std::string>;
 
-/// wheelleg mpc step|sim|roa (apps/cmd_mpc.cpp).
-int RunMpc(Args args, std::ostream& out, std::ostream& err);
+int RunLqr(Args args, std::ostream& out, std::ostream& err);    // cmd_lqr.cpp
+int RunGains(Args args, std::ostream& out, std::ostream& err);  // cmd_gains.cpp
+int RunMpc(Args args, std::ostream& out, std::ostream& err);    // cmd_mpc.cpp (step|sim|roa)
 
 }  // namespace wheelleg::apps
