@@ -1,3 +1,8 @@
 wheelleg_add_test(test_mpc
   SOURCES test_transcription.cpp test_mpc_controller.cpp test_closed_loop.cpp
   DEPS wheelleg::mpc wheelleg::robot)
+
+wheelleg_add_test(test_mpc_cli SOURCES test_mpc_cli.cpp DEPS nlohmann_json::nlohmann_json)
+target_include_directories(test_mpc_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../apps)
+target_compile_definitions(test_mpc_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
+add_dependencies(test_mpc_cli wheelleg)
