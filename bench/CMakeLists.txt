@@ -11,3 +11,5 @@ wheelleg_add_bench(bench_dynamics SOURCES dynamics_bench.cpp DEPS wheelleg::dyna
 wheelleg_add_bench(bench_lqr SOURCES lqr_bench.cpp DEPS wheelleg::lqr wheelleg::robot)
 target_compile_definitions(bench_dynamics PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(bench_lqr PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+wheelleg_add_bench(bench_mpc SOURCES mpc_bench.cpp DEPS wheelleg::mpc wheelleg::robot)
+target_compile_definitions(bench_mpc PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -34,6 +34,7 @@ class CollocationTnlp final : public Ipopt::TNLP {
     deadline_hit_ = false;
     have_solution_ = false;
     iterations_ = 0;
+    callback_time_s_ = 0.0;
     objective_ = std::numeric_limits<double>::quiet_NaN();
   }
   [[nodiscard]] bool deadline_hit() const { return deadline_hit_; }
@@ -67,25 +68,37 @@ class CollocationTnlp final : public Ipopt::TNLP {
     if (init_lambda) std::copy(lambda_->begin(), lambda_->begin() + m, lambda);
     return true;
   }
+  struct Timed {  // adds the callback's wall time to the TNLP's total
+    explicit Timed(double* total) : total_(total), start_(Clock::now()) {}
+    ~Timed() { *total_ += std::chrono::duration<double>(Clock::now() - start_).count(); }
+    double* total_;
+    Clock::time_point start_;
+  };
+  [[nodiscard]] double callback_time_s() const { return callback_time_s_; }
+
   bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj) override {
+    const Timed timed(&callback_time_s_);
     if (new_x) t_->Prepare(x);
     obj = t_->Objective(x);
     return std::isfinite(obj);
   }
   bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool new_x,
                    Ipopt::Number* grad_f) override {
+    const Timed timed(&callback_time_s_);
     if (new_x) t_->Prepare(x);
     t_->ObjectiveGradient(x, grad_f);
     return true;
   }
   bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index,
               Ipopt::Number* g) override {
+    const Timed timed(&callback_time_s_);
     if (new_x) t_->Prepare(x);
     t_->Constraints(x, g);
     return true;
   }
   bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index, Ipopt::Index,
                   Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
+    const Timed timed(&callback_time_s_);
     if (values == nullptr) {
       t_->JacobianStructure(iRow, jCol);
       return true;
@@ -97,6 +110,7 @@ class CollocationTnlp final : public Ipopt::TNLP {
   bool eval_h(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
               Ipopt::Index, const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* iRow,
               Ipopt::Index* jCol, Ipopt::Number* values) override {
+    const Timed timed(&callback_time_s_);
     if (values == nullptr) {
       t_->HessianStructure(iRow, jCol);
       return true;
@@ -141,6 +155,7 @@ class CollocationTnlp final : public Ipopt::TNLP {
   bool have_solution_ = false;
   double objective_ = 0.0;
   int iterations_ = 0;
+  double callback_time_s_ = 0.0;
 };
 
 Input Saturate(const Input& u, const dynamics::WheelLegLimits& limits) {
@@ -494,6 +509,8 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
   ++solves_;
   MpcSolution& s = solution_;
   s.iterations = 0;
+  s.callback_time_s = 0.0;
+  s.ipopt_time_s = 0.0;
   s.has_sensitivity = false;
   s.k_mpc.setZero();
   s.u0_mpc.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -553,10 +570,13 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
                           std::chrono::duration<double>(options_.deadline_s))
             : Clock::time_point::max();
     ipopt_->nlp->Arm(deadline, warm);
+    const Clock::time_point ipopt_start = Clock::now();
     const Ipopt::ApplicationReturnStatus ipopt_status =
         ipopt_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(ipopt_->nlp));
     status = FromIpopt(ipopt_status, ipopt_->nlp->deadline_hit());
     s.iterations = ipopt_->nlp->iterations();
+    s.callback_time_s = ipopt_->nlp->callback_time_s();
+    s.ipopt_time_s = std::chrono::duration<double>(Clock::now() - ipopt_start).count();
     if (ipopt_->nlp->have_solution()) {
       bool finite = true;
       for (double v : primal_) finite = finite && std::isfinite(v);

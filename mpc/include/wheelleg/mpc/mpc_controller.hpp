@@ -107,6 +107,8 @@ struct MpcSolution {
   bool has_sensitivity = false;
   int iterations = 0;
   double solve_time_s = 0.0;       ///< wall clock of Solve()
+  double ipopt_time_s = 0.0;       ///< wall clock inside OptimizeTNLP (Ipopt + MUMPS + callbacks)
+  double callback_time_s = 0.0;    ///< wall clock in the TNLP callbacks (model, derivatives)
   double objective = 0.0;
   double max_defect = 0.0;         ///< max |c(w)| of the returned trajectory
   Eigen::MatrixXd x_pred;          ///< 6 x (N + 1), states at the nodes

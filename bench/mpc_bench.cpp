@@ -1,0 +1,116 @@
+// MPC solve times: cold and warm, N in {10, 20, 40, 80}, both collocation schemes, on
+// dm_balance at mid leg length. Warm solves follow a recorded closed-loop trajectory (LQR from a
+// 0.3 rad leg tilt, one state every 10 ms), so each warm start is shifted by 10 ms as in the
+// 100 Hz loop. Deadline off (the real solve time is measured). Counters per configuration:
+// median / p99 / max wall time of MpcController::Solve in ms, Ipopt iterations per solve, and
+// the share of the solve spent in the TNLP callbacks (model and derivatives), inside Ipopt
+// itself (algorithm + MUMPS linear solver, which Ipopt 3.11 does not report separately), and
+// outside Ipopt (warm-start shift, K_mpc from the KKT system with UMFPACK, bookkeeping).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+#include "wheelleg/mpc/closed_loop.hpp"
+#include "wheelleg/mpc/mpc_controller.hpp"
+#include "wheelleg/robot/robot_config.hpp"
+
+namespace {
+
+using namespace wheelleg;
+
+const robot::RobotConfig& Config() {
+  static const robot::RobotConfig cfg =
+      robot::LoadRobotConfig(WHEELLEG_SOURCE_DIR "/config/dm_balance.yaml");
+  return cfg;
+}
+
+double MidLeg() {
+  return 0.5 * (Config().dynamics.leg_length_min_m + Config().dynamics.leg_length_max_m);
+}
+
+const std::vector<mpc::State>& Trajectory() {
+  static const std::vector<mpc::State> states = [] {
+    const dynamics::WheelLegModel model(Config().dynamics);
+    mpc::ClosedLoopOptions o;
+    o.controller = mpc::ControllerKind::kLqr;
+    o.duration_s = 2.0;
+    o.keep_log = true;
+    mpc::State x0 = mpc::State::Zero();
+    x0(0) = 0.3;
+    const mpc::ClosedLoopResult r =
+        mpc::RunClosedLoop(model, Config().limits, Config().lqr, x0, o);
+    std::vector<mpc::State> out;
+    for (std::size_t i = 0; i < r.log.size(); i += 10) out.push_back(r.log[i].x);
+    return out;
+  }();
+  return states;
+}
+
+void BM_MpcSolve(benchmark::State& st) {
+  const int n = static_cast<int>(st.range(0));
+  const bool hermite = st.range(1) != 0;
+  const bool warm = st.range(2) != 0;
+  const dynamics::WheelLegModel model(Config().dynamics);
+  mpc::MpcOptions o;
+  o.transcription.horizon_intervals = n;
+  o.transcription.scheme =
+      hermite ? mpc::CollocationScheme::kHermiteSimpson : mpc::CollocationScheme::kTrapezoidal;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.solve_period_s = 0.01;
+  o.warm_start = warm;
+  mpc::MpcController controller(model, Config().limits, Config().lqr, o);
+  controller.WarmUp(MidLeg());
+  const std::vector<mpc::State>& traj = Trajectory();
+  std::vector<double> times;
+  double iterations = 0, callbacks = 0, ipopt = 0, total = 0;
+  int failures = 0;
+  std::size_t k = 0;
+  for (auto _ : st) {
+    if (k % traj.size() == 0) controller.ResetWarmStart();  // a new run starts cold
+    const bool first_of_run = k % traj.size() == 0;
+    const mpc::MpcSolution& s = controller.Solve(traj[k % traj.size()], {}, MidLeg());
+    ++k;
+    if (warm && first_of_run) continue;  // the cold start of each warm run is not counted
+    times.push_back(s.solve_time_s);
+    iterations += s.iterations;
+    callbacks += s.callback_time_s;
+    ipopt += s.ipopt_time_s - s.callback_time_s;
+    total += s.solve_time_s;
+    failures += s.fallback ? 1 : 0;
+  }
+  std::sort(times.begin(), times.end());
+  const double count = static_cast<double>(times.size());
+  st.counters["median_ms"] = 1e3 * times[times.size() / 2];
+  st.counters["p99_ms"] =
+      1e3 * times[std::min(times.size() - 1, static_cast<std::size_t>(0.99 * count))];
+  st.counters["max_ms"] = 1e3 * times.back();
+  st.counters["iters"] = iterations / count;
+  st.counters["callback_share"] = callbacks / total;
+  st.counters["ipopt_mumps_share"] = ipopt / total;
+  st.counters["outside_share"] = 1.0 - (callbacks + ipopt) / total;
+  st.counters["fallbacks"] = failures;
+}
+BENCHMARK(BM_MpcSolve)
+    ->ArgNames({"N", "hermite", "warm"})
+    ->ArgsProduct({{10, 20, 40, 80}, {0, 1}, {0, 1}})
+    ->Iterations(150)
+    ->Unit(benchmark::kMillisecond);
+
+// The LQR step beside it for scale: u = -sat(K x).
+void BM_LqrStep(benchmark::State& st) {
+  const dynamics::WheelLegModel model(Config().dynamics);
+  mpc::MpcOptions o;
+  o.transcription.horizon_intervals = 2;
+  const mpc::MpcController controller(model, Config().limits, Config().lqr, o);
+  mpc::State x = Trajectory()[3];
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(x);
+    mpc::Input u = controller.LqrInput(x);
+    benchmark::DoNotOptimize(u);
+  }
+}
+BENCHMARK(BM_LqrStep)->Unit(benchmark::kNanosecond);
+
+}  // namespace
