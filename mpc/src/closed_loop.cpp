@@ -10,13 +10,6 @@
 namespace wheelleg::mpc {
 namespace {
 
-Input Saturate(const Input& u, const dynamics::WheelLegLimits& limits) {
-  Input out;
-  out(0) = std::clamp(u(0), -limits.wheel_torque_max_nm, limits.wheel_torque_max_nm);
-  out(1) = std::clamp(u(1), -limits.hip_torque_max_nm, limits.hip_torque_max_nm);
-  return out;
-}
-
 State Rk4Step(const dynamics::WheelLegModel& model, const State& x, const Input& u,
               double leg_length_m, double dt_s) {
   State k1, k2, k3, k4;
@@ -152,7 +145,7 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
       u = -(lqr_gain(leg) * (x - x_ref));
     }
     if (!u.allFinite()) u.setZero();
-    u = Saturate(u, limits);
+    u = SaturateInput(u, limits);
     pipeline.push_back(u);
     const Input applied = pipeline.front();
     pipeline.pop_front();

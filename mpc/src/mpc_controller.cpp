@@ -158,13 +158,6 @@ class CollocationTnlp final : public Ipopt::TNLP {
   double callback_time_s_ = 0.0;
 };
 
-Input Saturate(const Input& u, const dynamics::WheelLegLimits& limits) {
-  Input out = u;
-  out(0) = std::clamp(out(0), -limits.wheel_torque_max_nm, limits.wheel_torque_max_nm);
-  out(1) = std::clamp(out(1), -limits.hip_torque_max_nm, limits.hip_torque_max_nm);
-  return out;
-}
-
 MpcStatus FromIpopt(Ipopt::ApplicationReturnStatus status, bool deadline_hit) {
   using S = Ipopt::ApplicationReturnStatus;
   if (deadline_hit) return MpcStatus::kDeadline;
@@ -222,6 +215,13 @@ const char* ToString(MpcStatus status) {
     case MpcStatus::kSolverError: return "solver_error";
   }
   return "unknown";
+}
+
+Input SaturateInput(const Input& u, const dynamics::WheelLegLimits& limits) {
+  Input out = u;
+  out(0) = std::clamp(out(0), -limits.wheel_torque_max_nm, limits.wheel_torque_max_nm);
+  out(1) = std::clamp(out(1), -limits.hip_torque_max_nm, limits.hip_torque_max_nm);
+  return out;
 }
 
 IpoptSolveSlot::IpoptSolveSlot() : acquired_(!g_ipopt_busy.exchange(true)) {}
@@ -346,7 +346,7 @@ bool MpcController::UpdateLegLength(double leg_length_m) {
 }
 
 Input MpcController::LqrInput(const State& x) const {
-  return Saturate(-(k_lqr_ * FiniteOrZero(x)), limits_);
+  return SaturateInput(-(k_lqr_ * FiniteOrZero(x)), limits_);
 }
 
 void MpcController::ColdStart(const State& x0) {
@@ -357,7 +357,7 @@ void MpcController::ColdStart(const State& x0) {
   State x = x0;
   const double th = limits_.theta_max_rad, ph = limits_.phi_max_rad;
   for (int j = 0; j < t.num_points(); ++j) {
-    const Input u = options_.use_input_bounds ? Saturate(-(k_lqr_ * x), limits_)
+    const Input u = options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_)
                                               : Input(-(k_lqr_ * x));
     Eigen::Map<State>(primal_.data() + Transcription::Offset(j)) = x;
     Eigen::Map<Input>(primal_.data() + Transcription::Offset(j) + kNx) = u;
@@ -370,7 +370,7 @@ void MpcController::ColdStart(const State& x0) {
     for (int i = 0; i < substeps; ++i) {
       // The feedback is re-evaluated every sub-step: held over a whole interval, the fast LQR
       // poles (|s| > 300 rad/s on dm_balance) make the sampled loop unstable.
-      const Input ui = options_.use_input_bounds ? Saturate(-(k_lqr_ * x), limits_)
+      const Input ui = options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_)
                                                  : Input(-(k_lqr_ * x));
       const Input& u_hold = ui;
       State k1, k2, k3, k4;
@@ -484,7 +484,7 @@ void MpcController::Finish(MpcStatus status, const State& x, Clock::time_point s
     ++fallback_counts_[static_cast<int>(status)];
     if (solves_since_saved_ >= 0) ++solves_since_saved_;
   } else {
-    s.u0 = Saturate(s.u0_mpc, limits_);
+    s.u0 = SaturateInput(s.u0_mpc, limits_);
   }
   s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
 }

@@ -231,20 +231,24 @@ void Transcription::ObjectiveGradient(const double* w, double* gradient) const {
   }
 }
 
-void Transcription::Constraints(const double* w, double* c) const {
+void Transcription::DefectBlock(const double* w, int k, int block, State* defect) const {
   const RowBlock* blocks[2];
-  const int num_blocks = Blocks(options_.scheme, blocks);
+  Blocks(options_.scheme, blocks);
+  const double h = intervals_s_[k];
+  defect->setZero();
+  for (int t = 0; t < blocks[block]->num_terms; ++t) {
+    const Term& term = blocks[block]->terms[t];
+    const int point = stride_ * k + term.point_offset;
+    *defect += term.a * Eigen::Map<const State>(w + Offset(point)) + (term.b_per_h * h) * f_[point];
+  }
+}
+
+void Transcription::Constraints(const double* w, double* c) const {
+  State defect;
   for (int k = 0; k < options_.horizon_intervals; ++k) {
-    const double h = intervals_s_[k];
-    for (int bl = 0; bl < num_blocks; ++bl) {
-      Eigen::Map<State> defect(c + rows_per_interval_ * k + kNx * bl);
-      defect.setZero();
-      for (int t = 0; t < blocks[bl]->num_terms; ++t) {
-        const Term& term = blocks[bl]->terms[t];
-        const int point = stride_ * k + term.point_offset;
-        defect += term.a * Eigen::Map<const State>(w + Offset(point)) +
-                  (term.b_per_h * h) * f_[point];
-      }
+    for (int bl = 0; bl < stride_; ++bl) {
+      DefectBlock(w, k, bl, &defect);
+      Eigen::Map<State>(c + rows_per_interval_ * k + kNx * bl) = defect;
     }
   }
 }
@@ -323,21 +327,11 @@ void Transcription::HessianValues(const double* w, double objective_factor, cons
 double Transcription::MaxDefect(const double* w) {
   Prepare(w);
   double worst = 0.0;
-  // Constraints one row block at a time into a small stack buffer (no allocation).
-  State block;
-  const RowBlock* blocks[2];
-  const int num_blocks = Blocks(options_.scheme, blocks);
+  State defect;
   for (int k = 0; k < options_.horizon_intervals; ++k) {
-    const double h = intervals_s_[k];
-    for (int bl = 0; bl < num_blocks; ++bl) {
-      block.setZero();
-      for (int t = 0; t < blocks[bl]->num_terms; ++t) {
-        const Term& term = blocks[bl]->terms[t];
-        const int point = stride_ * k + term.point_offset;
-        block += term.a * Eigen::Map<const State>(w + Offset(point)) +
-                 (term.b_per_h * h) * f_[point];
-      }
-      worst = std::max(worst, block.cwiseAbs().maxCoeff());
+    for (int bl = 0; bl < stride_; ++bl) {
+      DefectBlock(w, k, bl, &defect);
+      worst = std::max(worst, defect.cwiseAbs().maxCoeff());
     }
   }
   return worst;

@@ -57,6 +57,9 @@ const char* ToString(MpcStatus status);
   return s == MpcStatus::kOptimal || s == MpcStatus::kAcceptable;
 }
 
+/// Each torque clamped to its limit (|T| <= wheel_torque_max_nm, |Tp| <= hip_torque_max_nm).
+[[nodiscard]] Input SaturateInput(const Input& u, const dynamics::WheelLegLimits& limits);
+
 /// Process-wide slot for one Ipopt solve at a time. Acquisition never blocks.
 class IpoptSolveSlot {
  public:

@@ -172,6 +172,8 @@ class Transcription {
   static int Offset(int j) { return kNz * j; }
 
  private:
+  /// Row block `block` (0 or, Hermite-Simpson, 1) of interval k's defect (needs Prepare(w)).
+  void DefectBlock(const double* w, int k, int block, State* defect) const;
   TranscriptionOptions options_;
   int stride_ = 1;
   int num_points_ = 0;
