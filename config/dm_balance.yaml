@@ -3,6 +3,27 @@
 # wheels and both legs act as one); units are in the key names.
 name: dm_balance
 
+# Five-bar legs (kinematics/, docs/kinematics.md). Link lengths: DM-balanceV1 (seed 001 section
+# 4.2 robot, docs/robots.md): l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 m. Joint limits, zero
+# offsets, directions and the per-motor torque bound are NOT published for this robot: these are
+# documented bring-up defaults (knees out; limits symmetric about the vertical leg,
+# phi4 = pi - phi1, wide enough for the 0.065..0.18 m range below; encoders zeroed so that the
+# motor angle equals the five-bar angle; right leg the mirror image of the left).
+five_bar:
+  l1_m: 0.075                       # AB, rear thigh
+  l2_m: 0.14                        # BC, rear shank
+  l3_m: 0.14                        # DC, front shank
+  l4_m: 0.075                       # ED, front thigh
+  l5_m: 0.08                        # AE, hip motor spacing
+  assembly_mode: knees_out          # as all test vectors of wheel-leg-practice.md section 3.3
+  phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
+  phi4_limits_rad: [-0.56, 1.74]    # mirror of phi1: pi - 3.70, pi - 1.40
+  joint_torque_max_nm: 3.0          # DM-bot clamps each DM4310 hip at 3 N*m
+  left:
+    joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
+    joint4: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi4
+  right: {mirror: true}             # same motors mounted mirrored: directions flip
+
 dynamics:
   gravity_mps2: 9.8                 # seed get_k_length: g = 9.8
   wheel:

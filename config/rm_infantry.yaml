@@ -2,6 +2,27 @@
 # Lumped planar model: masses and inertias of both sides together.
 name: rm_infantry
 
+# Five-bar legs (kinematics/, docs/kinematics.md). Link lengths: the RM-size preset of issue 3
+# (thigh 0.15 m, shank 0.27 m, motor spacing 0.15 m; the Reborn/PolarBear class of
+# shared/reference/wheel-leg-practice.md section 3.3). Joint limits, zero offsets, directions and the per-motor
+# torque bound are NOT published: documented bring-up defaults (knees out; limits symmetric
+# about the vertical leg, phi4 = pi - phi1, wide enough for 0.11..0.35 m; motor angle = five-bar
+# angle; right leg the mirror image of the left).
+five_bar:
+  l1_m: 0.15                        # AB, rear thigh
+  l2_m: 0.27                        # BC, rear shank
+  l3_m: 0.27                        # DC, front shank
+  l4_m: 0.15                        # ED, front thigh
+  l5_m: 0.15                        # AE, hip motor spacing
+  assembly_mode: knees_out
+  phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
+  phi4_limits_rad: [-0.56, 1.74]    # mirror of phi1: pi - 3.70, pi - 1.40
+  joint_torque_max_nm: 20.0         # default per DM8009-class hip, with room below its peak
+  left:
+    joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
+    joint4: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi4
+  right: {mirror: true}             # same motors mounted mirrored: directions flip
+
 dynamics:
   gravity_mps2: 9.81
   wheel:

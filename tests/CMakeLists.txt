@@ -6,6 +6,7 @@ wheelleg_set_warnings(wheelleg_test_support)
 
 add_subdirectory(common)
 add_subdirectory(dynamics)
+add_subdirectory(kinematics)
 #add_subdirectory(lqr)
 #add_subdirectory(robot)
 #add_subdirectory(apps)
