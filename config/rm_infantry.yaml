@@ -16,7 +16,7 @@ five_bar:
   l5_m: 0.15                        # AE, hip motor spacing
   assembly_mode: knees_out
   phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
-  phi4_limits_rad: [-0.56, 1.74]    # mirror of phi1: pi - 3.70, pi - 1.40
+  phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
   joint_torque_max_nm: 20.0         # default per DM8009-class hip, with room below its peak
   left:
     joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
