@@ -13,4 +13,7 @@ namespace wheelleg::apps {
 
 using Args = std::span<const std::string>;
 
+/// `wheelleg leg fk|ik|vmc|workspace`: five-bar leg bring-up (cmd_leg.cpp).
+int RunLeg(Args args, std::ostream& out, std::ostream& err);
+
 }  // namespace wheelleg::apps

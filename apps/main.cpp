@@ -14,6 +14,7 @@ std::vector<Subcommand> AllSubcommands() {
   return {
       // Each module's subcommands are added here, e.g.
       // {"lqr", "LQR gain of a model at one leg length", RunLqr},
+      {"leg", "five-bar leg: fk, ik, vmc, workspace (bring-up)", RunLeg},
   };
 }
 

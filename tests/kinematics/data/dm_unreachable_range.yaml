@@ -1,0 +1,54 @@
+# Test data: config/dm_balance.yaml with a leg-length range the five-bar cannot reach (0.03 m).
+# DM-balanceV1 desktop wheel-legged robot: the robot of seed 001 section 4.1.3 `get_k_length`.
+# Sources of every number: docs/robots.md. The model is the seed's lumped planar robot (both
+# wheels and both legs act as one); units are in the key names.
+name: dm_balance
+
+# Five-bar legs (kinematics/, docs/kinematics.md). Link lengths: DM-balanceV1 (seed 001 section
+# 4.2 robot, docs/robots.md): l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 m. Joint limits, zero
+# offsets, directions and the per-motor torque bound are NOT published for this robot: these are
+# documented bring-up defaults (knees out; limits symmetric about the vertical leg,
+# phi4 = pi - phi1, wide enough for the 0.065..0.18 m range below; encoders zeroed so that the
+# motor angle equals the five-bar angle; right leg the mirror image of the left).
+five_bar:
+  l1_m: 0.075                       # AB, rear thigh
+  l2_m: 0.14                        # BC, rear shank
+  l3_m: 0.14                        # DC, front shank
+  l4_m: 0.075                       # ED, front thigh
+  l5_m: 0.08                        # AE, hip motor spacing
+  assembly_mode: knees_out          # as all test vectors of wheel-leg-practice.md section 3.3
+  phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
+  phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
+  joint_torque_max_nm: 3.0          # DM-bot clamps each DM4310 hip at 3 N*m
+  left:
+    joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
+    joint4: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi4
+  right: {mirror: true}             # same motors mounted mirrored: directions flip
+
+dynamics:
+  gravity_mps2: 9.8                 # seed get_k_length: g = 9.8
+  wheel:
+    radius_m: 0.0603                # R1
+    mass_kg: 0.6                    # mw1
+    inertia: {model: solid_disk}    # Iw1 = 0.5 mw1 R1^2
+  leg:
+    mass_kg: 0.045                  # mp1
+    com_ratio: 0.5                  # L1 = LM1 = leg_length / 2
+    inertia: {model: rod_with_width, width_m: 0.048}   # Ip1 = mp1 ((L1 + LM1)^2 + 0.048^2) / 12
+  body:
+    mass_kg: 1.44                   # M1
+    com_offset_m: 0.011             # l1
+    inertia: {model: box, length_m: 0.135, height_m: 0.066}  # IM1 = M1 (0.135^2 + 0.066^2) / 12
+  leg_length_range_m: [0.03, 0.18] # DM-bot ps2_task.c leg-command clamp
+
+limits:
+  wheel_torque_max_nm: 2.0          # two DM6215 wheels clamped at 1 N*m each (DM-bot)
+  hip_torque_max_nm: 4.0            # lumped Tp: DM4310 joints clamped at 3 N*m, leaving room for F
+  theta_max_rad: 0.8                # planning bound on the leg angle
+  phi_max_rad: 0.5                  # planning bound on body pitch
+
+lqr:
+  q: [1, 0.07, 10, 5, 300, 0.6]     # seed get_k_length: Q = diag([1 0.07 10 5 300 0.6])
+  r: [20, 1]                        # seed get_k_length: R = [20 0; 0 1]
+  schedule_step_m: 0.005            # K(L0) sampled every 5 mm over leg_length_range_m
+  fit_degree: 3                     # cubic, as the seed's companion script (get_k.m)
