@@ -7,3 +7,4 @@ function(wheelleg_add_bench name)
 endfunction()
 
 # One line per module's benchmark program:
+wheelleg_add_bench(kinematics_bench SOURCES kinematics_bench.cpp DEPS wheelleg::kinematics)

@@ -19,8 +19,6 @@ constexpr double kLimitSlack = 1e-12;
 
 bool Finite(double v) { return std::isfinite(v); }
 
-double WrapPi(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-
 /// The representative a + 2*pi*k inside [lo, hi] if one exists, else the one nearest to it.
 double IntoWindow(double a, double lo, double hi) {
   const double mid = 0.5 * (lo + hi);
@@ -96,34 +94,49 @@ FiveBarStatus FiveBar::Forward(const JointVector& q_rad, FiveBarPose* pose) cons
   const auto& g = params_.geometry;
   const double phi1 = q_rad[0];
   const double phi4 = q_rad[1];
-  const Eigen::Vector2d b(g.l1_m * std::cos(phi1), g.l1_m * std::sin(phi1));
-  const Eigen::Vector2d d(g.l5_m + g.l4_m * std::cos(phi4), g.l4_m * std::sin(phi4));
-  // Eq. 4.2.3: A0 cos(phi2) + B0 sin(phi2) = C0, i.e. R cos(phi2 - psi) = C0 with psi the
-  // direction B->D. The root with sin(phi2 - psi) > 0 puts C on the +y (wheel) side of B->D;
-  // it is the seed's 4.2.6 written with atan2/acos so that no quadrant is lost.
+  // Unit vectors u_i = (cos phi_i, sin phi_i) of the links; sin(phi_a - phi_b) = u_b x u_a and
+  // cos(phi_a - phi_b) = u_a . u_b, so J needs no further trigonometry.
+  const Eigen::Vector2d u1(std::cos(phi1), std::sin(phi1));
+  const Eigen::Vector2d u4(std::cos(phi4), std::sin(phi4));
+  const Eigen::Vector2d b = g.l1_m * u1;
+  const Eigen::Vector2d d = Eigen::Vector2d(g.l5_m, 0.0) + g.l4_m * u4;
+  // Eq. 4.2.3: A0 cos(phi2) + B0 sin(phi2) = C0, i.e. cos(phi2 - psi) = C0 / (2 l2 |BD|) with psi
+  // the direction B->D. The root with sin(phi2 - psi) >= 0 puts C on the +y (wheel) side of
+  // B->D; it is the seed's 4.2.6 without its arctan, so no quadrant is lost.
   const Eigen::Vector2d bd = d - b;
   const double l_bd = bd.norm();
-  const double r = 2.0 * g.l2_m * l_bd;
   if (!(l_bd > 1e-12 * (g.l2_m + g.l3_m))) return FiveBarStatus::kUnreachable;
-  double cos_arg = (g.l2_m * g.l2_m + l_bd * l_bd - g.l3_m * g.l3_m) / r;
+  double cos_arg = (g.l2_m * g.l2_m + l_bd * l_bd - g.l3_m * g.l3_m) / (2.0 * g.l2_m * l_bd);
   if (!(std::abs(cos_arg) <= 1.0 + kCosSlack)) return FiveBarStatus::kUnreachable;
   cos_arg = std::clamp(cos_arg, -1.0, 1.0);
-  const double psi = std::atan2(bd.y(), bd.x());
-  const double phi2 = WrapPi(psi + std::acos(cos_arg));
-  const Eigen::Vector2d c = b + g.l2_m * Eigen::Vector2d(std::cos(phi2), std::sin(phi2));  // 4.2.7
-  const double phi3 = std::atan2(c.y() - d.y(), c.x() - d.x());
-  const double xm = c.x() - 0.5 * g.l5_m;
-  const double leg_length = std::hypot(xm, c.y());  // 4.2.8
+  const double sin_arg = std::sqrt(1.0 - cos_arg * cos_arg);
+  const Eigen::Vector2d bd_unit = bd / l_bd;
+  const Eigen::Vector2d u2(cos_arg * bd_unit.x() - sin_arg * bd_unit.y(),
+                           sin_arg * bd_unit.x() + cos_arg * bd_unit.y());
+  const Eigen::Vector2d c = b + g.l2_m * u2;  // eq. 4.2.7
+  const Eigen::Vector2d dc = c - d;
+  const double l_dc = dc.norm();  // = l3 up to rounding
+  if (!(l_dc > 0.0)) return FiveBarStatus::kUnreachable;
+  const Eigen::Vector2d u3 = dc / l_dc;
+  const Eigen::Vector2d mc(c.x() - 0.5 * g.l5_m, c.y());
+  const double leg_length = mc.norm();  // eq. 4.2.8
   if (!(leg_length > 1e-9 * (g.l1_m + g.l2_m))) return FiveBarStatus::kUnreachable;
-  const double phi0 = std::atan2(c.y(), xm);  // 4.2.8 with atan2
+  const Eigen::Vector2d u0 = mc / leg_length;
+  auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& v) {
+    return a.x() * v.y() - a.y() * v.x();
+  };
 
-  // Closed-form J (seed route 4.2.14-4.2.17 with l1 in the B velocity; docs/kinematics.md).
-  const double knee_sin = std::sin(phi3 - phi2);
+  // Closed-form J (seed route 4.2.14-4.2.17 with l1 in the B velocity; docs/kinematics.md):
+  //   dL0/dphi1 = l1 sin(phi0 - phi3) sin(phi1 - phi2) / sin(phi3 - phi2), and its siblings.
+  const double knee_sin = cross(u2, u3);  // sin(phi3 - phi2)
   const double s_min = params_.singular_sin_min;
   const bool near_singular = knee_sin < s_min;
   const double s = std::max(knee_sin, s_min);
-  const double a1 = g.l1_m * std::sin(phi1 - phi2) / s;
-  const double a4 = g.l4_m * std::sin(phi3 - phi4) / s;
+  const double a1 = g.l1_m * cross(u2, u1) / s;  // l1 sin(phi1 - phi2) / s
+  const double a4 = g.l4_m * cross(u4, u3) / s;  // l4 sin(phi3 - phi4) / s
+  const double phi2 = std::atan2(u2.y(), u2.x());
+  const double phi3 = std::atan2(u3.y(), u3.x());
+  const double phi0 = std::atan2(mc.y(), mc.x());  // eq. 4.2.8 with atan2
 
   pose->phi1_rad = phi1;
   pose->phi2_rad = phi2;
@@ -134,10 +147,10 @@ FiveBarStatus FiveBar::Forward(const JointVector& q_rad, FiveBarPose* pose) cons
   pose->d_m = d;
   pose->leg_length_m = leg_length;
   pose->phi0_rad = phi0;
-  pose->jacobian(0, 0) = a1 * std::sin(phi0 - phi3);
-  pose->jacobian(1, 0) = a1 * std::cos(phi0 - phi3) / leg_length;
-  pose->jacobian(0, 1) = a4 * std::sin(phi0 - phi2);
-  pose->jacobian(1, 1) = a4 * std::cos(phi0 - phi2) / leg_length;
+  pose->jacobian(0, 0) = a1 * cross(u3, u0);                  // sin(phi0 - phi3)
+  pose->jacobian(1, 0) = a1 * u0.dot(u3) / leg_length;        // cos(phi0 - phi3)
+  pose->jacobian(0, 1) = a4 * cross(u2, u0);                  // sin(phi0 - phi2)
+  pose->jacobian(1, 1) = a4 * u0.dot(u2) / leg_length;        // cos(phi0 - phi2)
   pose->knee_sin = knee_sin;
   pose->near_singular = near_singular;
   if (!WithinLimits(q_rad)) return FiveBarStatus::kJointLimit;
