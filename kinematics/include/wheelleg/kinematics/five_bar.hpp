@@ -35,8 +35,9 @@
 /// Degenerate input never produces NaN. Every evaluation method returns a [[nodiscard]]
 /// FiveBarStatus, is const and noexcept, and allocates nothing:
 ///   kInvalidInput  a non-finite input; outputs not written.
-///   kUnreachable   the links cannot close (FK) or the target is out of reach in this assembly
-///                  mode (IK); outputs not written.
+///   kUnreachable   the links cannot close (FK; also B == D, or C exactly at M where phi0 is
+///                  undefined) or the target is out of reach in this assembly mode (IK);
+///                  outputs not written.
 ///   kSingular      (JointToVirtual only) J is not invertible; outputs not written.
 ///   kJointLimit    the joint angles are outside the configured limits; outputs written and
 ///                  finite, but they must not be commanded.
@@ -139,7 +140,8 @@ class FiveBar {
 
   /// Inverse kinematics of the virtual leg (L0 [m], phi0 [rad]) in the assembly mode. Each
   /// joint angle is returned in the 2*pi window that contains its limits where possible.
-  /// Statuses: kInvalidInput, kUnreachable (q untouched), kJointLimit (q written), kOk.
+  /// Statuses: kInvalidInput, kUnreachable (q untouched), kJointLimit (q written),
+  /// kNearSingular (the target pose is near the knee singularity), kOk.
   FiveBarStatus Inverse(double leg_length_m, double phi0_rad, JointVector* q_rad) const noexcept;
 
   /// VMC for commands: T = J^T (F, Tp), then uniformly scaled so that max |Ti| <=
