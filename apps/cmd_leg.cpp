@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iomanip>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -63,11 +64,18 @@ std::vector<FlagSpec> With(std::vector<FlagSpec> flags, const std::vector<FlagSp
   return flags;
 }
 
-bool SideGiven(const CommandLine& cl, LegSide* side) {
-  if (!cl.Has("side")) return false;
-  *side = cl.Choice("side", {"left", "right"}, "left") == "left" ? LegSide::kLeft
-                                                                 : LegSide::kRight;
-  return true;
+std::optional<LegSide> SideOf(const CommandLine& cl) {
+  if (!cl.Has("side")) return std::nullopt;
+  return cl.Choice("side", {"left", "right"}, "left") == "left" ? LegSide::kLeft
+                                                                : LegSide::kRight;
+}
+
+/// Adds one side's motor values (angles or torques) to the JSON result and the text output.
+void ReportMotor(const CommandLine& cl, const std::string& key, const std::string& label,
+                 const std::string& unit, const Eigen::Vector2d& values, json* result,
+                 std::ostream& out) {
+  (*result)[key] = {values[0], values[1]};
+  if (!cl.Has("json")) out << label << " = " << values[0] << ", " << values[1] << " " << unit << "\n";
 }
 
 json Matrix(const Eigen::Matrix2d& m) {
@@ -128,11 +136,10 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
   const FiveBarConfig config = LoadRobot(cl.Get("robot"));
   const FiveBar leg(config.params);
   Eigen::Vector2d input(cl.Number("phi1", kAngle), cl.Number("phi4", kAngle));
-  LegSide side = LegSide::kLeft;
-  const bool has_side = SideGiven(cl, &side);
-  if (cl.Has("motor") && !has_side) throw UsageError("--motor needs --side left|right");
+  const std::optional<LegSide> side = SideOf(cl);
+  if (cl.Has("motor") && !side) throw UsageError("--motor needs --side left|right");
   const JointVector q =
-      cl.Has("motor") ? config.mounting(side).JointFromMotor(input) : JointVector(input);
+      cl.Has("motor") ? config.mounting(*side).JointFromMotor(input) : JointVector(input);
   FiveBarPose pose;
   const FiveBarStatus st = leg.Forward(q, &pose);
   json result = json::object();
@@ -140,10 +147,9 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
     result = PoseJson(pose);
     if (!cl.Has("json")) PrintPose(pose, out);
   }
-  if (has_side) {
-    const Eigen::Vector2d motor = config.mounting(side).MotorFromJoint(q);
-    result["motor_angle_rad"] = {motor[0], motor[1]};
-    if (!cl.Has("json")) out << "motor angles = " << motor[0] << ", " << motor[1] << " rad\n";
+  if (side) {
+    ReportMotor(cl, "motor_angle_rad", "motor angles", "rad",
+                config.mounting(*side).MotorFromJoint(q), &result, out);
   }
   return Finish(st, cl.Has("json"), result, out, err);
 }
@@ -168,11 +174,9 @@ int RunIk(Args args, std::ostream& out, std::ostream& err) {
     if (!cl.Has("json")) {
       out << std::setprecision(6) << "phi1 = " << q[0] << " rad, phi4 = " << q[1] << " rad\n";
     }
-    LegSide side = LegSide::kLeft;
-    if (SideGiven(cl, &side)) {
-      const Eigen::Vector2d motor = config.mounting(side).MotorFromJoint(q);
-      result["motor_angle_rad"] = {motor[0], motor[1]};
-      if (!cl.Has("json")) out << "motor angles = " << motor[0] << ", " << motor[1] << " rad\n";
+    if (const auto side = SideOf(cl)) {
+      ReportMotor(cl, "motor_angle_rad", "motor angles", "rad",
+                  config.mounting(*side).MotorFromJoint(q), &result, out);
     }
   }
   return Finish(st, cl.Has("json"), result, out, err);
@@ -199,7 +203,8 @@ int RunVmc(Args args, std::ostream& out, std::ostream& err) {
   if (kinematics::HasResult(st)) {
     Eigen::Vector2d t;
     const FiveBarStatus vmc = leg.VirtualToJoint(pose, force, torque, &t);
-    if (st == FiveBarStatus::kOk || vmc == FiveBarStatus::kTorqueLimited) st = vmc;
+    // joint_limit outranks torque_limited, which outranks near_singular.
+    if (st != FiveBarStatus::kJointLimit && vmc != FiveBarStatus::kOk) st = vmc;
     result["L0"] = pose.leg_length_m;
     result["phi0"] = pose.phi0_rad;
     result["J"] = Matrix(pose.jacobian);
@@ -208,11 +213,9 @@ int RunVmc(Args args, std::ostream& out, std::ostream& err) {
     if (!cl.Has("json")) {
       out << std::setprecision(6) << "T1 = " << t[0] << " N*m, T2 = " << t[1] << " N*m\n";
     }
-    LegSide side = LegSide::kLeft;
-    if (SideGiven(cl, &side)) {
-      const Eigen::Vector2d motor = config.mounting(side).MotorTorqueFromJoint(t);
-      result["motor_torque_nm"] = {motor[0], motor[1]};
-      if (!cl.Has("json")) out << "motor torques = " << motor[0] << ", " << motor[1] << " N*m\n";
+    if (const auto side = SideOf(cl)) {
+      ReportMotor(cl, "motor_torque_nm", "motor torques", "N*m",
+                  config.mounting(*side).MotorTorqueFromJoint(t), &result, out);
     }
   }
   return Finish(st, cl.Has("json"), result, out, err);
