@@ -140,7 +140,6 @@ FiveBarConfig FiveBarConfig::FromConfig(const ConfigSection& section) {
   right.Finish();
   section.Finish();
 
-  const FiveBar leg(c.params);  // all fields were range-checked above; this cannot throw
   const LegLengthReach reach = ReachableLegLength(c.params);
   if (!(reach.max_m > 0.0)) {
     section.Fail("phi1_limits_rad", Pair(phi1[0], phi1[1]),

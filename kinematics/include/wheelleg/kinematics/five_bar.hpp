@@ -34,7 +34,8 @@
 ///
 /// Degenerate input never produces NaN. Every evaluation method returns a [[nodiscard]]
 /// FiveBarStatus, is const and noexcept, and allocates nothing:
-///   kInvalidInput  a non-finite input; outputs not written.
+///   kInvalidInput  a non-finite input (or an angle beyond 1e6 rad, L0 <= 0, a null output);
+///                  outputs not written.
 ///   kUnreachable   the links cannot close (FK; also B == D, or C exactly at M where phi0 is
 ///                  undefined) or the target is out of reach in this assembly mode (IK);
 ///                  outputs not written.
