@@ -5,14 +5,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -66,8 +65,7 @@ std::vector<FlagSpec> With(std::vector<FlagSpec> flags, const std::vector<FlagSp
 
 std::optional<LegSide> SideOf(const CommandLine& cl) {
   if (!cl.Has("side")) return std::nullopt;
-  return cl.Choice("side", {"left", "right"}, "left") == "left" ? LegSide::kLeft
-                                                                : LegSide::kRight;
+  return cl.Choice("side", {"left", "right"}, "left") == "left" ? LegSide::kLeft : LegSide::kRight;
 }
 
 /// Adds one side's motor values (angles or torques) to the JSON result and the text output.
@@ -75,7 +73,8 @@ void ReportMotor(const CommandLine& cl, const std::string& key, const std::strin
                  const std::string& unit, const Eigen::Vector2d& values, json* result,
                  std::ostream& out) {
   (*result)[key] = {values[0], values[1]};
-  if (!cl.Has("json")) out << label << " = " << values[0] << ", " << values[1] << " " << unit << "\n";
+  if (!cl.Has("json"))
+    out << label << " = " << values[0] << ", " << values[1] << " " << unit << "\n";
 }
 
 json Matrix(const Eigen::Matrix2d& m) {
@@ -83,34 +82,26 @@ json Matrix(const Eigen::Matrix2d& m) {
 }
 
 json PoseJson(const FiveBarPose& p) {
-  return {{"L0", p.leg_length_m},
-          {"phi0", p.phi0_rad},
-          {"phi1", p.phi1_rad},
-          {"phi2", p.phi2_rad},
-          {"phi3", p.phi3_rad},
-          {"phi4", p.phi4_rad},
-          {"B", {p.b_m.x(), p.b_m.y()}},
-          {"C", {p.c_m.x(), p.c_m.y()}},
-          {"D", {p.d_m.x(), p.d_m.y()}},
-          {"J", Matrix(p.jacobian)},
-          {"knee_sin", p.knee_sin},
-          {"near_singular", p.near_singular}};
+  return {{"L0", p.leg_length_m},        {"phi0", p.phi0_rad},
+          {"phi1", p.phi1_rad},          {"phi2", p.phi2_rad},
+          {"phi3", p.phi3_rad},          {"phi4", p.phi4_rad},
+          {"B", {p.b_m.x(), p.b_m.y()}}, {"C", {p.c_m.x(), p.c_m.y()}},
+          {"D", {p.d_m.x(), p.d_m.y()}}, {"J", Matrix(p.jacobian)},
+          {"knee_sin", p.knee_sin},      {"near_singular", p.near_singular}};
 }
 
 void PrintPose(const FiveBarPose& p, std::ostream& out) {
   out << std::setprecision(6) << "L0    = " << p.leg_length_m << " m\n"
-      << "phi0  = " << p.phi0_rad << " rad (theta on an upright body: "
-      << kinematics::ThetaFromPhi0(p.phi0_rad, 0.0) << " rad)\n"
+      << "phi0  = " << p.phi0_rad << " rad (pi/2: vertical in the body)\n"
       << "phi1..phi4 = " << p.phi1_rad << ", " << p.phi2_rad << ", " << p.phi3_rad << ", "
       << p.phi4_rad << " rad\n"
-      << "B = (" << p.b_m.x() << ", " << p.b_m.y() << ")  C = (" << p.c_m.x() << ", "
-      << p.c_m.y() << ")  D = (" << p.d_m.x() << ", " << p.d_m.y() << ") m (x forward, y down)\n"
+      << "B = (" << p.b_m.x() << ", " << p.b_m.y() << ")  C = (" << p.c_m.x() << ", " << p.c_m.y()
+      << ")  D = (" << p.d_m.x() << ", " << p.d_m.y() << ") m (x forward, y down)\n"
       << "J = [[" << p.jacobian(0, 0) << ", " << p.jacobian(0, 1) << "], [" << p.jacobian(1, 0)
       << ", " << p.jacobian(1, 1) << "]]   sin(phi3 - phi2) = " << p.knee_sin << "\n";
 }
 
-int Finish(FiveBarStatus status, bool as_json, json result, std::ostream& out,
-           std::ostream& err) {
+int Finish(FiveBarStatus status, bool as_json, json result, std::ostream& out, std::ostream& err) {
   result["status"] = std::string(kinematics::ToString(status));
   if (as_json) {
     out << result.dump(2) << "\n";
@@ -131,7 +122,8 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
                  With(CommonFlags(),
                       {{"phi1", "RAD", "rear joint A angle (five-bar frame)", "", true},
                        {"phi4", "RAD", "front joint E angle (five-bar frame)", "", true},
-                       {"motor", "", "phi1/phi4 are motor angles of --side", "", false}}));
+                       {"motor", "", "phi1/phi4 are motor angles of --side", "", false},
+                       {"pitch", "RAD", "body pitch phi (> 0 nose-up) for theta", "0", false}}));
   if (!cl.Parse(args, out)) return 0;
   const FiveBarConfig config = LoadRobot(cl.Get("robot"));
   const FiveBar leg(config.params);
@@ -145,7 +137,13 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
   json result = json::object();
   if (kinematics::HasResult(st)) {
     result = PoseJson(pose);
-    if (!cl.Has("json")) PrintPose(pose, out);
+    const double theta =
+        kinematics::ThetaFromPhi0(pose.phi0_rad, cl.NumberOr("pitch", 0.0, kAngle));
+    result["theta"] = theta;
+    if (!cl.Has("json")) {
+      PrintPose(pose, out);
+      out << "theta = " << theta << " rad (dynamics convention, > 0: hip ahead of the wheel)\n";
+    }
   }
   if (side) {
     ReportMotor(cl, "motor_angle_rad", "motor angles", "rad",
@@ -268,15 +266,17 @@ void Plot(const std::vector<kinematics::WorkspaceSample>& samples, const FiveBar
 }
 
 int RunWorkspace(Args args, std::ostream& out, std::ostream& err) {
-  CommandLine cl("wheelleg leg workspace --robot FILE [--plot ws.png] [--grid N]",
-                 "Reachable leg length within the joint limits (whole joint box and the vertical\n"
-                 "leg) and the singular set on an N x N grid of the joint-limit box.",
-                 With(CommonFlags(), {{"plot", "PNG", "write a gnuplot figure of the workspace",
-                                       "", false},
-                                      {"grid", "N", "grid size per joint", "121", false},
-                                      {"full", "", "sample a full turn of each joint around its "
-                                       "limits (shows the singular set and the unreachable "
-                                       "region outside the limits)", "", false}}));
+  CommandLine cl(
+      "wheelleg leg workspace --robot FILE [--plot ws.png] [--grid N]",
+      "Reachable leg length within the joint limits (whole joint box and the vertical\n"
+      "leg) and the singular set on an N x N grid of the joint-limit box.",
+      With(CommonFlags(), {{"plot", "PNG", "write a gnuplot figure of the workspace", "", false},
+                           {"grid", "N", "grid size per joint", "121", false},
+                           {"full", "",
+                            "sample a full turn of each joint around its "
+                            "limits (shows the singular set and the unreachable "
+                            "region outside the limits)",
+                            "", false}}));
   if (!cl.Parse(args, out)) return 0;
   if (cl.Has("side")) throw UsageError("--side has no meaning for workspace");
   const FiveBarConfig config = LoadRobot(cl.Get("robot"));
@@ -318,8 +318,7 @@ int RunWorkspace(Args args, std::ostream& out, std::ostream& err) {
       {"grid_phi1", {sampled.limits.phi1_min_rad, sampled.limits.phi1_max_rad}},
       {"grid_phi4", {sampled.limits.phi4_min_rad, sampled.limits.phi4_max_rad}},
       {"unreachable_samples", unreachable},
-      {"singular",
-       {{"knee_straight_or_folded", knee}, {"thigh_in_line_with_shank", thigh}}},
+      {"singular", {{"knee_straight_or_folded", knee}, {"thigh_in_line_with_shank", thigh}}},
   };
   if (cl.Has("plot")) {
     Plot(samples, leg, config, reach, cl.Get("plot"));
@@ -327,8 +326,8 @@ int RunWorkspace(Args args, std::ostream& out, std::ostream& err) {
   }
   if (!cl.Has("json")) {
     out << std::setprecision(6) << "L0 reach over the joint limits: " << reach.min_m << " .. "
-        << reach.max_m << " m\nL0 reach with the leg vertical: " << reach.vertical_min_m
-        << " .. " << reach.vertical_max_m << " m\n"
+        << reach.max_m << " m\nL0 reach with the leg vertical: " << reach.vertical_min_m << " .. "
+        << reach.vertical_max_m << " m\n"
         << "grid " << n << " x " << n << ": " << unreachable << " unreachable, " << knee.size()
         << " near a straight/folded knee (|sin(phi3-phi2)| < " << s_min << "), " << thigh.size()
         << " with a thigh in line with its shank\n";

@@ -34,8 +34,8 @@ double IntoWindow(double a, double lo, double hi) {
 
 void Require(bool ok, const std::string& key, double value, const std::string& problem) {
   if (!ok) {
-    throw common::ConfigError("parameters: five_bar." + key + " = " +
-                              common::FormatNumber(value) + ": " + problem);
+    throw common::ConfigError("parameters: five_bar." + key + " = " + common::FormatNumber(value) +
+                              ": " + problem);
   }
 }
 
@@ -43,13 +43,20 @@ void Require(bool ok, const std::string& key, double value, const std::string& p
 
 std::string_view ToString(FiveBarStatus status) noexcept {
   switch (status) {
-    case FiveBarStatus::kOk: return "ok";
-    case FiveBarStatus::kNearSingular: return "near_singular";
-    case FiveBarStatus::kTorqueLimited: return "torque_limited";
-    case FiveBarStatus::kJointLimit: return "joint_limit";
-    case FiveBarStatus::kSingular: return "singular";
-    case FiveBarStatus::kUnreachable: return "unreachable";
-    case FiveBarStatus::kInvalidInput: return "invalid_input";
+    case FiveBarStatus::kOk:
+      return "ok";
+    case FiveBarStatus::kNearSingular:
+      return "near_singular";
+    case FiveBarStatus::kTorqueLimited:
+      return "torque_limited";
+    case FiveBarStatus::kJointLimit:
+      return "joint_limit";
+    case FiveBarStatus::kSingular:
+      return "singular";
+    case FiveBarStatus::kUnreachable:
+      return "unreachable";
+    case FiveBarStatus::kInvalidInput:
+      return "invalid_input";
   }
   return "invalid_input";
 }
@@ -66,18 +73,18 @@ FiveBar::FiveBar(const FiveBarParams& params) : params_(params) {
   const auto angle = common::Range::Closed(-kTwoPi, kTwoPi);
   Require(angle.Contains(l.phi1_min_rad), "phi1_limits_rad[0]", l.phi1_min_rad,
           "must be in " + angle.ToString());
-  Require(angle.Contains(l.phi1_max_rad) && l.phi1_max_rad > l.phi1_min_rad,
-          "phi1_limits_rad[1]", l.phi1_max_rad, "must be in " + angle.ToString() + " and above min");
+  Require(angle.Contains(l.phi1_max_rad) && l.phi1_max_rad > l.phi1_min_rad, "phi1_limits_rad[1]",
+          l.phi1_max_rad, "must be in " + angle.ToString() + " and above min");
   Require(angle.Contains(l.phi4_min_rad), "phi4_limits_rad[0]", l.phi4_min_rad,
           "must be in " + angle.ToString());
-  Require(angle.Contains(l.phi4_max_rad) && l.phi4_max_rad > l.phi4_min_rad,
-          "phi4_limits_rad[1]", l.phi4_max_rad, "must be in " + angle.ToString() + " and above min");
+  Require(angle.Contains(l.phi4_max_rad) && l.phi4_max_rad > l.phi4_min_rad, "phi4_limits_rad[1]",
+          l.phi4_max_rad, "must be in " + angle.ToString() + " and above min");
   const auto torque = common::Range::Positive(500.0);
   Require(torque.Contains(params.joint_torque_max_nm), "joint_torque_max_nm",
           params.joint_torque_max_nm, "must be in " + torque.ToString());
   const common::Range sin_range{0.0, 0.5, true, false};
-  Require(sin_range.Contains(params.singular_sin_min), "singular_sin_min",
-          params.singular_sin_min, "must be in " + sin_range.ToString());
+  Require(sin_range.Contains(params.singular_sin_min), "singular_sin_min", params.singular_sin_min,
+          "must be in " + sin_range.ToString());
 }
 
 bool FiveBar::WithinLimits(const JointVector& q_rad) const noexcept {
@@ -87,8 +94,8 @@ bool FiveBar::WithinLimits(const JointVector& q_rad) const noexcept {
 }
 
 FiveBarStatus FiveBar::Forward(const JointVector& q_rad, FiveBarPose* pose) const noexcept {
-  if (pose == nullptr || !Finite(q_rad[0]) || !Finite(q_rad[1]) ||
-      std::abs(q_rad[0]) > 1e6 || std::abs(q_rad[1]) > 1e6) {
+  if (pose == nullptr || !Finite(q_rad[0]) || !Finite(q_rad[1]) || std::abs(q_rad[0]) > 1e6 ||
+      std::abs(q_rad[1]) > 1e6) {
     return FiveBarStatus::kInvalidInput;
   }
   const auto& g = params_.geometry;
@@ -147,10 +154,10 @@ FiveBarStatus FiveBar::Forward(const JointVector& q_rad, FiveBarPose* pose) cons
   pose->d_m = d;
   pose->leg_length_m = leg_length;
   pose->phi0_rad = phi0;
-  pose->jacobian(0, 0) = a1 * cross(u3, u0);                  // sin(phi0 - phi3)
-  pose->jacobian(1, 0) = a1 * u0.dot(u3) / leg_length;        // cos(phi0 - phi3)
-  pose->jacobian(0, 1) = a4 * cross(u2, u0);                  // sin(phi0 - phi2)
-  pose->jacobian(1, 1) = a4 * u0.dot(u2) / leg_length;        // cos(phi0 - phi2)
+  pose->jacobian(0, 0) = a1 * cross(u3, u0);            // sin(phi0 - phi3)
+  pose->jacobian(1, 0) = a1 * u0.dot(u3) / leg_length;  // cos(phi0 - phi3)
+  pose->jacobian(0, 1) = a4 * cross(u2, u0);            // sin(phi0 - phi2)
+  pose->jacobian(1, 1) = a4 * u0.dot(u2) / leg_length;  // cos(phi0 - phi2)
   pose->knee_sin = knee_sin;
   pose->near_singular = near_singular;
   if (!WithinLimits(q_rad)) return FiveBarStatus::kJointLimit;

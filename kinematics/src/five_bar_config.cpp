@@ -142,11 +142,11 @@ FiveBarConfig FiveBarConfig::FromConfig(const ConfigSection& section) {
 
   const LegLengthReach reach = ReachableLegLength(c.params);
   if (!(reach.max_m > 0.0)) {
-    section.Fail("phi1_limits_rad", Pair(phi1[0], phi1[1]),
-                 "no joint configuration within phi1_limits_rad x phi4_limits_rad " +
-                     Pair(phi4[0], phi4[1]) + " closes the linkage l1..l5 = " +
-                     Pair(g.l1_m, g.l2_m) + " " + Pair(g.l3_m, g.l4_m) + " " +
-                     common::FormatNumber(g.l5_m) + " m in this assembly mode");
+    section.Fail(
+        "phi1_limits_rad", Pair(phi1[0], phi1[1]),
+        "no joint configuration within phi1_limits_rad x phi4_limits_rad " +
+            Pair(phi4[0], phi4[1]) + " closes the linkage l1..l5 = " + Pair(g.l1_m, g.l2_m) + " " +
+            Pair(g.l3_m, g.l4_m) + " " + common::FormatNumber(g.l5_m) + " m in this assembly mode");
   }
   return c;
 }
@@ -231,8 +231,8 @@ std::string LegRangeProblem(const FiveBarConfig& config, double min_m, double ma
 void CheckLegRangeReachable(const FiveBarConfig& config, double min_m, double max_m) {
   const std::string problem = LegRangeProblem(config, min_m, max_m);
   if (!problem.empty()) {
-    throw common::ConfigError(config.source + ": dynamics.leg_length_range_m = " +
-                              Pair(min_m, max_m) + ": " + problem);
+    throw common::ConfigError(
+        config.source + ": dynamics.leg_length_range_m = " + Pair(min_m, max_m) + ": " + problem);
   }
 }
 

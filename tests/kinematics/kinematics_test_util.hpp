@@ -15,8 +15,7 @@ inline FiveBarConfig LoadPreset(const std::string& path) {
 }
 
 inline const std::vector<std::string>& PresetFiles() {
-  static const std::vector<std::string> files{"config/dm_balance.yaml",
-                                              "config/rm_infantry.yaml"};
+  static const std::vector<std::string> files{"config/dm_balance.yaml", "config/rm_infantry.yaml"};
   return files;
 }
 

@@ -179,10 +179,10 @@ TEST_P(PresetTest, InverseOfForwardIsIdentityOverTheWorkspace) {
     const FiveBarStatus st = leg.Forward(q, &pose);
     if (st != FiveBarStatus::kOk) continue;
     // The IK of the assembly mode only covers the knees-out half of the box.
-    const bool knees_out = (pose.c_m.x() * pose.b_m.y() - pose.c_m.y() * pose.b_m.x()) > 0 &&
-                           ((pose.c_m - Eigen::Vector2d(config_.params.geometry.l5_m, 0)).x() *
-                                (pose.d_m.y()) -
-                            pose.c_m.y() * (pose.d_m.x() - config_.params.geometry.l5_m)) < 0;
+    const bool knees_out =
+        (pose.c_m.x() * pose.b_m.y() - pose.c_m.y() * pose.b_m.x()) > 0 &&
+        ((pose.c_m - Eigen::Vector2d(config_.params.geometry.l5_m, 0)).x() * (pose.d_m.y()) -
+         pose.c_m.y() * (pose.d_m.x() - config_.params.geometry.l5_m)) < 0;
     if (!knees_out) continue;
     JointVector back;
     ASSERT_EQ(leg.Inverse(pose.leg_length_m, pose.phi0_rad, &back), FiveBarStatus::kOk);
@@ -271,9 +271,9 @@ FiveBarPose Sentinel() {
 
 bool AllFinite(const FiveBarPose& p) {
   return std::isfinite(p.phi1_rad) && std::isfinite(p.phi2_rad) && std::isfinite(p.phi3_rad) &&
-         std::isfinite(p.phi4_rad) && p.b_m.allFinite() && p.c_m.allFinite() &&
-         p.d_m.allFinite() && std::isfinite(p.leg_length_m) && std::isfinite(p.phi0_rad) &&
-         p.jacobian.allFinite() && std::isfinite(p.knee_sin);
+         std::isfinite(p.phi4_rad) && p.b_m.allFinite() && p.c_m.allFinite() && p.d_m.allFinite() &&
+         std::isfinite(p.leg_length_m) && std::isfinite(p.phi0_rad) && p.jacobian.allFinite() &&
+         std::isfinite(p.knee_sin);
 }
 
 TEST(FiveBarDegenerate, NonFiniteInputIsInvalidAndWritesNothing) {
@@ -346,10 +346,10 @@ TEST(FiveBarDegenerate, StraightKneeIsNearSingularWithBoundedTorques) {
   EXPECT_TRUE(t.allFinite());
   EXPECT_LE(t.cwiseAbs().maxCoeff(), leg.params().joint_torque_max_nm);
   double f = 1.5, tp = 2.5;
-  EXPECT_EQ(leg.JointToVirtual(pose, Eigen::Vector2d(1.0, 1.0), &f, &tp),
-            FiveBarStatus::kSingular);
+  EXPECT_EQ(leg.JointToVirtual(pose, Eigen::Vector2d(1.0, 1.0), &f, &tp), FiveBarStatus::kSingular);
   EXPECT_EQ(f, 1.5);
-  // Approaching it from the closable side (BD shorter), the regularised J never exceeds the bound and never jumps sign.
+  // Approaching it from the closable side (BD shorter), the regularised J never exceeds the bound
+  // and never jumps sign.
   for (double e = 1e-2; e > 1e-12; e *= 0.1) {
     FiveBarPose near;
     const FiveBarStatus s = leg.Forward(JointVector(2.5 - e, pi - 2.5 + e), &near);

@@ -76,9 +76,9 @@ TEST(FiveBarConfigTest, ReachOfBothPresetsMatchesTheHandFormulaAndContainsTheirR
     const auto yaml = common::ConfigSection::LoadFile(file);
     const FiveBarConfig c = FiveBarConfig::FromConfig(yaml.Section("five_bar"));
     const auto& g = c.params.geometry;
-    EXPECT_LT(std::atan2(std::sqrt(std::pow(g.l1_m + g.l2_m, 2) - std::pow(g.l5_m / 2, 2)),
-                         g.l5_m / 2),
-              c.params.limits.phi1_min_rad);
+    EXPECT_LT(
+        std::atan2(std::sqrt(std::pow(g.l1_m + g.l2_m, 2) - std::pow(g.l5_m / 2, 2)), g.l5_m / 2),
+        c.params.limits.phi1_min_rad);
     const LegLengthReach reach = ReachableLegLength(c);
     ASSERT_TRUE(reach.vertical_reachable);
     EXPECT_NEAR(reach.vertical_max_m, SymmetricVerticalLength(g, c.params.limits.phi1_min_rad),
@@ -115,9 +115,9 @@ TEST(FiveBarConfigTest, UnreachableLegRangeIsAClearLoadError) {
     EXPECT_TRUE(Contains(m, "reaches L0 in [0.0544")) << m;
   }
   // Through the dynamics section: the message names that section's file and key path.
-  const std::string yaml = Replace(ReadText("config/dm_balance.yaml"),
-                                   "leg_length_range_m: [0.065, 0.18]",
-                                   "leg_length_range_m: [0.065, 0.25]");
+  const std::string yaml =
+      Replace(ReadText("config/dm_balance.yaml"), "leg_length_range_m: [0.065, 0.18]",
+              "leg_length_range_m: [0.065, 0.25]");
   const auto file = common::ConfigSection::FromString(yaml, "bad.yaml");
   const FiveBarConfig from_text = FiveBarConfig::FromConfig(file.Section("five_bar"));
   try {
@@ -144,19 +144,25 @@ TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
   const BadCase cases[] = {
       {"l2_m: 0.14 ", "l2_m: -0.14 ", {"test.yaml", "five_bar.l2_m", "-0.14"}},
       {"l5_m: 0.08 ", "l5_m: .nan ", {"test.yaml", "five_bar.l5_m"}},
-      {"assembly_mode: knees_out", "assembly_mode: knees_sideways",
+      {"assembly_mode: knees_out",
+       "assembly_mode: knees_sideways",
        {"five_bar.assembly_mode", "knees_sideways"}},
-      {"phi1_limits_rad: [1.40, 3.70]", "phi1_limits_rad: [3.70, 1.40]",
+      {"phi1_limits_rad: [1.40, 3.70]",
+       "phi1_limits_rad: [3.70, 1.40]",
        {"five_bar.phi1_limits_rad", "[3.7, 1.4]", "min must be below max"}},
-      {"phi4_limits_rad: [-0.558407346, 1.741592654]", "phi4_limits_rad: [-0.56]",
+      {"phi4_limits_rad: [-0.558407346, 1.741592654]",
+       "phi4_limits_rad: [-0.56]",
        {"five_bar.phi4_limits_rad"}},
       {"joint_torque_max_nm: 3.0", "joint_torque_max_nm: 0", {"five_bar.joint_torque_max_nm"}},
-      {"joint1: {zero_offset_rad: 0.0, direction: 1}", "joint1: {zero_offset_rad: 0.0, direction: 0}",
+      {"joint1: {zero_offset_rad: 0.0, direction: 1}",
+       "joint1: {zero_offset_rad: 0.0, direction: 0}",
        {"five_bar.left.joint1.direction", "must be 1 or -1"}},
-      {"joint4: {zero_offset_rad: 0.0, direction: 1}", "joint4: {zero_offset_rad: 9, direction: 1}",
+      {"joint4: {zero_offset_rad: 0.0, direction: 1}",
+       "joint4: {zero_offset_rad: 9, direction: 1}",
        {"five_bar.left.joint4.zero_offset_rad", "9"}},
       {"joint4: {zero_offset_rad: 0.0, direction: 1}",
-       "joint4: {zero_offset_rad: 0.0, direction: 1, gear: 6}", {"five_bar.left.joint4.gear"}},
+       "joint4: {zero_offset_rad: 0.0, direction: 1, gear: 6}",
+       {"five_bar.left.joint4.gear"}},
       {"right: {mirror: true}",
        "right: {mirror: true, joint1: {zero_offset_rad: 0.0, direction: 1}}",
        {"five_bar.right.joint1", "not allowed with mirror: true"}},
@@ -180,10 +186,10 @@ TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
 }
 
 TEST(FiveBarConfigTest, ExplicitRightSideIsRead) {
-  const std::string yaml = Replace(
-      ReadText("config/dm_balance.yaml"), "right: {mirror: true}",
-      "right:\n    mirror: false\n    joint1: {zero_offset_rad: 0.5, direction: -1}\n"
-      "    joint4: {zero_offset_rad: -0.25, direction: 1}");
+  const std::string yaml =
+      Replace(ReadText("config/dm_balance.yaml"), "right: {mirror: true}",
+              "right:\n    mirror: false\n    joint1: {zero_offset_rad: 0.5, direction: -1}\n"
+              "    joint4: {zero_offset_rad: -0.25, direction: 1}");
   const auto file = common::ConfigSection::FromString(yaml, "explicit.yaml");
   const FiveBarConfig c = FiveBarConfig::FromConfig(file.Section("five_bar"));
   EXPECT_FALSE(c.right_mirrored);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "finite_difference.hpp"
@@ -115,33 +116,45 @@ TEST(LegMountingTest, OffsetAndDirectionRoundTrip) {
 }
 
 // Mirror symmetry of the left and right legs: mirrored motor readings (the right motors turn the
-// other way) give the same leg; the same virtual command needs mirrored (negated) motor torques.
+// other way: q_right = -q_left for the same pose, whatever the offsets) give the same leg; the
+// same virtual command needs mirrored (negated) motor torques. Run on both presets and on a
+// mounting with non-zero offsets and mixed directions.
 TEST(LegMountingTest, LeftAndRightLegsAreMirrorImages) {
-  for (const auto& file : test::PresetFiles()) {
-    const FiveBarConfig c = test::LoadPreset(file);
+  std::vector<FiveBarConfig> configs;
+  for (const auto& file : test::PresetFiles()) configs.push_back(test::LoadPreset(file));
+  FiveBarConfig odd = configs.front();
+  odd.left.joint1 = {2.5, -1.0};
+  odd.left.joint4 = {-0.4, 1.0};
+  odd.right = odd.left.Mirrored();
+  configs.push_back(odd);
+  for (const FiveBarConfig& c : configs) {
     ASSERT_TRUE(c.right_mirrored);
+    EXPECT_EQ(c.right.joint1.zero_offset_rad, c.left.joint1.zero_offset_rad);
+    EXPECT_EQ(c.right.joint1.direction, -c.left.joint1.direction);
     const FiveBar leg(c.params);
     SampleGenerator gen(8);
     int checked = 0;
     while (checked < 100) {
-      const Eigen::Vector2d left_motor(gen.Uniform(1.6, 3.4), gen.Uniform(-0.2, 1.5));
-      const Eigen::Vector2d right_motor = -left_motor;  // zero offsets of the presets
+      const JointVector q(gen.Uniform(1.6, 3.4), gen.Uniform(-0.2, 1.5));
+      const Eigen::Vector2d left_motor = c.left.MotorFromJoint(q);
+      const Eigen::Vector2d right_motor = -left_motor;
       const JointVector ql = c.left.JointFromMotor(left_motor);
       const JointVector qr = c.right.JointFromMotor(right_motor);
       FiveBarPose pl, pr;
       if (leg.Forward(ql, &pl) != FiveBarStatus::kOk) continue;
       ASSERT_EQ(leg.Forward(qr, &pr), FiveBarStatus::kOk);
-      EXPECT_EQ(pl.leg_length_m, pr.leg_length_m);
-      EXPECT_EQ(pl.phi0_rad, pr.phi0_rad);
+      EXPECT_NEAR(pl.leg_length_m, pr.leg_length_m, 1e-15);
+      EXPECT_NEAR(pl.phi0_rad, pr.phi0_rad, 1e-15);
       const Eigen::Vector2d wl(gen.Uniform(-5, 5), gen.Uniform(-5, 5));
       const LegState sl = LegStateFromPose(pl, c.left.JointRateFromMotor(wl), 0.1, 0.3);
       const LegState sr = LegStateFromPose(pr, c.right.JointRateFromMotor(-wl), 0.1, 0.3);
-      EXPECT_EQ(sl.theta_rate_radps, sr.theta_rate_radps);
-      EXPECT_EQ(sl.leg_length_rate_mps, sr.leg_length_rate_mps);
+      EXPECT_NEAR(sl.theta_rate_radps, sr.theta_rate_radps, 1e-12);
+      EXPECT_NEAR(sl.leg_length_rate_mps, sr.leg_length_rate_mps, 1e-12);
       Eigen::Vector2d tl, tr;
       ASSERT_TRUE(HasResult(leg.VirtualToJoint(pl, 20.0, 0.5, &tl)));
       ASSERT_TRUE(HasResult(leg.VirtualToJoint(pr, 20.0, 0.5, &tr)));
-      EXPECT_EQ(c.left.MotorTorqueFromJoint(tl), -c.right.MotorTorqueFromJoint(tr));
+      EXPECT_TRUE(
+          c.left.MotorTorqueFromJoint(tl).isApprox(-c.right.MotorTorqueFromJoint(tr), 1e-12));
       ++checked;
     }
   }

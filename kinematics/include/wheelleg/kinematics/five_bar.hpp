@@ -56,6 +56,7 @@
 namespace wheelleg::kinematics {
 
 /// Result of every real-time kinematics call; the caller must check it.
+// clang-format off (clang-format 14 mangles `enum class [[nodiscard]]`)
 enum class [[nodiscard]] FiveBarStatus {
   kOk,
   kNearSingular,
@@ -65,6 +66,7 @@ enum class [[nodiscard]] FiveBarStatus {
   kUnreachable,
   kInvalidInput,
 };
+// clang-format on
 
 /// "ok", "near_singular", "torque_limited", "joint_limit", "singular", "unreachable",
 /// "invalid_input" (the JSON spelling of the CLI).
@@ -102,20 +104,20 @@ using JointVector = Eigen::Vector2d;
 
 /// Everything forward kinematics knows about one configuration.
 struct FiveBarPose {
-  double phi1_rad = 0.0;         ///< AB from +x
-  double phi2_rad = 0.0;         ///< BC from +x, in (-pi, pi]
-  double phi3_rad = 0.0;         ///< DC from +x, in (-pi, pi]
-  double phi4_rad = 0.0;         ///< ED from +x
+  double phi1_rad = 0.0;          ///< AB from +x
+  double phi2_rad = 0.0;          ///< BC from +x, in (-pi, pi]
+  double phi3_rad = 0.0;          ///< DC from +x, in (-pi, pi]
+  double phi4_rad = 0.0;          ///< ED from +x
   Eigen::Vector2d b_m{0.0, 0.0};  ///< knee B (five-bar frame) [m]
   Eigen::Vector2d c_m{0.0, 0.0};  ///< wheel axle C [m]
   Eigen::Vector2d d_m{0.0, 0.0};  ///< knee D [m]
-  double leg_length_m = 0.0;     ///< L0 = |C - M|
-  double phi0_rad = 0.0;         ///< virtual-leg angle from +x, in (-pi, pi]
+  double leg_length_m = 0.0;      ///< L0 = |C - M|
+  double phi0_rad = 0.0;          ///< virtual-leg angle from +x, in (-pi, pi]
   /// J = d(L0, phi0)/d(phi1, phi4): row 0 [m/rad], row 1 [rad/rad]. Regularised when
   /// near_singular (see the file comment).
   Eigen::Matrix2d jacobian = Eigen::Matrix2d::Zero();
-  double knee_sin = 0.0;         ///< sin(phi3 - phi2), > 0 in the assembly mode, 0 when singular
-  bool near_singular = false;    ///< |knee_sin| < singular_sin_min
+  double knee_sin = 0.0;       ///< sin(phi3 - phi2), > 0 in the assembly mode, 0 when singular
+  bool near_singular = false;  ///< |knee_sin| < singular_sin_min
 };
 
 /// Validated parameters of one five-bar leg (the geometry part of FiveBarConfig).

@@ -30,7 +30,7 @@ struct FiveBarConfig {
   FiveBarParams params;
   LegMounting left;
   LegMounting right;
-  bool right_mirrored = true;   ///< right was derived from left by LegMounting::Mirrored()
+  bool right_mirrored = true;         ///< right was derived from left by LegMounting::Mirrored()
   std::string source = "parameters";  ///< file it was read from (for error messages)
 
   /// Reads and validates a `five_bar:` section; calls Finish() on it and its sub-sections.
@@ -46,10 +46,10 @@ struct FiveBarConfig {
 
 /// Reachable virtual-leg length [m] in the assembly mode within the joint limits.
 struct LegLengthReach {
-  double min_m = 0.0;            ///< min L0 over the whole joint-limit box
-  double max_m = 0.0;            ///< max L0 over the whole joint-limit box
-  double vertical_min_m = 0.0;   ///< min L0 with the leg vertical in the body (phi0 = pi/2)
-  double vertical_max_m = 0.0;   ///< max L0 with the leg vertical in the body
+  double min_m = 0.0;               ///< min L0 over the whole joint-limit box
+  double max_m = 0.0;               ///< max L0 over the whole joint-limit box
+  double vertical_min_m = 0.0;      ///< min L0 with the leg vertical in the body (phi0 = pi/2)
+  double vertical_max_m = 0.0;      ///< max L0 with the leg vertical in the body
   bool vertical_reachable = false;  ///< some L0 is reachable at phi0 = pi/2
 };
 

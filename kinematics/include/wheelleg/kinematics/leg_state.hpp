@@ -51,12 +51,12 @@ constexpr double Phi0FromTheta(double theta_rad, double body_pitch_rad) noexcept
 
 /// The leg state the controller needs.
 struct LegState {
-  double leg_length_m = 0.0;          ///< L0
-  double leg_length_rate_mps = 0.0;   ///< dL0/dt (J row 0 . dq)
-  double phi0_rad = 0.0;              ///< five-bar virtual-leg angle
-  double phi0_rate_radps = 0.0;       ///< dphi0/dt (J row 1 . dq)
-  double theta_rad = 0.0;             ///< dynamics-model leg angle from vertical
-  double theta_rate_radps = 0.0;      ///< its rate
+  double leg_length_m = 0.0;         ///< L0
+  double leg_length_rate_mps = 0.0;  ///< dL0/dt (J row 0 . dq)
+  double phi0_rad = 0.0;             ///< five-bar virtual-leg angle
+  double phi0_rate_radps = 0.0;      ///< dphi0/dt (J row 1 . dq)
+  double theta_rad = 0.0;            ///< dynamics-model leg angle from vertical
+  double theta_rate_radps = 0.0;     ///< its rate
 };
 
 /// Leg state from a pose, the joint speeds dq = (dphi1, dphi4) [rad/s] and the body pitch [rad]
