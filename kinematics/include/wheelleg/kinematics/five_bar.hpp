@@ -56,7 +56,8 @@
 namespace wheelleg::kinematics {
 
 /// Result of every real-time kinematics call; the caller must check it.
-// clang-format off (clang-format 14 mangles `enum class [[nodiscard]]`)
+// clang-format 14 mangles `enum class [[nodiscard]]`:
+// clang-format off
 enum class [[nodiscard]] FiveBarStatus {
   kOk,
   kNearSingular,
