@@ -68,6 +68,25 @@ TEST(FiveBarGolden, ReferenceTableOfWheelLegPractice) {
   }
 }
 
+// Same source, "A symmetric sweep (phi4 = pi - phi1, phi1 from 1.62 to 3.61 rad) gives these L0
+// ranges" (printed to 3 decimals).
+TEST(FiveBarGolden, SymmetricSweepEndsOfWheelLegPractice) {
+  struct Sweep {
+    double l1, l2, l5, long_m, short_m;
+  };
+  const Sweep sweeps[] = {{0.15, 0.25, 0.14, 0.387, 0.077},
+                          {0.13, 0.24, 0.15, 0.356, 0.087},
+                          {0.05, 0.105, 0.06, 0.150, 0.051}};
+  for (const auto& s : sweeps) {
+    const FiveBar leg(Params(s.l1, s.l2, s.l2, s.l1, s.l5));
+    FiveBarPose extended, folded;
+    ASSERT_TRUE(HasResult(leg.Forward(JointVector(1.62, pi - 1.62), &extended)));
+    ASSERT_TRUE(HasResult(leg.Forward(JointVector(3.61, pi - 3.61), &folded)));
+    EXPECT_NEAR(extended.leg_length_m, s.long_m, 0.6e-3);
+    EXPECT_NEAR(folded.leg_length_m, s.short_m, 0.6e-3);
+  }
+}
+
 // Hand-computed configuration (a 3-4-5 triangle). l1 = l4 = 0.05, l2 = l3 = 0.10, l5 = 0.06 m,
 // phi1 = pi, phi4 = 0: B = (-0.05, 0), D = (0.06 + 0.05, 0) = (0.11, 0), so BD is horizontal and
 // C is on the symmetry line x = l5/2 = 0.03. |BC| = 0.10 with horizontal leg 0.08 gives
