@@ -37,7 +37,7 @@ const common::Range kAngle = common::Range::Closed(-4.0 * kPi, 4.0 * kPi);
 /// command's business and are marked read.
 FiveBarConfig LoadRobot(const std::string& path) {
   const auto file = common::ConfigSection::LoadFile(path);
-  const FiveBarConfig config = FiveBarConfig::FromConfig(file.Section("five_bar"));
+  FiveBarConfig config = FiveBarConfig::FromConfig(file.Section("five_bar"));
   const auto dynamics = file.Section("dynamics");
   kinematics::CheckLegRangeReachable(config, dynamics);
   for (const auto& key : dynamics.Keys()) {

@@ -369,7 +369,8 @@ TEST(FiveBarDegenerate, StraightKneeIsNearSingularWithBoundedTorques) {
   EXPECT_EQ(f, 1.5);
   // Approaching it from the closable side (BD shorter), the regularised J never exceeds the bound
   // and never jumps sign.
-  for (double e = 1e-2; e > 1e-12; e *= 0.1) {
+  for (int k = 2; k <= 12; ++k) {
+    const double e = std::pow(10.0, -k);
     FiveBarPose near;
     const FiveBarStatus s = leg.Forward(JointVector(2.5 - e, pi - 2.5 + e), &near);
     ASSERT_TRUE(HasResult(s)) << e;
