@@ -367,8 +367,8 @@ TEST(FiveBarDegenerate, StraightKneeIsNearSingularWithBoundedTorques) {
   double f = 1.5, tp = 2.5;
   EXPECT_EQ(leg.JointToVirtual(pose, Eigen::Vector2d(1.0, 1.0), &f, &tp), FiveBarStatus::kSingular);
   EXPECT_EQ(f, 1.5);
-  // Approaching it from the closable side (BD shorter), the regularised J never exceeds the bound
-  // and never jumps sign.
+  // Approaching it from the closable side (BD shorter), the regularised J stays finite and within
+  // the bound, and the knee stays on the assembly side (knee_sin >= 0).
   for (int k = 2; k <= 12; ++k) {
     const double e = std::pow(10.0, -k);
     FiveBarPose near;
@@ -376,6 +376,7 @@ TEST(FiveBarDegenerate, StraightKneeIsNearSingularWithBoundedTorques) {
     ASSERT_TRUE(HasResult(s)) << e;
     EXPECT_TRUE(AllFinite(near));
     EXPECT_LE(near.jacobian.row(0).cwiseAbs().maxCoeff(), bound + 1e-12);
+    EXPECT_GE(near.knee_sin, 0.0);
   }
 }
 
