@@ -15,5 +15,7 @@ using Args = std::span<const std::string>;
 
 int RunLqr(Args args, std::ostream& out, std::ostream& err);    // cmd_lqr.cpp
 int RunGains(Args args, std::ostream& out, std::ostream& err);  // cmd_gains.cpp
+/// `wheelleg leg fk|ik|vmc|workspace`: five-bar leg bring-up (cmd_leg.cpp).
+int RunLeg(Args args, std::ostream& out, std::ostream& err);
 
 }  // namespace wheelleg::apps

@@ -11,3 +11,4 @@ wheelleg_add_bench(bench_dynamics SOURCES dynamics_bench.cpp DEPS wheelleg::dyna
 wheelleg_add_bench(bench_lqr SOURCES lqr_bench.cpp DEPS wheelleg::lqr wheelleg::robot)
 target_compile_definitions(bench_dynamics PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(bench_lqr PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+wheelleg_add_bench(kinematics_bench SOURCES kinematics_bench.cpp DEPS wheelleg::kinematics)

@@ -1,3 +1,3 @@
 wheelleg_add_module(robot
   SOURCES src/robot_config.cpp
-  PUBLIC_DEPS wheelleg::dynamics wheelleg::lqr wheelleg::common)
+  PUBLIC_DEPS wheelleg::kinematics wheelleg::dynamics wheelleg::lqr wheelleg::common)
