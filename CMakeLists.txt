@@ -28,6 +28,7 @@ find_package(Threads REQUIRED)
 # Modules, in dependency order (dependencies point one way).
 add_subdirectory(common)
 add_subdirectory(dynamics)
+add_subdirectory(drivers)
 #add_subdirectory(lqr)
 #add_subdirectory(robot)
 add_subdirectory(apps)

@@ -13,4 +13,7 @@ namespace wheelleg::apps {
 
 using Args = std::span<const std::string>;
 
+/// wheelleg can budget|decode|enable|disable|zero|read-limits (apps/cmd_can.cpp).
+int RunCan(Args args, std::ostream& out, std::ostream& err);
+
 }  // namespace wheelleg::apps

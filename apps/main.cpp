@@ -14,6 +14,7 @@ std::vector<Subcommand> AllSubcommands() {
   return {
       // Each module's subcommands are added here, e.g.
       // {"lqr", "LQR gain of a model at one leg length", RunLqr},
+      {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
   };
 }
 

@@ -29,3 +29,37 @@ lqr:
   r: [1, 0.25]
   schedule_step_m: 0.01
   fit_degree: 3
+
+# CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). RM-size layout as in
+# SMBU PolarBear StandardRobot++ (DM8009 joints, wheel-leg-practice.md section 2 row F) with
+# DJI M3508 + C620 wheels (taproot/rm_control constants: gearbox 3591/187, 0.3 N*m/A at the
+# output, +-20 A): one bus per side with two DM8009 hips and one C620 (ESC id 1, group frame
+# 0x200, feedback 0x201 streamed at 1 kHz). Loop rate 500 Hz (PolarBear and ARUW run 500 Hz):
+# per bus 2 x (command + reply) x 500 + 500 group frames + 1000 C620 feedback = 3500 frames/s
+# = 39 % nominal / 47 % worst-case stuffing. DM8009 {12.5, 45, 54} from the official damiao.h
+# table (read back at start-up). Right side mirror-mounted (-1): check on the robot.
+can:
+  loop_rate_hz: 500
+  max_bus_load: 0.8
+  buses:
+    left: {interface: can0, bitrate_bps: 1000000}
+    right: {interface: can1, bitrate_bps: 1000000}
+  motors:
+    left_hip_front: {protocol: dm_mit, model: DM-J8009-2EC, bus: left, can_id: 0x01, master_id: 0x11,
+                     direction: 1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                     position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
+    left_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: left, can_id: 0x02, master_id: 0x12,
+                    direction: 1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                    position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
+    left_wheel: {protocol: dji_c620, model: M3508, bus: left, esc_id: 1, direction: 1,
+                 gear_ratio: 19.20320855614973, torque_constant_nm_per_a: 0.3,
+                 torque_limit_nm: 5.0, watchdog_s: 0.01, feedback_rate_hz: 1000}
+    right_hip_front: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x03, master_id: 0x13,
+                      direction: -1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                      position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
+    right_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x04, master_id: 0x14,
+                     direction: -1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                     position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
+    right_wheel: {protocol: dji_c620, model: M3508, bus: right, esc_id: 1, direction: -1,
+                  gear_ratio: 19.20320855614973, torque_constant_nm_per_a: 0.3,
+                  torque_limit_nm: 5.0, watchdog_s: 0.01, feedback_rate_hz: 1000}

@@ -1,0 +1,190 @@
+#pragma once
+/// @file motor_bus.hpp
+/// Actuators on one CAN bus, in SI units at the output shaft.
+///
+/// State per motor (MotorState): position_rad, velocity_radps, torque_nm (measured),
+/// temperature_c (DM: rotor/coil, DJI/LK: motor). Signs: the configured `direction` maps the
+/// motor's own positive direction to the joint's (MotorConfig). Every value is NaN until the
+/// first valid feedback and again whenever the feedback is older than the motor's watchdog
+/// (freshness kStale): an old value is never passed off as a current one.
+///
+/// Lifecycle (like ros2_control): kUnconfigured -Configure()-> kInactive -Activate()->
+/// kActive -Deactivate()-> kInactive. A motor fault (DM status nibble 0x8..0xE, or a DM that
+/// reports itself disabled while it should be active, or a DM whose PMAX/VMAX/TMAX registers
+/// differ from the configuration) moves only that motor to kError; it stays there until
+/// ClearError() (DM 0xFB / LK 0x9B), which returns it to kInactive. Nothing re-enables a
+/// motor automatically: Activate() must be called again, and it is refused unless the motor's
+/// feedback is fresh and (DM) its limit registers have been verified.
+///
+/// Frames per Cycle(): kActive DM -> MIT torque frame (kp = kd = 0); kActive LK -> 0xA1;
+/// DJI -> one group frame per used group ID, zero current for motors not active;
+/// inactive/error DM -> register traffic of Configure() or a status refresh (0x7FF ... CC);
+/// inactive/error LK -> 0x9C read status. DJI ESCs stream feedback on their own.
+///
+/// Real-time entry points SetTorque(), Cycle(), state() allocate nothing, take no lock and
+/// throw nothing. Lifecycle calls also allocate nothing but are not meant for every cycle.
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "wheelleg/drivers/can_config.hpp"
+#include "wheelleg/drivers/can_transport.hpp"
+#include "wheelleg/drivers/codec_status.hpp"
+#include "wheelleg/drivers/dji_codec.hpp"
+
+namespace wheelleg::drivers {
+
+enum class Lifecycle { kUnconfigured, kInactive, kActive, kError };
+enum class Freshness { kNoData, kFresh, kStale };
+enum class MotorFault {
+  kNone,
+  kOverVoltage,
+  kUnderVoltage,
+  kOverCurrent,
+  kMosOverTemperature,
+  kCoilOverTemperature,
+  kCommunicationLost,  ///< DM 0xD: the motor's own TIMEOUT expired
+  kOverload,
+  kUnexpectedDisable,  ///< DM reports disabled while active (power glitch, reset)
+  kLimitMismatch,      ///< DM PMAX/VMAX/TMAX register differs from the configuration
+};
+
+[[nodiscard]] std::string_view ToString(Lifecycle v) noexcept;
+[[nodiscard]] std::string_view ToString(Freshness v) noexcept;
+[[nodiscard]] std::string_view ToString(MotorFault v) noexcept;
+
+struct MotorState {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double position_rad = kNaN;
+  double velocity_radps = kNaN;
+  double torque_nm = kNaN;
+  double temperature_c = kNaN;
+  Freshness freshness = Freshness::kNoData;
+  Lifecycle lifecycle = Lifecycle::kUnconfigured;
+  MotorFault fault = MotorFault::kNone;
+  std::int64_t last_feedback_ns = 0;  ///< transport clock of the newest valid feedback
+  std::uint64_t feedback_frames = 0;
+  std::uint64_t bad_frames = 0;       ///< frames on this motor's ID that failed to decode
+  DecodeStatus last_bad_frame = DecodeStatus::kOk;
+  std::uint64_t stale_events = 0;     ///< fresh -> stale transitions
+};
+
+enum class [[nodiscard]] CommandStatus { kOk, kClamped, kNonFinite, kNotActive, kNoSuchMotor };
+enum class [[nodiscard]] LifecycleStatus {
+  kOk,
+  kWrongState,       ///< transition not allowed from the current state
+  kNoFeedback,       ///< Activate() needs fresh feedback
+  kNotVerified,      ///< DM limit registers not yet read back
+  kSendFailed,       ///< the enable/disable/clear frame could not be sent
+  kNoSuchMotor,
+};
+enum class [[nodiscard]] CycleStatus {
+  kOk,
+  kSendFailed,    ///< at least one frame was not sent (queue full, error)
+  kBusOff,        ///< transport reports bus-off: recover the interface (docs/drivers.md)
+  kReceiveError,
+};
+
+[[nodiscard]] std::string_view ToString(CycleStatus v) noexcept;
+[[nodiscard]] std::string_view ToString(LifecycleStatus v) noexcept;
+
+/// What one Cycle() did.
+struct CycleReport {
+  CycleStatus status = CycleStatus::kOk;
+  int frames_sent = 0;
+  int send_failures = 0;
+  int frames_received = 0;
+  int unknown_id_frames = 0;  ///< frames no configured motor owns
+  int bad_frames = 0;         ///< frames on a motor's ID that failed to decode
+};
+
+struct MotorBusStats {
+  std::uint64_t cycles = 0;
+  std::uint64_t unknown_id_frames = 0;
+  std::uint64_t bad_frames = 0;
+  std::uint64_t send_failures = 0;
+  std::uint64_t register_replies = 0;
+};
+
+class MotorBus {
+ public:
+  static constexpr std::size_t kMaxMotors = 16;
+
+  /// Motors must all name `bus_name`; throws std::invalid_argument otherwise or if more than
+  /// kMaxMotors. The transport must outlive the MotorBus.
+  MotorBus(std::string bus_name, std::vector<MotorConfig> motors, CanTransport* transport);
+
+  /// Feedback IDs to filter on (for SocketCanTransport::Open).
+  [[nodiscard]] static std::vector<std::uint32_t> FeedbackIds(
+      const std::vector<MotorConfig>& motors);
+
+  // ---- lifecycle (per motor, or all) ----
+  /// kUnconfigured -> kInactive. DM: queues the TIMEOUT register write (if comm_timeout_s > 0)
+  /// and reads of PMAX/VMAX/TMAX, done over the next cycles.
+  LifecycleStatus Configure(std::size_t i) noexcept;
+  LifecycleStatus Activate(std::size_t i) noexcept;
+  LifecycleStatus Deactivate(std::size_t i) noexcept;
+  LifecycleStatus ClearError(std::size_t i) noexcept;
+  void ConfigureAll() noexcept;
+  /// Activates every inactive motor; returns the first failure (others are still tried).
+  LifecycleStatus ActivateAll() noexcept;
+  void DeactivateAll() noexcept;
+
+  // ---- real time ----
+  /// Torque at the output shaft, clamped to the motor's torque_limit_nm. Ignored unless active.
+  CommandStatus SetTorque(std::size_t i, double torque_nm) noexcept;
+  /// Sends this cycle's frames, receives until `deadline_ns` (transport clock), decodes, and
+  /// runs the freshness watchdog.
+  CycleReport Cycle(std::int64_t deadline_ns) noexcept;
+
+  [[nodiscard]] const MotorState& state(std::size_t i) const noexcept { return motors_[i].state; }
+  [[nodiscard]] const MotorConfig& config(std::size_t i) const noexcept { return motors_[i].config; }
+  [[nodiscard]] std::size_t size() const noexcept { return motors_.size(); }
+  [[nodiscard]] std::optional<std::size_t> Find(std::string_view name) const noexcept;
+  [[nodiscard]] const MotorBusStats& stats() const noexcept { return stats_; }
+  [[nodiscard]] CanTransport& transport() noexcept { return *transport_; }
+  [[nodiscard]] const std::string& name() const noexcept { return name_; }
+  /// DM: true once the limit registers matched (always true for DJI/LK).
+  [[nodiscard]] bool limits_verified(std::size_t i) const noexcept {
+    return motors_[i].register_count == 0;
+  }
+
+ private:
+  struct RegisterOp {
+    std::uint8_t rid = 0;
+    bool write = false;
+    double value = 0.0;
+  };
+  struct Motor {
+    MotorConfig config;
+    MotorState state;
+    double command_torque_nm = 0.0;
+    EncoderUnwrapper unwrapper{kDjiEncoderCounts};
+    std::array<RegisterOp, 4> registers{};
+    std::size_t register_head = 0;
+    std::size_t register_count = 0;
+    int activation_grace = 0;  // DM replies tolerated as "disabled" right after Activate
+    bool resend_disable = false;
+  };
+  void Enter(Motor& m, Lifecycle next, MotorFault fault) noexcept;
+  bool SendOne(const CanFrame& frame, CycleReport* report) noexcept;
+  void SendCommands(CycleReport* report) noexcept;
+  void HandleFrame(const CanFrame& frame, CycleReport* report) noexcept;
+  void HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;
+  void HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;
+  void HandleLk(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;
+  void MarkBad(Motor& m, DecodeStatus status, CycleReport* report) noexcept;
+  void MarkFresh(Motor& m, std::int64_t now_ns) noexcept;
+  void Watchdog(std::int64_t now_ns) noexcept;
+
+  std::string name_;
+  CanTransport* transport_;
+  std::vector<Motor> motors_;
+  MotorBusStats stats_;
+};
+
+}  // namespace wheelleg::drivers

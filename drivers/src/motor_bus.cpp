@@ -1,0 +1,489 @@
+#include "wheelleg/drivers/motor_bus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "wheelleg/drivers/dm_codec.hpp"
+#include "wheelleg/drivers/lk_codec.hpp"
+
+namespace wheelleg::drivers {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+constexpr int kDmActivationGrace = 3;
+constexpr int kLkEncoderCounts = 65536;  // MF9025: 16-bit encoder (reference section 3)
+
+MotorFault FaultOf(DmStatus s) noexcept {
+  switch (s) {
+    case DmStatus::kOverVoltage: return MotorFault::kOverVoltage;
+    case DmStatus::kUnderVoltage: return MotorFault::kUnderVoltage;
+    case DmStatus::kOverCurrent: return MotorFault::kOverCurrent;
+    case DmStatus::kMosOverTemperature: return MotorFault::kMosOverTemperature;
+    case DmStatus::kCoilOverTemperature: return MotorFault::kCoilOverTemperature;
+    case DmStatus::kCommunicationLost: return MotorFault::kCommunicationLost;
+    case DmStatus::kOverload: return MotorFault::kOverload;
+    default: return MotorFault::kNone;
+  }
+}
+
+void ClearValues(MotorState* s) noexcept {
+  s->position_rad = s->velocity_radps = s->torque_nm = s->temperature_c = MotorState::kNaN;
+}
+
+}  // namespace
+
+std::string_view ToString(Lifecycle v) noexcept {
+  switch (v) {
+    case Lifecycle::kUnconfigured: return "unconfigured";
+    case Lifecycle::kInactive: return "inactive";
+    case Lifecycle::kActive: return "active";
+    case Lifecycle::kError: return "error";
+  }
+  return "unknown";
+}
+
+std::string_view ToString(Freshness v) noexcept {
+  switch (v) {
+    case Freshness::kNoData: return "no_data";
+    case Freshness::kFresh: return "fresh";
+    case Freshness::kStale: return "stale";
+  }
+  return "unknown";
+}
+
+std::string_view ToString(MotorFault v) noexcept {
+  switch (v) {
+    case MotorFault::kNone: return "none";
+    case MotorFault::kOverVoltage: return "over_voltage";
+    case MotorFault::kUnderVoltage: return "under_voltage";
+    case MotorFault::kOverCurrent: return "over_current";
+    case MotorFault::kMosOverTemperature: return "mos_over_temperature";
+    case MotorFault::kCoilOverTemperature: return "coil_over_temperature";
+    case MotorFault::kCommunicationLost: return "communication_lost";
+    case MotorFault::kOverload: return "overload";
+    case MotorFault::kUnexpectedDisable: return "unexpected_disable";
+    case MotorFault::kLimitMismatch: return "limit_mismatch";
+  }
+  return "unknown";
+}
+
+std::string_view ToString(CycleStatus v) noexcept {
+  switch (v) {
+    case CycleStatus::kOk: return "ok";
+    case CycleStatus::kSendFailed: return "send_failed";
+    case CycleStatus::kBusOff: return "bus_off";
+    case CycleStatus::kReceiveError: return "receive_error";
+  }
+  return "unknown";
+}
+
+std::string_view ToString(LifecycleStatus v) noexcept {
+  switch (v) {
+    case LifecycleStatus::kOk: return "ok";
+    case LifecycleStatus::kWrongState: return "wrong_state";
+    case LifecycleStatus::kNoFeedback: return "no_feedback";
+    case LifecycleStatus::kNotVerified: return "not_verified";
+    case LifecycleStatus::kSendFailed: return "send_failed";
+    case LifecycleStatus::kNoSuchMotor: return "no_such_motor";
+  }
+  return "unknown";
+}
+
+MotorBus::MotorBus(std::string bus_name, std::vector<MotorConfig> motors, CanTransport* transport)
+    : name_(std::move(bus_name)), transport_(transport) {
+  if (transport_ == nullptr) throw std::invalid_argument("MotorBus: null transport");
+  if (motors.size() > kMaxMotors) throw std::invalid_argument("MotorBus: too many motors");
+  motors_.reserve(motors.size());
+  for (auto& c : motors) {
+    if (c.bus != name_) {
+      throw std::invalid_argument("MotorBus '" + name_ + "': motor '" + c.name + "' is on bus '" +
+                                  c.bus + "'");
+    }
+    Motor m;
+    m.config = std::move(c);
+    if (m.config.protocol == Protocol::kLkTech) m.unwrapper = EncoderUnwrapper(kLkEncoderCounts);
+    motors_.push_back(std::move(m));
+  }
+}
+
+std::vector<std::uint32_t> MotorBus::FeedbackIds(const std::vector<MotorConfig>& motors) {
+  std::vector<std::uint32_t> ids;
+  for (const auto& m : motors) {
+    if (std::find(ids.begin(), ids.end(), m.feedback_id) == ids.end()) ids.push_back(m.feedback_id);
+  }
+  return ids;
+}
+
+std::optional<std::size_t> MotorBus::Find(std::string_view name) const noexcept {
+  for (std::size_t i = 0; i < motors_.size(); ++i) {
+    if (motors_[i].config.name == name) return i;
+  }
+  return std::nullopt;
+}
+
+void MotorBus::Enter(Motor& m, Lifecycle next, MotorFault fault) noexcept {
+  m.state.lifecycle = next;
+  m.state.fault = fault;
+  if (next != Lifecycle::kActive) m.command_torque_nm = 0.0;
+}
+
+LifecycleStatus MotorBus::Configure(std::size_t i) noexcept {
+  if (i >= motors_.size()) return LifecycleStatus::kNoSuchMotor;
+  Motor& m = motors_[i];
+  if (m.state.lifecycle != Lifecycle::kUnconfigured) return LifecycleStatus::kWrongState;
+  m.register_head = 0;
+  m.register_count = 0;
+  if (m.config.protocol == Protocol::kDmMit) {
+    if (m.config.comm_timeout_s > 0.0) {
+      m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kTimeout), true,
+                                         static_cast<double>(DmTimeoutRaw(m.config.comm_timeout_s))};
+    }
+    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kPositionMax), false, 0};
+    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kVelocityMax), false, 0};
+    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kTorqueMax), false, 0};
+  }
+  Enter(m, Lifecycle::kInactive, MotorFault::kNone);
+  return LifecycleStatus::kOk;
+}
+
+void MotorBus::ConfigureAll() noexcept {
+  for (std::size_t i = 0; i < motors_.size(); ++i) (void)Configure(i);
+}
+
+LifecycleStatus MotorBus::Activate(std::size_t i) noexcept {
+  if (i >= motors_.size()) return LifecycleStatus::kNoSuchMotor;
+  Motor& m = motors_[i];
+  if (m.state.lifecycle != Lifecycle::kInactive) return LifecycleStatus::kWrongState;
+  if (m.state.freshness != Freshness::kFresh) return LifecycleStatus::kNoFeedback;
+  if (m.register_count != 0) return LifecycleStatus::kNotVerified;
+  CanFrame f;
+  bool send = true;
+  switch (m.config.protocol) {
+    case Protocol::kDmMit:
+      (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kEnable, &f);
+      m.activation_grace = kDmActivationGrace;
+      break;
+    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorRun, &f); break;
+    case Protocol::kDjiC620: send = false; break;  // no enable: current commands start flowing
+  }
+  if (send && transport_->Send(f) != SendStatus::kOk) {
+    ++stats_.send_failures;
+    return LifecycleStatus::kSendFailed;
+  }
+  m.resend_disable = false;
+  m.command_torque_nm = 0.0;
+  Enter(m, Lifecycle::kActive, MotorFault::kNone);
+  return LifecycleStatus::kOk;
+}
+
+LifecycleStatus MotorBus::ActivateAll() noexcept {
+  LifecycleStatus first = LifecycleStatus::kOk;
+  for (std::size_t i = 0; i < motors_.size(); ++i) {
+    if (motors_[i].state.lifecycle == Lifecycle::kActive) continue;
+    const LifecycleStatus s = Activate(i);
+    if (s != LifecycleStatus::kOk && first == LifecycleStatus::kOk) first = s;
+  }
+  return first;
+}
+
+LifecycleStatus MotorBus::Deactivate(std::size_t i) noexcept {
+  if (i >= motors_.size()) return LifecycleStatus::kNoSuchMotor;
+  Motor& m = motors_[i];
+  if (m.state.lifecycle != Lifecycle::kActive) return LifecycleStatus::kWrongState;
+  Enter(m, Lifecycle::kInactive, MotorFault::kNone);
+  CanFrame f;
+  bool send = true;
+  switch (m.config.protocol) {
+    case Protocol::kDmMit: (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f); break;
+    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorOff, &f); break;
+    case Protocol::kDjiC620: send = false; break;  // zero current from now on
+  }
+  if (send && transport_->Send(f) != SendStatus::kOk) {
+    ++stats_.send_failures;
+    m.resend_disable = true;  // retried next cycle instead of the refresh
+    return LifecycleStatus::kSendFailed;
+  }
+  return LifecycleStatus::kOk;
+}
+
+void MotorBus::DeactivateAll() noexcept {
+  for (std::size_t i = 0; i < motors_.size(); ++i) {
+    if (motors_[i].state.lifecycle == Lifecycle::kActive) (void)Deactivate(i);
+  }
+}
+
+LifecycleStatus MotorBus::ClearError(std::size_t i) noexcept {
+  if (i >= motors_.size()) return LifecycleStatus::kNoSuchMotor;
+  Motor& m = motors_[i];
+  if (m.state.lifecycle != Lifecycle::kError) return LifecycleStatus::kWrongState;
+  // A register that disagrees with the configuration is not a motor fault to clear: fix the
+  // configuration (or the motor's registers) and construct the bus again.
+  if (m.state.fault == MotorFault::kLimitMismatch) return LifecycleStatus::kWrongState;
+  CanFrame f;
+  bool send = true;
+  switch (m.config.protocol) {
+    case Protocol::kDmMit: (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kClearError, &f); break;
+    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kClearError, &f); break;
+    case Protocol::kDjiC620: send = false; break;
+  }
+  if (send && transport_->Send(f) != SendStatus::kOk) {
+    ++stats_.send_failures;
+    return LifecycleStatus::kSendFailed;
+  }
+  Enter(m, Lifecycle::kInactive, MotorFault::kNone);
+  return LifecycleStatus::kOk;
+}
+
+CommandStatus MotorBus::SetTorque(std::size_t i, double torque_nm) noexcept {
+  if (i >= motors_.size()) return CommandStatus::kNoSuchMotor;
+  Motor& m = motors_[i];
+  if (m.state.lifecycle != Lifecycle::kActive) return CommandStatus::kNotActive;
+  if (!std::isfinite(torque_nm)) {
+    m.command_torque_nm = 0.0;
+    return CommandStatus::kNonFinite;
+  }
+  const double limit = m.config.torque_limit_nm;
+  m.command_torque_nm = std::clamp(torque_nm, -limit, limit);
+  return m.command_torque_nm == torque_nm ? CommandStatus::kOk : CommandStatus::kClamped;
+}
+
+bool MotorBus::SendOne(const CanFrame& frame, CycleReport* report) noexcept {
+  const SendStatus s = transport_->Send(frame);
+  if (s == SendStatus::kOk) {
+    ++report->frames_sent;
+    return true;
+  }
+  ++report->send_failures;
+  ++stats_.send_failures;
+  return false;
+}
+
+void MotorBus::SendCommands(CycleReport* report) noexcept {
+  // DJI groups first: one frame per group ID present on this bus.
+  for (std::uint32_t group : {kDjiGroupLowId, kDjiGroupHighId}) {
+    std::array<std::int16_t, 4> raw{};
+    bool present = false;
+    for (const Motor& m : motors_) {
+      if (m.config.protocol != Protocol::kDjiC620 || m.config.command_id != group ||
+          m.state.lifecycle == Lifecycle::kUnconfigured) {
+        continue;
+      }
+      present = true;
+      if (m.state.lifecycle == Lifecycle::kActive) {
+        const double current_a =
+            m.config.direction * m.command_torque_nm / m.config.torque_constant_nm_per_a;
+        (void)C620CurrentToRaw(current_a, &raw[DjiCommandSlot(m.config.device_id)]);
+      }
+    }
+    if (!present) continue;
+    CanFrame f;
+    (void)EncodeC620Group(group, raw, &f);
+    (void)SendOne(f, report);
+  }
+  for (Motor& m : motors_) {
+    if (m.state.lifecycle == Lifecycle::kUnconfigured) continue;
+    CanFrame f;
+    const bool active = m.state.lifecycle == Lifecycle::kActive;
+    switch (m.config.protocol) {
+      case Protocol::kDmMit:
+        if (active) {
+          DmMitCommand cmd;
+          cmd.torque_nm = m.config.direction * m.command_torque_nm;
+          (void)EncodeDmMit(m.config.command_id, m.config.dm_limits, cmd, &f);
+        } else if (m.resend_disable) {
+          (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f);
+          if (SendOne(f, report)) m.resend_disable = false;
+          continue;
+        } else if (m.register_count > 0) {
+          const RegisterOp& op = m.registers[m.register_head];
+          if (op.write) {
+            (void)EncodeDmRegisterWrite(m.config.command_id, op.rid, op.value, &f);
+          } else {
+            (void)EncodeDmRegisterRead(m.config.command_id, op.rid, &f);
+          }
+        } else {
+          (void)EncodeDmRefresh(m.config.command_id, &f);
+        }
+        break;
+      case Protocol::kLkTech:
+        if (active) {
+          const double iq = m.config.direction * m.command_torque_nm /
+                            (m.config.torque_constant_nm_per_a * m.config.amps_per_lsb);
+          (void)EncodeLkTorque(m.config.device_id, static_cast<std::int32_t>(std::lround(iq)),
+                               m.config.iq_limit_raw, &f);
+        } else if (m.resend_disable) {
+          (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorOff, &f);
+          if (SendOne(f, report)) m.resend_disable = false;
+          continue;
+        } else {
+          (void)EncodeLkSimple(m.config.device_id, LkCommand::kReadStatus2, &f);
+        }
+        break;
+      case Protocol::kDjiC620: continue;  // sent as a group above
+    }
+    (void)SendOne(f, report);
+  }
+}
+
+void MotorBus::MarkBad(Motor& m, DecodeStatus status, CycleReport* report) noexcept {
+  ++m.state.bad_frames;
+  m.state.last_bad_frame = status;
+  ++report->bad_frames;
+  ++stats_.bad_frames;
+}
+
+void MotorBus::MarkFresh(Motor& m, std::int64_t now_ns) noexcept {
+  m.state.freshness = Freshness::kFresh;
+  m.state.last_feedback_ns = now_ns;
+  ++m.state.feedback_frames;
+}
+
+void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept {
+  if (m.register_count > 0 && LooksLikeDmRegisterReply(frame, m.config.command_id)) {
+    DmRegisterReply reply;
+    if (DecodeDmRegisterReply(frame, &reply) != DecodeStatus::kOk) return MarkBad(m, DecodeStatus::kWrongKind, report);
+    ++stats_.register_replies;
+    const RegisterOp& op = m.registers[m.register_head];
+    if (reply.rid != op.rid) return;  // a late reply to an earlier request: ignore
+    double expected = op.value;
+    if (!op.write) {
+      switch (static_cast<DmRegister>(op.rid)) {
+        case DmRegister::kPositionMax: expected = m.config.dm_limits.position_max_rad; break;
+        case DmRegister::kVelocityMax: expected = m.config.dm_limits.velocity_max_radps; break;
+        case DmRegister::kTorqueMax: expected = m.config.dm_limits.torque_max_nm; break;
+        default: break;
+      }
+    }
+    // float32 registers: compare at float precision.
+    if (std::abs(reply.value - expected) > 1e-4 * std::max(1.0, std::abs(expected))) {
+      Enter(m, Lifecycle::kError, MotorFault::kLimitMismatch);
+      m.register_count = 0;
+      return;
+    }
+    m.register_head = (m.register_head + 1) % m.registers.size();
+    --m.register_count;
+    return;
+  }
+  DmFeedback fb;
+  const DecodeStatus s = DecodeDmFeedback(frame, m.config.dm_limits, &fb);
+  if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
+  if (fb.id_low_nibble != (m.config.command_id & 0x0F)) return MarkBad(m, DecodeStatus::kWrongId, report);
+  const double dir = m.config.direction;
+  m.state.position_rad = dir * fb.position_rad + m.config.zero_offset_rad;
+  m.state.velocity_radps = dir * fb.velocity_radps;
+  m.state.torque_nm = dir * fb.torque_nm;
+  m.state.temperature_c = fb.rotor_temperature_c;
+  MarkFresh(m, transport_->NowNs());
+  if (IsFault(fb.status)) {
+    if (m.state.lifecycle != Lifecycle::kError) {
+      Enter(m, Lifecycle::kError, FaultOf(fb.status));
+      m.resend_disable = true;  // explicit: the host never leaves a faulted motor enabled
+    }
+    return;
+  }
+  if (m.state.lifecycle == Lifecycle::kActive) {
+    if (fb.status == DmStatus::kDisabled) {
+      if (m.activation_grace > 0) {
+        --m.activation_grace;
+      } else {
+        Enter(m, Lifecycle::kError, MotorFault::kUnexpectedDisable);
+      }
+    } else {
+      m.activation_grace = 0;
+    }
+  } else if (fb.status == DmStatus::kEnabled && m.state.lifecycle == Lifecycle::kInactive) {
+    m.resend_disable = true;  // enabled although it should not be: disable again
+  }
+}
+
+void MotorBus::HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) noexcept {
+  C620Feedback fb;
+  const DecodeStatus s = DecodeC620Feedback(frame, &fb);
+  if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
+  const double dir = m.config.direction;
+  const double gear = m.config.gear_ratio;
+  const std::int64_t counts = m.unwrapper.Update(fb.angle_raw);
+  m.state.position_rad =
+      dir * static_cast<double>(counts) * kTwoPi / kDjiEncoderCounts / gear + m.config.zero_offset_rad;
+  m.state.velocity_radps = dir * fb.speed_rpm * kTwoPi / 60.0 / gear;
+  m.state.torque_nm = dir * fb.current_a * m.config.torque_constant_nm_per_a;
+  m.state.temperature_c = fb.temperature_c;
+  MarkFresh(m, transport_->NowNs());
+}
+
+void MotorBus::HandleLk(Motor& m, const CanFrame& frame, CycleReport* report) noexcept {
+  LkFeedback fb;
+  const DecodeStatus s = DecodeLkFeedback(frame, 0, &fb);
+  if (s != DecodeStatus::kOk) {
+    // Replies to run/off/clear echo their command byte and carry no state: not an error.
+    if (s == DecodeStatus::kWrongCommandEcho &&
+        (frame.data[0] == static_cast<std::uint8_t>(LkCommand::kMotorRun) ||
+         frame.data[0] == static_cast<std::uint8_t>(LkCommand::kMotorOff) ||
+         frame.data[0] == static_cast<std::uint8_t>(LkCommand::kClearError))) {
+      return;
+    }
+    return MarkBad(m, s, report);
+  }
+  const double dir = m.config.direction;
+  const std::int64_t counts = m.unwrapper.Update(fb.encoder_raw);
+  m.state.position_rad =
+      dir * static_cast<double>(counts) * kTwoPi / kLkEncoderCounts + m.config.zero_offset_rad;
+  m.state.velocity_radps = dir * fb.speed_dps * std::numbers::pi / 180.0;
+  m.state.torque_nm = dir * fb.iq_raw * m.config.amps_per_lsb * m.config.torque_constant_nm_per_a;
+  m.state.temperature_c = fb.temperature_c;
+  MarkFresh(m, transport_->NowNs());
+}
+
+void MotorBus::HandleFrame(const CanFrame& frame, CycleReport* report) noexcept {
+  ++report->frames_received;
+  for (Motor& m : motors_) {
+    if (m.config.feedback_id != frame.id || frame.extended) continue;
+    if (m.state.lifecycle == Lifecycle::kUnconfigured) return;
+    switch (m.config.protocol) {
+      case Protocol::kDmMit: return HandleDm(m, frame, report);
+      case Protocol::kDjiC620: return HandleDji(m, frame, report);
+      case Protocol::kLkTech: return HandleLk(m, frame, report);
+    }
+  }
+  ++report->unknown_id_frames;
+  ++stats_.unknown_id_frames;
+}
+
+void MotorBus::Watchdog(std::int64_t now_ns) noexcept {
+  for (Motor& m : motors_) {
+    if (m.state.freshness != Freshness::kFresh) continue;
+    const auto watchdog_ns = static_cast<std::int64_t>(m.config.watchdog_s * 1e9);
+    if (now_ns - m.state.last_feedback_ns > watchdog_ns) {
+      m.state.freshness = Freshness::kStale;
+      ++m.state.stale_events;
+      ClearValues(&m.state);
+    }
+  }
+}
+
+CycleReport MotorBus::Cycle(std::int64_t deadline_ns) noexcept {
+  CycleReport report;
+  ++stats_.cycles;
+  if (transport_->bus_state() != BusState::kBusOff) SendCommands(&report);
+  CanFrame frame;
+  while (true) {
+    const ReceiveStatus r = transport_->Receive(deadline_ns, &frame);
+    if (r == ReceiveStatus::kTimeout) break;
+    if (r == ReceiveStatus::kError) {
+      report.status = CycleStatus::kReceiveError;
+      break;
+    }
+    HandleFrame(frame, &report);
+  }
+  Watchdog(transport_->NowNs());
+  if (transport_->bus_state() == BusState::kBusOff) {
+    report.status = CycleStatus::kBusOff;
+  } else if (report.status == CycleStatus::kOk && report.send_failures > 0) {
+    report.status = CycleStatus::kSendFailed;
+  }
+  return report;
+}
+
+}  // namespace wheelleg::drivers
