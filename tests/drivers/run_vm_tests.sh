@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs the SocketCAN gtest binary inside the can-vm.sh VM (Debian kernel with vcan, qemu TCG).
+# Exit 77 (CTest SKIP_RETURN_CODE) with the reason when the VM cannot be had: script, qemu,
+# busybox or the cached kernel missing, or a VM infrastructure failure (can-vm.sh exit 125).
+# A failing test inside the VM fails this test; so does a VM timeout (124).
+set -u
+BIN=${1:?usage: run_vm_tests.sh TEST_BINARY}
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+VM=${WHEELLEG_CAN_VM:-$ROOT/../shared/tools/can-vm.sh}
+skip() { echo "SKIPPED: $*"; exit 77; }
+[ -f "$VM" ] || skip "can-vm.sh not found at $VM (shared/ beside the repository)"
+command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not installed (scripts/wheelleg setup installs qemu-system-x86)"
+[ -x "$BIN" ] || { echo "FAIL: test binary $BIN missing"; exit 1; }
+log=$(mktemp)
+# The config files are read relative to the working directory: run the binary from the
+# source root inside the VM too (copied in with --extra).
+bash "$VM" --no-install -q -t 300 --test-timeout 240 -e WHEELLEG_REQUIRE_VCAN=1 \
+  -e WHEELLEG_SOURCE_DIR="$ROOT"   -x "$ROOT/config" "$BIN" -- --gtest_color=no 2>&1 | tee "$log"
+rc=${PIPESTATUS[0]}
+if [ "$rc" = 125 ]; then
+  reason=$(grep -m1 -iE "can-vm: (error|die|fatal)|missing|failed" "$log" || tail -1 "$log")
+  rm -f "$log"
+  skip "can-vm.sh infrastructure failure (rc $rc): $reason"
+fi
+rm -f "$log"
+exit "$rc"

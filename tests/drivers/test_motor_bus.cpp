@@ -1,0 +1,371 @@
+// Actuators on the virtual bus against the protocol emulators, configured from the robot
+// presets: lifecycle, limit verification, torque path, watchdog, faults, bus-off, bad frames,
+// zero allocation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "alloc_counter.hpp"
+#include "drivers_test_rig.hpp"
+#include "wheelleg/drivers/dm_codec.hpp"
+
+namespace wheelleg::drivers {
+namespace {
+
+using test::LoadCanConfig;
+using test::Rig;
+
+const char* kAll[] = {"left_hip_front", "left_hip_back", "left_wheel",
+                      "right_hip_front", "right_hip_back", "right_wheel"};
+
+TEST(MotorBus, ValuesAreNaNUntilFirstFeedback) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  for (const char* name : kAll) {
+    const MotorState& s = rig.State(name);
+    EXPECT_TRUE(std::isnan(s.position_rad)) << name;
+    EXPECT_TRUE(std::isnan(s.velocity_radps));
+    EXPECT_TRUE(std::isnan(s.torque_nm));
+    EXPECT_TRUE(std::isnan(s.temperature_c));
+    EXPECT_EQ(s.freshness, Freshness::kNoData);
+    EXPECT_EQ(s.lifecycle, Lifecycle::kUnconfigured);
+  }
+  // Unconfigured motors get no frames at all.
+  rig.Cycle();
+  EXPECT_EQ(rig.last_reports[0].frames_sent, 0);
+  EXPECT_EQ(rig.Emulator("left_hip_front").frames_received(), 0u);
+}
+
+TEST(MotorBus, BringUpVerifiesRegistersThenActivates) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  auto [bus, i] = rig.Motor("left_hip_front");
+  ASSERT_EQ(bus->Configure(i), LifecycleStatus::kOk);
+  EXPECT_EQ(bus->Configure(i), LifecycleStatus::kWrongState);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kInactive);
+  // No feedback yet: activation refused.
+  EXPECT_EQ(bus->Activate(i), LifecycleStatus::kNoFeedback);
+  rig.Cycle();  // TIMEOUT write
+  EXPECT_FALSE(bus->limits_verified(i));
+  auto& dm = static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front"));
+  // comm_timeout_s 0.1 -> 2000 x 50 us written to the motor's TIMEOUT register.
+  EXPECT_EQ(dm.timeout_raw(), 2000u);
+  rig.CycleN(3);  // PMAX, VMAX, TMAX reads
+  EXPECT_TRUE(bus->limits_verified(i));
+  rig.Cycle();  // refresh -> state frame
+  EXPECT_EQ(bus->state(i).freshness, Freshness::kFresh);
+  EXPECT_EQ(dm.status(), DmStatus::kDisabled) << "configuring must not enable the motor";
+  ASSERT_EQ(bus->Activate(i), LifecycleStatus::kOk);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+  rig.Cycle();  // the enable frame reaches the motor
+  EXPECT_EQ(dm.status(), DmStatus::kEnabled);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+}
+
+TEST(MotorBus, TorqueReachesEmulatorsWithDirectionAndClamp) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  for (const char* name : kAll) ASSERT_EQ(rig.State(name).lifecycle, Lifecycle::kActive) << name;
+  auto [lb, li] = rig.Motor("left_hip_front");
+  auto [rb, ri] = rig.Motor("right_hip_front");
+  auto [wb, wi] = rig.Motor("left_wheel");
+  EXPECT_EQ(lb->SetTorque(li, 2.0), CommandStatus::kOk);
+  EXPECT_EQ(rb->SetTorque(ri, 2.0), CommandStatus::kOk);
+  EXPECT_EQ(wb->SetTorque(wi, 5.0), CommandStatus::kClamped);  // torque_limit_nm 1.0
+  rig.Cycle();
+  // MIT torque LSB over +-10 N*m is 20/4095 = 0.00488 N*m; truncation loses < 1 LSB.
+  const double lsb = 20.0 / 4095.0;
+  EXPECT_NEAR(rig.Emulator("left_hip_front").applied_torque_nm(), 2.0, lsb);
+  EXPECT_NEAR(rig.Emulator("right_hip_front").applied_torque_nm(), -2.0, lsb) << "direction -1";
+  EXPECT_NEAR(rig.Emulator("left_wheel").applied_torque_nm(), 1.0, lsb);
+  // The measured torque comes back through the feedback, direction applied again.
+  EXPECT_NEAR(rig.State("right_hip_front").torque_nm, 2.0, 2 * lsb);
+  // NaN command: zero torque, reported.
+  EXPECT_EQ(lb->SetTorque(li, std::nan("")), CommandStatus::kNonFinite);
+  rig.Cycle();
+  EXPECT_NEAR(rig.Emulator("left_hip_front").applied_torque_nm(), 0.0, lsb);
+}
+
+TEST(MotorBus, PositionAndVelocityInJointFrame) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  rig.Emulator("left_hip_back").SetShaftState(0.75, -3.0);
+  rig.Emulator("right_hip_back").SetShaftState(0.75, -3.0);
+  rig.Cycle();
+  const double lsb_p = 25.0 / 65535, lsb_v = 60.0 / 4095;
+  EXPECT_NEAR(rig.State("left_hip_back").position_rad, 0.75, lsb_p);
+  EXPECT_NEAR(rig.State("left_hip_back").velocity_radps, -3.0, lsb_v);
+  EXPECT_NEAR(rig.State("right_hip_back").position_rad, -0.75, lsb_p);  // mirrored
+  EXPECT_NEAR(rig.State("right_hip_back").velocity_radps, 3.0, lsb_v);
+  EXPECT_EQ(rig.State("left_hip_back").temperature_c, 37.0);  // emulator rotor = 35 + 2 degC
+}
+
+TEST(MotorBus, DroppedFeedbackMakesOnlyThatMotorStaleWithinWatchdog) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  // watchdog_s 0.01 at 500 Hz = 5 cycles. Drop every reply of left_hip_back (MST_ID 0x12).
+  VirtualBus* left = rig.network.Find("left");
+  left->DropNext(0x12, 100);
+  int cycles_to_stale = 0;
+  while (rig.State("left_hip_back").freshness == Freshness::kFresh && cycles_to_stale < 50) {
+    rig.Cycle();
+    ++cycles_to_stale;
+  }
+  const MotorState& s = rig.State("left_hip_back");
+  EXPECT_EQ(s.freshness, Freshness::kStale);
+  // Last good reply arrived in the cycle before the drops; stale once older than 10 ms:
+  // within ceil(10 ms / 2 ms) + 1 = 6 cycles.
+  EXPECT_LE(cycles_to_stale, 6);
+  EXPECT_GE(cycles_to_stale, 5);
+  EXPECT_TRUE(std::isnan(s.position_rad)) << "a stale motor reports no old value";
+  EXPECT_TRUE(std::isnan(s.torque_nm));
+  EXPECT_EQ(s.stale_events, 1u);
+  for (const char* name : kAll) {
+    if (std::string(name) == "left_hip_back") continue;
+    EXPECT_EQ(rig.State(name).freshness, Freshness::kFresh) << name;
+    EXPECT_EQ(rig.State(name).lifecycle, Lifecycle::kActive) << name;
+  }
+  // The remaining drops run out within 100 cycles: replies resume -> fresh again.
+  rig.CycleN(100);
+  EXPECT_EQ(rig.State("left_hip_back").freshness, Freshness::kFresh);
+  EXPECT_FALSE(std::isnan(rig.State("left_hip_back").position_rad));
+}
+
+TEST(MotorBus, ErrorNibbleMovesOnlyThatMotorToErrorAndClearPolicy) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  auto& dm = static_cast<DmMotorEmulator&>(rig.Emulator("left_wheel"));
+  dm.InjectStatus(DmStatus::kOverCurrent);
+  rig.Cycle();
+  auto [bus, i] = rig.Motor("left_wheel");
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kError);
+  EXPECT_EQ(bus->state(i).fault, MotorFault::kOverCurrent);
+  EXPECT_EQ(ToString(bus->state(i).fault), "over_current");
+  for (const char* name : kAll) {
+    if (std::string(name) == "left_wheel") continue;
+    EXPECT_EQ(rig.State(name).lifecycle, Lifecycle::kActive) << name;
+  }
+  // In error: no torque, no re-enable.
+  EXPECT_EQ(bus->SetTorque(i, 0.5), CommandStatus::kNotActive);
+  EXPECT_EQ(bus->Activate(i), LifecycleStatus::kWrongState);
+  rig.CycleN(3);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kError) << "no automatic recovery";
+  EXPECT_EQ(bus->state(i).freshness, Freshness::kFresh) << "still polled while in error";
+  // Explicit clear (0xFB) -> inactive, then explicit Activate.
+  ASSERT_EQ(bus->ClearError(i), LifecycleStatus::kOk);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kInactive);
+  rig.Cycle();
+  EXPECT_EQ(dm.status(), DmStatus::kDisabled) << "0xFB cleared the motor's fault";
+  ASSERT_EQ(bus->Activate(i), LifecycleStatus::kOk);
+  rig.CycleN(2);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+  EXPECT_EQ(dm.status(), DmStatus::kEnabled);
+}
+
+TEST(MotorBus, MotorSideTimeoutIsReportedAsCommunicationLost) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  // The host stalls for 150 ms (> TIMEOUT 100 ms): the motor disables itself with 0xD.
+  rig.network.AdvanceTo(rig.network.bus(0).now_ns() + 150'000'000);
+  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(),
+            DmStatus::kCommunicationLost);
+  rig.Cycle();
+  EXPECT_EQ(rig.State("left_hip_front").lifecycle, Lifecycle::kError);
+  EXPECT_EQ(rig.State("left_hip_front").fault, MotorFault::kCommunicationLost);
+}
+
+TEST(MotorBus, UnexpectedDisableIsAnError) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  // The motor resets (power glitch): it answers "disabled" although it should be active.
+  static_cast<DmMotorEmulator&>(rig.Emulator("right_hip_back")).InjectStatus(DmStatus::kDisabled);
+  rig.CycleN(4);  // past the activation grace
+  EXPECT_EQ(rig.State("right_hip_back").lifecycle, Lifecycle::kError);
+  EXPECT_EQ(rig.State("right_hip_back").fault, MotorFault::kUnexpectedDisable);
+  EXPECT_EQ(rig.State("right_hip_front").lifecycle, Lifecycle::kActive);
+}
+
+TEST(MotorBus, LimitRegisterMismatchBlocksActivation) {
+  EmulatorOptions options;
+  options.override_limits = true;
+  options.register_limits = {3.14159, 30.0, 10.0};  // a motor flashed with PMAX = pi
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"), options);
+  for (auto& b : rig.buses) b->ConfigureAll();
+  rig.CycleN(6);
+  EXPECT_EQ(rig.State("left_hip_front").lifecycle, Lifecycle::kError);
+  EXPECT_EQ(rig.State("left_hip_front").fault, MotorFault::kLimitMismatch);
+  auto [bus, i] = rig.Motor("left_hip_front");
+  EXPECT_EQ(bus->ClearError(i), LifecycleStatus::kWrongState) << "fix the configuration instead";
+  EXPECT_EQ(bus->Activate(i), LifecycleStatus::kWrongState);
+  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(), DmStatus::kDisabled);
+}
+
+TEST(MotorBus, BusOffIsReported) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  rig.network.Find("left")->SetBusOff(true);
+  rig.Cycle();
+  EXPECT_EQ(rig.last_reports[0].status, CycleStatus::kBusOff);
+  EXPECT_EQ(rig.last_reports[0].frames_sent, 0) << "nothing is sent while bus-off";
+  EXPECT_EQ(rig.last_reports[1].status, CycleStatus::kOk) << "the other bus is unaffected";
+  rig.CycleN(6);
+  EXPECT_EQ(rig.State("left_hip_front").freshness, Freshness::kStale);
+  EXPECT_EQ(rig.State("right_hip_front").freshness, Freshness::kFresh);
+  rig.network.Find("left")->SetBusOff(false);  // restart-ms recovery -> CAN_ERR_RESTARTED
+  rig.CycleN(2);
+  EXPECT_EQ(rig.last_reports[0].status, CycleStatus::kOk);
+  EXPECT_EQ(rig.State("left_hip_front").freshness, Freshness::kFresh);
+  EXPECT_EQ(rig.ports[0]->stats().bus_off_events, 1u);
+}
+
+TEST(MotorBus, BadAndUnknownFramesAreCountedAndChangeNothingElse) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  rig.Emulator("left_hip_front").SetShaftState(0.5, 0.0);
+  rig.Cycle();
+  const double before = rig.State("left_hip_front").position_rad;
+  VirtualBus* left = rig.network.Find("left");
+  // A foreign node sends garbage: unknown ID, a wrong-length frame and an unknown status on
+  // left_hip_front's MST_ID, and a frame that claims to be motor 5 on that ID.
+  auto inject = [&](std::uint32_t id, std::array<std::uint8_t, 8> data, std::uint8_t dlc) {
+    CanFrame f;
+    f.id = id;
+    f.dlc = dlc;
+    f.data = data;
+    ASSERT_EQ(left->Transmit(f, nullptr), SendStatus::kOk);
+  };
+  rig.ports[0]->SetFilters({});  // receive everything, so unknown IDs reach the driver
+  inject(0x555, {1, 2, 3}, 8);
+  inject(0x11, {0x11, 0xFF, 0xFF}, 3);
+  inject(0x11, {0x71, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0, 0}, 8);
+  inject(0x11, {0x15, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0, 0}, 8);
+  const auto [bus, i] = rig.Motor("left_hip_front");
+  const std::uint64_t bad_before = bus->state(i).bad_frames;
+  rig.Emulator("left_hip_front").SetSilent(true);  // only the garbage arrives on 0x11
+  rig.Cycle();
+  EXPECT_EQ(rig.last_reports[0].unknown_id_frames, 1);
+  EXPECT_EQ(bus->state(i).bad_frames, bad_before + 3);
+  EXPECT_EQ(bus->stats().unknown_id_frames, 1u);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+  EXPECT_EQ(bus->state(i).position_rad, before) << "no bad frame overwrote the state";
+  for (const char* name : kAll) EXPECT_EQ(rig.State(name).lifecycle, Lifecycle::kActive) << name;
+}
+
+TEST(MotorBus, CorruptedReplyCountedNotDecoded) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  rig.network.Find("right")->CorruptNext(0x14, 1);
+  rig.Cycle();
+  EXPECT_EQ(rig.State("right_hip_front").bad_frames, 1u);
+  EXPECT_EQ(rig.State("right_hip_front").last_bad_frame, DecodeStatus::kWrongLength);
+  EXPECT_EQ(rig.last_reports[1].bad_frames, 1);
+}
+
+TEST(MotorBus, DeactivateDisablesTheMotor) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  auto [bus, i] = rig.Motor("left_hip_front");
+  ASSERT_EQ(bus->Deactivate(i), LifecycleStatus::kOk);
+  rig.Cycle();
+  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(), DmStatus::kDisabled);
+  EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kInactive);
+  EXPECT_EQ(bus->SetTorque(i, 1.0), CommandStatus::kNotActive);
+}
+
+TEST(MotorBus, DjiWheelsOfRmInfantry) {
+  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  rig.BringUp();
+  auto [lb, li] = rig.Motor("left_wheel");
+  auto [rb, ri] = rig.Motor("right_wheel");
+  ASSERT_EQ(lb->state(li).lifecycle, Lifecycle::kActive);
+  EXPECT_EQ(lb->SetTorque(li, 4.0), CommandStatus::kOk);
+  EXPECT_EQ(rb->SetTorque(ri, 4.0), CommandStatus::kOk);
+  rig.Cycle();
+  // Hand: 4 N*m / 0.3 N*m/A = 13.333 A -> round(13.333 * 16384 / 20) = round(10922.67) = 10923.
+  EXPECT_EQ(static_cast<C620Emulator&>(rig.Emulator("left_wheel")).current_raw(), 10923);
+  EXPECT_EQ(static_cast<C620Emulator&>(rig.Emulator("right_wheel")).current_raw(), -10923);
+  // Clamp: torque_limit_nm 5 -> 16.667 A -> 13653.
+  EXPECT_EQ(lb->SetTorque(li, 50.0), CommandStatus::kClamped);
+  rig.Cycle();
+  EXPECT_EQ(static_cast<C620Emulator&>(rig.Emulator("left_wheel")).current_raw(), 13653);
+  // C620 streams at 1 kHz: 2 ms cycle -> 2 feedback frames per cycle.
+  const std::uint64_t before = lb->state(li).feedback_frames;
+  rig.CycleN(10);
+  EXPECT_EQ(lb->state(li).feedback_frames - before, 20u);
+}
+
+TEST(MotorBus, DjiMultiTurnUnwrappingAcrossRotorWrap) {
+  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  rig.BringUp();
+  // Turn the wheel forward by 2 output turns in small steps (each < half a rotor turn per
+  // sample): the unwrapped output position follows, through ~38 rotor wraps.
+  auto& emu = rig.Emulator("left_wheel");
+  const double start = rig.State("left_wheel").position_rad;
+  const double total = 2.0 * 2.0 * std::numbers::pi;
+  const int steps = 400;
+  for (int k = 1; k <= steps; ++k) {
+    emu.SetShaftState(total * k / steps, 0.0);
+    rig.Cycle();
+  }
+  // One rotor count at the output: 2 pi / 8192 / 19.2032 = 4.0e-5 rad.
+  EXPECT_NEAR(rig.State("left_wheel").position_rad - start, total, 2 * 2 * std::numbers::pi / 8192 / 19.2032);
+}
+
+TEST(MotorBus, LkMotorTorqueAndReply) {
+  Rig rig(test::CanConfigFromYaml(R"(
+can:
+  loop_rate_hz: 500
+  buses: {a: {interface: can0, bitrate_bps: 1000000}}
+  motors:
+    wheel: {protocol: lk_tech, model: MF9025, bus: a, motor_id: 1, direction: -1,
+            torque_constant_nm_per_a: 1.0, amps_per_lsb: 0.008056640625, iq_limit_raw: 2000,
+            torque_limit_nm: 10, watchdog_s: 0.01}
+)"));
+  rig.BringUp();
+  auto [bus, i] = rig.Motor("wheel");
+  ASSERT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+  auto& lk = static_cast<LkMotorEmulator&>(rig.Emulator("wheel"));
+  EXPECT_TRUE(lk.running());
+  EXPECT_EQ(bus->SetTorque(i, 1.0), CommandStatus::kOk);
+  rig.Cycle();
+  // Hand: 1 N*m / 1 N*m/A / (33/4096 A/LSB) = 124.12 -> 124 LSB; direction -1.
+  EXPECT_NEAR(lk.applied_torque_nm(), -124 * 33.0 / 4096.0, 1e-12);
+  EXPECT_NEAR(bus->state(i).torque_nm, 124 * 33.0 / 4096.0, 1e-12);
+  lk.SetShaftState(1.0, 2.0);
+  rig.Cycle();
+  EXPECT_NEAR(bus->state(i).velocity_radps, -2.0, std::numbers::pi / 180.0);
+  ASSERT_EQ(bus->Deactivate(i), LifecycleStatus::kOk);
+  rig.Cycle();
+  EXPECT_FALSE(lk.running());
+}
+
+TEST(MotorBus, CycleAndSetTorqueAllocateNothing) {
+  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  rig.BringUp();
+  std::vector<std::pair<MotorBus*, std::size_t>> motors;
+  for (const char* name : kAll) motors.push_back(rig.Motor(name));
+  std::uint64_t frames = 0;
+  testing::AllocationScope scope;
+  for (int k = 0; k < 50; ++k) {
+    for (auto& [b, i] : motors) (void)b->SetTorque(i, 0.01 * k);
+    for (std::size_t b = 0; b < rig.buses.size(); ++b) {
+      const std::int64_t start = rig.ports[b]->NowNs();
+      const CycleReport r = rig.buses[b]->Cycle(start + 1'600'000);
+      frames += static_cast<std::uint64_t>(r.frames_received);
+      rig.network.bus(b).AdvanceTo(start + 2'000'000);
+    }
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  // Per cycle and bus: 2 DM replies + 2 C620 frames.
+  EXPECT_EQ(frames, 50u * 2u * 4u);
+}
+
+TEST(MotorBus, RejectsMotorOfAnotherBus) {
+  const CanConfig c = LoadCanConfig("config/dm_balance.yaml");
+  VirtualBus bus("left", 1e6);
+  VirtualCanPort& port = bus.AddPort("p");
+  EXPECT_THROW(MotorBus("left", c.motors, &port), std::invalid_argument);
+  EXPECT_THROW(MotorBus("left", c.MotorsOnBus("left"), nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wheelleg::drivers

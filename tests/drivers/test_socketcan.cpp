@@ -1,0 +1,342 @@
+// SocketCAN integration tests. They need vcan0: in CI they run inside the can-vm.sh VM
+// (ctest test drivers_socketcan_vm). Without CAN support or without vcan0 every test skips
+// with the reason; with CANVM=1 or WHEELLEG_REQUIRE_VCAN=1 in the environment (set inside the
+// VM) a missing vcan0 is a failure instead, so the VM run can never pass by skipping.
+#include <gtest/gtest.h>
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <net/if.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <cstring>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "drivers_test_rig.hpp"
+#include "wheelleg/drivers/candump_log.hpp"
+#include "wheelleg/drivers/socketcan.hpp"
+
+namespace wheelleg::drivers {
+namespace {
+
+// Inside the VM the working directory is the binary's; can-vm passes the source root.
+std::string SourcePath(const std::string& rel) {
+  const char* root = std::getenv("WHEELLEG_SOURCE_DIR");
+  return root != nullptr ? std::string(root) + "/" + rel : rel;
+}
+
+bool VcanRequired() {
+  return std::getenv("WHEELLEG_REQUIRE_VCAN") != nullptr || std::getenv("CANVM") != nullptr;
+}
+
+class SocketCan : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string reason = SocketCanTransport::ProbeSupport();
+    if (reason.empty()) {
+      try {
+        (void)SocketCanTransport::Open("vcan0");
+      } catch (const SocketCanError& e) {
+        reason = e.what();
+      }
+    }
+    if (!reason.empty()) {
+      if (VcanRequired()) FAIL() << "vcan0 required but not usable: " << reason;
+      GTEST_SKIP() << "no SocketCAN vcan0 here (" << reason
+                   << "); run through ctest -R drivers_socketcan_vm";
+    }
+  }
+  static std::unique_ptr<SocketCanTransport> Open(SocketCanOptions o = {}) {
+    return SocketCanTransport::Open("vcan0", o);
+  }
+};
+
+CanFrame Data(std::uint32_t id, std::uint8_t b0 = 0, std::uint8_t dlc = 8) {
+  CanFrame f;
+  f.id = id;
+  f.dlc = dlc;
+  f.data[0] = b0;
+  return f;
+}
+
+std::int64_t RealtimeNowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+TEST_F(SocketCan, SendReceiveWithKernelTimestamp) {
+  auto a = Open();
+  auto b = Open();
+  const std::int64_t before = RealtimeNowNs();
+  ASSERT_EQ(a->Send(Data(0x123, 0xAB, 4)), SendStatus::kOk);
+  CanFrame f;
+  ASSERT_EQ(b->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  const std::int64_t after = RealtimeNowNs();
+  EXPECT_EQ(f.id, 0x123u);
+  EXPECT_EQ(f.dlc, 4);
+  EXPECT_EQ(f.data[0], 0xAB);
+  EXPECT_FALSE(f.extended);
+  EXPECT_GE(f.timestamp_ns, before);
+  EXPECT_LE(f.timestamp_ns, after);
+  EXPECT_EQ(a->stats().tx_frames, 1u);
+  EXPECT_EQ(b->stats().rx_frames, 1u);
+  // Own frames are not received back (default CAN_RAW_RECV_OWN_MSGS = 0).
+  const std::int64_t deadline = MonotonicNowNs() + 50'000'000;
+  EXPECT_EQ(a->Receive(deadline, &f), ReceiveStatus::kTimeout);
+  EXPECT_GE(MonotonicNowNs(), deadline) << "timeout returned before the deadline";
+  // Extended frames keep their 29-bit ID.
+  CanFrame ext = Data(0x017FFF7F);
+  ext.extended = true;
+  ASSERT_EQ(a->Send(ext), SendStatus::kOk);
+  ASSERT_EQ(b->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  EXPECT_TRUE(f.extended);
+  EXPECT_EQ(f.id, 0x017FFF7Fu);
+  EXPECT_EQ(a->Send(Data(0x800)), SendStatus::kInvalidFrame);
+}
+
+TEST_F(SocketCan, ExactFiltersPassOnlyConfiguredIds) {
+  auto a = Open();
+  auto b = Open({.filter_ids = {0x11, 0x201}});
+  for (std::uint32_t id : {0x10u, 0x11u, 0x12u, 0x200u, 0x201u}) ASSERT_EQ(a->Send(Data(id)), SendStatus::kOk);
+  CanFrame rtr = Data(0x11);
+  rtr.remote = true;
+  rtr.dlc = 0;
+  ASSERT_EQ(a->Send(rtr), SendStatus::kOk);
+  CanFrame ext = Data(0x11);
+  ext.extended = true;
+  ASSERT_EQ(a->Send(ext), SendStatus::kOk);
+  std::vector<std::uint32_t> got;
+  CanFrame f;
+  while (b->Receive(MonotonicNowNs() + 300'000'000, &f) == ReceiveStatus::kFrame) {
+    EXPECT_FALSE(f.remote);
+    EXPECT_FALSE(f.extended);
+    got.push_back(f.id);
+  }
+  EXPECT_EQ(got, (std::vector<std::uint32_t>{0x11, 0x201}));
+}
+
+void WriteErrorFrame(std::uint32_t cls) {
+  // What a controller driver (or can-utils canerrsim) emits: CAN_ERR_FLAG | class.
+  const int fd = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+  ASSERT_GE(fd, 0);
+  ifreq ifr{};
+  std::strcpy(ifr.ifr_name, "vcan0");
+  ASSERT_EQ(::ioctl(fd, SIOCGIFINDEX, &ifr), 0);
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = ifr.ifr_ifindex;
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  can_frame f{};
+  f.can_id = CAN_ERR_FLAG | cls;
+  f.len = CAN_ERR_DLC;
+  ASSERT_EQ(::write(fd, &f, sizeof f), static_cast<ssize_t>(sizeof f));
+  ::close(fd);
+}
+
+TEST_F(SocketCan, ErrorFramesSubscribedBusOffDetectedAndRestartRecovers) {
+  auto watcher = Open({.filter_ids = {0x11}});
+  auto deaf = Open({.filter_ids = {0x11}, .error_mask = 0});
+  WriteErrorFrame(CAN_ERR_BUSOFF);
+  CanFrame f;
+  EXPECT_EQ(watcher->Receive(MonotonicNowNs() + 300'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(watcher->bus_state(), BusState::kBusOff);
+  EXPECT_EQ(watcher->stats().bus_off_events, 1u);
+  EXPECT_EQ(watcher->Send(Data(0x1)), SendStatus::kBusOff) << "no writes while bus-off";
+  EXPECT_EQ(deaf->Receive(MonotonicNowNs() + 100'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(deaf->stats().error_frames, 0u) << "error frames only when subscribed";
+  WriteErrorFrame(CAN_ERR_ACK | CAN_ERR_TX_TIMEOUT);
+  WriteErrorFrame(CAN_ERR_RESTARTED);  // `ip link set vcan0 type can restart` / restart-ms
+  EXPECT_EQ(watcher->Receive(MonotonicNowNs() + 300'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(watcher->bus_state(), BusState::kErrorActive);
+  EXPECT_EQ(watcher->stats().restarted_events, 1u);
+  EXPECT_EQ(watcher->stats().ack_errors, 1u);
+  EXPECT_EQ(watcher->stats().tx_timeouts, 1u);
+  EXPECT_EQ(watcher->stats().error_frames, 3u);
+  EXPECT_EQ(watcher->Send(Data(0x1)), SendStatus::kOk);
+}
+
+TEST_F(SocketCan, RxOverflowIsCountedNotHidden) {
+  auto a = Open();
+  auto b = Open({.filter_ids = {}, .error_mask = can_error::kSubscribedMask, .receive_own_frames = false, .receive_buffer_bytes = 4096});
+  std::uint64_t sent = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const SendStatus s = a->Send(Data(0x100, static_cast<std::uint8_t>(i)));
+    if (s == SendStatus::kOk) ++sent;
+    if (s == SendStatus::kQueueFull) usleep(100);  // counted by the transport; back off
+  }
+  CanFrame f;
+  std::uint64_t received = 0;
+  while (b->Receive(MonotonicNowNs() + 300'000'000, &f) == ReceiveStatus::kFrame) ++received;
+  // The kernel stamps its cumulative drop counter on each frame it queues (SO_RXQ_OVFL), so
+  // drops after the last queued frame show up with the next frame: send one more.
+  ASSERT_EQ(a->Send(Data(0x100)), SendStatus::kOk);
+  ++sent;
+  while (b->Receive(MonotonicNowNs() + 300'000'000, &f) == ReceiveStatus::kFrame) ++received;
+  EXPECT_GT(sent, 1u);
+  EXPECT_GT(b->stats().rx_overflow_drops, 0u) << "a 4 KiB receive buffer cannot hold " << sent << " frames";
+  EXPECT_EQ(received + b->stats().rx_overflow_drops, sent);
+}
+
+// Puts a virtual bus with emulators behind vcan0: frames from vcan0 enter the virtual bus,
+// emulator frames leave through vcan0. Runs in its own thread with bus time = wall time.
+class VcanBridge : public VirtualBusNode {
+ public:
+  explicit VcanBridge(const CanConfig& config, const std::string& bus_name)
+      : socket_(SocketCanTransport::Open("vcan0")) {
+    emulators_ = MakeEmulators(config, &network_);
+    for (std::size_t i = 0; i < emulators_.size();) {
+      if (emulators_[i]->config().bus != bus_name) {
+        emulators_.erase(emulators_.begin() + static_cast<long>(i));
+      } else {
+        ++i;
+      }
+    }
+    bus_ = network_.Find(bus_name);
+    bus_->Attach(this);
+    t0_ = MonotonicNowNs();
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~VcanBridge() override {
+    Stop();
+    bus_->Detach(this);
+  }
+  void Stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  void OnFrame(const CanFrame& frame, std::int64_t) noexcept override {
+    if (!frame.error) (void)socket_->Send(frame);
+  }
+  MotorEmulator& Emulator(const std::string& name) {
+    for (auto& e : emulators_) {
+      if (e->config().name == name) return *e;
+    }
+    throw std::runtime_error(name);
+  }
+
+ private:
+  void Run() {
+    CanFrame f;
+    while (!stop_) {
+      while (socket_->Receive(MonotonicNowNs() + 100'000, &f) == ReceiveStatus::kFrame) {
+        bus_->AdvanceTo(MonotonicNowNs() - t0_);
+        (void)bus_->Transmit(f, this);
+      }
+      bus_->AdvanceTo(MonotonicNowNs() - t0_);
+    }
+  }
+  std::unique_ptr<SocketCanTransport> socket_;
+  VirtualCanNetwork network_;
+  std::vector<std::unique_ptr<MotorEmulator>> emulators_;
+  VirtualBus* bus_ = nullptr;
+  std::int64_t t0_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
+  // rm_infantry's left bus (2 DM8009 + 1 C620) emulated behind vcan0; the unchanged MotorBus
+  // drives it over a real SocketCAN socket at 500 Hz.
+  const CanConfig config = test::LoadCanConfig(SourcePath("config/rm_infantry.yaml"));
+  VcanBridge bridge(config, "left");
+  const auto motors = config.MotorsOnBus("left");
+  auto socket = Open({.filter_ids = MotorBus::FeedbackIds(motors)});
+  MotorBus bus("left", motors, socket.get());
+  bus.ConfigureAll();
+  auto run_cycles = [&](int n) {
+    std::int64_t next = MonotonicNowNs();
+    for (int k = 0; k < n; ++k) {
+      next += 2'000'000;
+      (void)bus.Cycle(next - 400'000);
+      timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+  };
+  // Under emulation (TCG) replies can be late: allow up to 1 s for registers and feedback.
+  for (int k = 0; k < 50 && !(bus.limits_verified(0) && bus.limits_verified(1) &&
+                               bus.state(0).freshness == Freshness::kFresh &&
+                               bus.state(2).freshness == Freshness::kFresh); ++k) {
+    run_cycles(5);
+  }
+  ASSERT_TRUE(bus.limits_verified(0));
+  ASSERT_TRUE(bus.limits_verified(1));
+  ASSERT_EQ(bus.ActivateAll(), LifecycleStatus::kOk);
+  const auto hip = *bus.Find("left_hip_front");
+  const auto wheel = *bus.Find("left_wheel");
+  EXPECT_EQ(bus.SetTorque(hip, 12.0), CommandStatus::kOk);
+  EXPECT_EQ(bus.SetTorque(wheel, 3.0), CommandStatus::kOk);
+  run_cycles(50);
+  EXPECT_EQ(bus.state(hip).lifecycle, Lifecycle::kActive);
+  EXPECT_EQ(bus.state(wheel).lifecycle, Lifecycle::kActive);
+  bridge.Stop();
+  // DM8009 torque LSB 108 / 4095 = 0.026 N*m.
+  EXPECT_NEAR(bridge.Emulator("left_hip_front").applied_torque_nm(), 12.0, 108.0 / 4095.0);
+  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw.
+  EXPECT_EQ(static_cast<C620Emulator&>(bridge.Emulator("left_wheel")).current_raw(), 8192);
+  EXPECT_NEAR(bus.state(hip).torque_nm, 12.0, 2 * 108.0 / 4095.0);
+  EXPECT_GT(bus.state(wheel).feedback_frames, 50u) << "C620 streams at 1 kHz";
+  EXPECT_EQ(bus.stats().unknown_id_frames, 0u);
+}
+
+bool HaveTool(const char* tool) {
+  return std::system((std::string("command -v ") + tool + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+int CanReceiverCount() {
+  int n = 0;
+  for (const char* f : {"/proc/net/can/rcvlist_all", "/proc/net/can/rcvlist_fil", "/proc/net/can/rcvlist_sff"}) {
+    std::ifstream in(f);
+    std::string line;
+    while (std::getline(in, line)) n += line.find("vcan0") != std::string::npos ? 1 : 0;
+  }
+  return n;
+}
+
+TEST_F(SocketCan, InteropWithCanUtils) {
+  if (!HaveTool("cansend") || !HaveTool("candump")) {
+    if (VcanRequired()) FAIL() << "can-utils (cansend, candump) not on PATH";
+    GTEST_SKIP() << "can-utils not installed";
+  }
+  auto t = Open({.filter_ids = {0x011}});
+  // cansend -> our transport: the reference's DM feedback vector.
+  ASSERT_EQ(std::system("cansend vcan0 011#1180008008001E20"), 0);
+  CanFrame f;
+  ASSERT_EQ(t->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  EXPECT_EQ(f.id, 0x011u);
+  EXPECT_EQ(f.data, (std::array<std::uint8_t, 8>{0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20}));
+  // our transport -> candump -L, parsed back with the candump-log parser.
+  const std::string log = "/tmp/wheelleg_candump_interop.log";
+  const int receivers = CanReceiverCount();
+  ASSERT_EQ(std::system(("candump -L -n 1 -T 10000 vcan0,001:7FF > " + log + " &").c_str()), 0);
+  for (int i = 0; i < 200 && CanReceiverCount() <= receivers; ++i) usleep(25'000);
+  CanFrame cmd;
+  cmd.id = 0x001;
+  cmd.dlc = 8;
+  cmd.data = {0x8A, 0x3C, 0x7F, 0xF0, 0xA3, 0x33, 0x38, 0x65};  // reference section 7 MIT vector
+  ASSERT_EQ(t->Send(cmd), SendStatus::kOk);
+  std::string line;
+  for (int i = 0; i < 400 && line.empty(); ++i) {
+    usleep(25'000);
+    std::ifstream in(log);
+    std::getline(in, line);
+  }
+  ASSERT_FALSE(line.empty()) << "candump printed nothing";
+  std::string err;
+  const auto parsed = ParseCandumpLine(line, &err);
+  ASSERT_TRUE(parsed) << err << ": " << line;
+  EXPECT_EQ(parsed->interface, "vcan0");
+  EXPECT_EQ(parsed->frame.id, 0x001u);
+  EXPECT_EQ(parsed->frame.data, cmd.data);
+  std::remove(log.c_str());
+}
+
+}  // namespace
+}  // namespace wheelleg::drivers
