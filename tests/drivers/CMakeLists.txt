@@ -6,10 +6,12 @@ wheelleg_add_test(test_drivers
   DEPS wheelleg::drivers)
 target_link_libraries(test_drivers PRIVATE util)  # openpty
 
-wheelleg_add_test(test_drivers_socketcan SOURCES test_socketcan.cpp DEPS wheelleg::drivers)
+wheelleg_add_test(test_drivers_socketcan SOURCES test_socketcan.cpp
+  DEPS wheelleg::drivers nlohmann_json::nlohmann_json)
 
 add_test(NAME drivers_socketcan_vm
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_vm_tests.sh $<TARGET_FILE:test_drivers_socketcan>
+          $<TARGET_FILE:wheelleg>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(drivers_socketcan_vm PROPERTIES
   LABELS "vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 400)

@@ -4,7 +4,8 @@
 # busybox or the cached kernel missing, or a VM infrastructure failure (can-vm.sh exit 125).
 # A failing test inside the VM fails this test; so does a VM timeout (124).
 set -u
-BIN=${1:?usage: run_vm_tests.sh TEST_BINARY}
+BIN=${1:?usage: run_vm_tests.sh TEST_BINARY [WHEELLEG_CLI]}
+CLI=${2:-}
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 VM=${WHEELLEG_CAN_VM:-$ROOT/../shared/tools/can-vm.sh}
 skip() { echo "SKIPPED: $*"; exit 77; }
@@ -14,8 +15,8 @@ command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not install
 log=$(mktemp)
 # The config files are read relative to the working directory: run the binary from the
 # source root inside the VM too (copied in with --extra).
-bash "$VM" --no-install -q -t 300 --test-timeout 240 -e WHEELLEG_REQUIRE_VCAN=1 \
-  -e WHEELLEG_SOURCE_DIR="$ROOT"   -x "$ROOT/config" "$BIN" -- --gtest_color=no 2>&1 | tee "$log"
+bash "$VM" --no-install -t 300 --test-timeout 240 -e WHEELLEG_REQUIRE_VCAN=1 \
+  -e WHEELLEG_SOURCE_DIR="$ROOT" ${CLI:+-e WHEELLEG_CLI="$CLI" -x "$CLI"}   -x "$ROOT/config" "$BIN" -- --gtest_color=no 2>&1 | tee "$log"
 rc=${PIPESTATUS[0]}
 if [ "$rc" = 125 ]; then
   reason=$(grep -m1 -iE "can-vm: (error|die|fatal)|missing|failed" "$log" || tail -1 "$log")

@@ -19,6 +19,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "drivers_test_rig.hpp"
 #include "wheelleg/drivers/candump_log.hpp"
 #include "wheelleg/drivers/socketcan.hpp"
@@ -292,10 +294,13 @@ bool HaveTool(const char* tool) {
 
 int CanReceiverCount() {
   int n = 0;
-  for (const char* f : {"/proc/net/can/rcvlist_all", "/proc/net/can/rcvlist_fil", "/proc/net/can/rcvlist_sff"}) {
+  for (const char* f : {"/proc/net/can/rcvlist_all", "/proc/net/can/rcvlist_fil", "/proc/net/can/rcvlist_sff"}) {  // NOLINT
     std::ifstream in(f);
     std::string line;
-    while (std::getline(in, line)) n += line.find("vcan0") != std::string::npos ? 1 : 0;
+    // Entry lines look like "   vcan0     001    000007ff ..."; an empty list shows "(vcan0: no entry)".
+    while (std::getline(in, line)) {
+      n += (line.find(" vcan0 ") != std::string::npos && line.find("no entry") == std::string::npos) ? 1 : 0;
+    }
   }
   return n;
 }
@@ -336,6 +341,49 @@ TEST_F(SocketCan, InteropWithCanUtils) {
   EXPECT_EQ(parsed->frame.id, 0x001u);
   EXPECT_EQ(parsed->frame.data, cmd.data);
   std::remove(log.c_str());
+}
+
+nlohmann::json RunCli(const std::string& args, int* rc) {
+  const std::string out = "/tmp/wheelleg_cli_out.json";
+  const int status = std::system((std::string(std::getenv("WHEELLEG_CLI")) + " " + args + " > " + out).c_str());
+  *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::remove(out.c_str());
+  return nlohmann::json::parse(text.str(), nullptr, false);
+}
+
+TEST_F(SocketCan, BringUpToolsAgainstAnEmulatedDamiaoMotor) {
+  if (std::getenv("WHEELLEG_CLI") == nullptr) {
+    if (VcanRequired()) FAIL() << "WHEELLEG_CLI (path of the wheelleg binary) not set";
+    GTEST_SKIP() << "WHEELLEG_CLI not set";
+  }
+  // dm_balance's left_hip_front (CAN_ID 1, MST_ID 0x11, DM4310) emulated behind vcan0.
+  const CanConfig config = test::LoadCanConfig(SourcePath("config/dm_balance.yaml"));
+  VcanBridge bridge(config, "left");
+  auto& dm = static_cast<DmMotorEmulator&>(bridge.Emulator("left_hip_front"));
+  int rc = -1;
+  nlohmann::json j = RunCli("can read-limits --bus vcan0 --motor dm:1 --master-id 0x11 --json --timeout-ms 2000", &rc);
+  EXPECT_EQ(rc, 0);
+  ASSERT_TRUE(j.is_object()) << j;
+  EXPECT_DOUBLE_EQ(j["position_max_rad"].get<double>(), 12.5);
+  EXPECT_DOUBLE_EQ(j["velocity_max_radps"].get<double>(), 30.0);
+  EXPECT_DOUBLE_EQ(j["torque_max_nm"].get<double>(), 10.0);
+  EXPECT_DOUBLE_EQ(j["control_mode"].get<double>(), 1.0);
+  j = RunCli("can enable --bus vcan0 --motor dm:1 --master-id 0x11 --json --timeout-ms 2000", &rc);
+  EXPECT_EQ(rc, 0);
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["status"], "enabled");
+  EXPECT_EQ(dm.status(), DmStatus::kEnabled);
+  j = RunCli("can disable --bus vcan0 --motor dm:1 --master-id 0x11 --json --timeout-ms 2000", &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(j["status"], "disabled");
+  EXPECT_EQ(dm.status(), DmStatus::kDisabled);
+  // A motor that is not there: clear error, exit 1.
+  j = RunCli("can enable --bus vcan0 --motor dm:9 --master-id 0x19 --json --timeout-ms 200", &rc);
+  EXPECT_EQ(rc, 1);
+  EXPECT_TRUE(j.is_object() && j["reply"].is_null());
 }
 
 }  // namespace
