@@ -7,3 +7,5 @@ function(wheelleg_add_bench name)
 endfunction()
 
 # One line per module's benchmark program:
+wheelleg_add_bench(drivers_bench SOURCES drivers_bench.cpp DEPS wheelleg::drivers)
+target_include_directories(drivers_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)  # test rig
