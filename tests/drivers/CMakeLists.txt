@@ -15,3 +15,8 @@ add_test(NAME drivers_socketcan_vm
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(drivers_socketcan_vm PROPERTIES
   LABELS "vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 400)
+
+# The `wheelleg can` subcommand through the real binary.
+wheelleg_add_test(test_drivers_cli SOURCES test_can_cli.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(test_drivers_cli PRIVATE WHEELLEG_CLI_PATH="$<TARGET_FILE:wheelleg>")
+add_dependencies(test_drivers_cli wheelleg)
