@@ -8,6 +8,7 @@ wheelleg_add_module(drivers
     src/dji_codec.cpp
     src/lk_codec.cpp
     src/can_config.cpp
+    src/joint_units.cpp
     src/virtual_bus.cpp
     src/motor_bus.cpp
     src/motor_emulator.cpp

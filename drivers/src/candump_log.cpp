@@ -3,15 +3,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <numbers>
 
 #include "wheelleg/drivers/dm_codec.hpp"
+#include "wheelleg/drivers/joint_units.hpp"
 #include "wheelleg/drivers/lk_codec.hpp"
 
 namespace wheelleg::drivers {
 namespace {
-
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
 bool ParseHex(const std::string& s, std::uint32_t* out) {
   if (s.empty() || s.size() > 8) return false;
@@ -180,26 +178,21 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
         if (frame.id == m.command_id) {
           d.motor = m.name;
           if (frame.dlc != 8) return invalid(m.name, "DM command with DLC " + std::to_string(frame.dlc));
-          const bool special = std::all_of(frame.data.begin(), frame.data.begin() + 7,
-                                           [](std::uint8_t b) { return b == 0xFF; });
-          if (special && frame.data[7] >= 0xFB) {
+          DmSpecial code{};
+          if (IsDmSpecial(frame, &code)) {
             static const char* kNames[] = {"dm_clear_error", "dm_enable", "dm_disable", "dm_save_zero"};
-            d.kind = kNames[frame.data[7] - 0xFB];
+            d.kind = kNames[static_cast<int>(code) - 0xFB];
             return d;
           }
-          const DmLimits& l = m.dm_limits;
-          const std::uint32_t pu = (frame.data[0] << 8) | frame.data[1];
-          const std::uint32_t vu = (frame.data[2] << 4) | (frame.data[3] >> 4);
-          const std::uint32_t kpu = ((frame.data[3] & 0xF) << 8) | frame.data[4];
-          const std::uint32_t kdu = (frame.data[5] << 4) | (frame.data[6] >> 4);
-          const std::uint32_t tu = ((frame.data[6] & 0xF) << 8) | frame.data[7];
+          DmMitCommand c;
+          (void)DecodeDmMit(frame, m.dm_limits, &c);
+          const JointValues j = DmToJoint(m, c.position_rad, c.velocity_radps, c.torque_nm);
           d.kind = "dm_mit_command";
-          d.fields = {
-              {"position_rad", m.direction * DmUintToFloat(pu, -l.position_max_rad, l.position_max_rad, 16) + m.zero_offset_rad},
-              {"velocity_radps", m.direction * DmUintToFloat(vu, -l.velocity_max_radps, l.velocity_max_radps, 12)},
-              {"kp_nm_per_rad", DmUintToFloat(kpu, 0.0, kDmKpMax, 12)},
-              {"kd_nms_per_rad", DmUintToFloat(kdu, 0.0, kDmKdMax, 12)},
-              {"torque_nm", m.direction * DmUintToFloat(tu, -l.torque_max_nm, l.torque_max_nm, 12)}};
+          d.fields = {{"position_rad", j.position_rad},
+                      {"velocity_radps", j.velocity_radps},
+                      {"kp_nm_per_rad", c.kp_nm_per_rad},
+                      {"kd_nms_per_rad", c.kd_nms_per_rad},
+                      {"torque_nm", j.torque_nm}};
           return d;
         }
         if (frame.id == m.feedback_id) {
@@ -220,9 +213,10 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
           }
           d.kind = "dm_feedback";
           d.labels.push_back({"status", std::string(ToString(fb.status))});
-          d.fields = {{"position_rad", m.direction * fb.position_rad + m.zero_offset_rad},
-                      {"velocity_radps", m.direction * fb.velocity_radps},
-                      {"torque_nm", m.direction * fb.torque_nm},
+          const JointValues j = DmToJoint(m, fb.position_rad, fb.velocity_radps, fb.torque_nm);
+          d.fields = {{"position_rad", j.position_rad},
+                      {"velocity_radps", j.velocity_radps},
+                      {"torque_nm", j.torque_nm},
                       {"mos_temperature_c", fb.mos_temperature_c},
                       {"rotor_temperature_c", fb.rotor_temperature_c}};
           return d;
@@ -236,11 +230,11 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
         const DecodeStatus s = DecodeC620Feedback(frame, &fb);
         if (s != DecodeStatus::kOk) return invalid(m.name, std::string(ToString(s)));
         auto it = unwrappers_.try_emplace(m.name, kDjiEncoderCounts).first;
-        const std::int64_t counts = it->second.Update(fb.angle_raw);
+        const JointValues j = DjiToJoint(m, it->second.Update(fb.angle_raw), fb.speed_rpm, fb.current_a);
         d.kind = "dji_feedback";
-        d.fields = {{"position_rad", m.direction * static_cast<double>(counts) * kTwoPi / kDjiEncoderCounts / m.gear_ratio + m.zero_offset_rad},
-                    {"velocity_radps", m.direction * fb.speed_rpm * kTwoPi / 60.0 / m.gear_ratio},
-                    {"torque_nm", m.direction * fb.current_a * m.torque_constant_nm_per_a},
+        d.fields = {{"position_rad", j.position_rad},
+                    {"velocity_radps", j.velocity_radps},
+                    {"torque_nm", j.torque_nm},
                     {"current_a", fb.current_a},
                     {"temperature_c", fb.temperature_c},
                     {"rotor_angle_raw", fb.angle_raw}};
@@ -267,12 +261,12 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
           d.fields = {{"command", cmd}};
           return d;
         }
-        auto it = unwrappers_.try_emplace(m.name, 65536).first;
-        const std::int64_t counts = it->second.Update(fb.encoder_raw);
+        auto it = unwrappers_.try_emplace(m.name, kLkEncoderCounts).first;
+        const JointValues j = LkToJoint(m, it->second.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw);
         d.kind = "lk_reply";
-        d.fields = {{"position_rad", m.direction * static_cast<double>(counts) * kTwoPi / 65536.0 + m.zero_offset_rad},
-                    {"velocity_radps", m.direction * fb.speed_dps * std::numbers::pi / 180.0},
-                    {"torque_nm", m.direction * fb.iq_raw * m.amps_per_lsb * m.torque_constant_nm_per_a},
+        d.fields = {{"position_rad", j.position_rad},
+                    {"velocity_radps", j.velocity_radps},
+                    {"torque_nm", j.torque_nm},
                     {"temperature_c", fb.temperature_c}};
         return d;
       }

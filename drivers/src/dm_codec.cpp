@@ -161,6 +161,61 @@ bool LooksLikeDmRegisterReply(const CanFrame& frame, std::uint32_t can_id) noexc
          (frame.data[2] == kRegRead || frame.data[2] == kRegWrite);
 }
 
+bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept {
+  if (frame.dlc != 8 || frame.data[7] < 0xFB) return false;
+  for (int i = 0; i < 7; ++i) {
+    if (frame.data[i] != 0xFF) return false;
+  }
+  *code = static_cast<DmSpecial>(frame.data[7]);
+  return true;
+}
+
+DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits, DmMitCommand* command) noexcept {
+  if (frame.remote || frame.extended || frame.error) return DecodeStatus::kRemoteOrExtended;
+  if (frame.dlc != 8) return DecodeStatus::kWrongLength;
+  const auto& d = frame.data;
+  const std::uint32_t pu = (d[0] << 8) | d[1];
+  const std::uint32_t vu = (d[2] << 4) | (d[3] >> 4);
+  const std::uint32_t kpu = ((d[3] & 0xF) << 8) | d[4];
+  const std::uint32_t kdu = (d[5] << 4) | (d[6] >> 4);
+  const std::uint32_t tu = ((d[6] & 0xF) << 8) | d[7];
+  const double pmax = limits.position_max_rad;
+  const double vmax = limits.velocity_max_radps;
+  const double tmax = limits.torque_max_nm;
+  command->position_rad = DmUintToFloat(pu, -pmax, pmax, 16);
+  command->velocity_radps = DmUintToFloat(vu, -vmax, vmax, 12);
+  command->kp_nm_per_rad = DmUintToFloat(kpu, 0.0, kDmKpMax, 12);
+  command->kd_nms_per_rad = DmUintToFloat(kdu, 0.0, kDmKdMax, 12);
+  command->torque_nm = DmUintToFloat(tu, -tmax, tmax, 12);
+  return DecodeStatus::kOk;
+}
+
+EncodeStatus EncodeDmFeedback(std::uint32_t master_id, std::uint32_t can_id, DmStatus status,
+                              const DmLimits& limits, double position_rad, double velocity_radps,
+                              double torque_nm, double mos_temperature_c,
+                              double rotor_temperature_c, CanFrame* frame) noexcept {
+  if (!ValidStandardId(master_id)) return EncodeStatus::kInvalidId;
+  const double pmax = limits.position_max_rad;
+  const double vmax = limits.velocity_max_radps;
+  const double tmax = limits.torque_max_nm;
+  const std::uint32_t pu = DmFloatToUint(position_rad, -pmax, pmax, 16);
+  const std::uint32_t vu = DmFloatToUint(velocity_radps, -vmax, vmax, 12);
+  const std::uint32_t tu = DmFloatToUint(torque_nm, -tmax, tmax, 12);
+  auto temperature = [](double c) {
+    return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
+  };
+  StartFrame(master_id, frame);
+  frame->data[0] = static_cast<std::uint8_t>((static_cast<std::uint8_t>(status) << 4) | (can_id & 0x0F));
+  frame->data[1] = static_cast<std::uint8_t>(pu >> 8);
+  frame->data[2] = static_cast<std::uint8_t>(pu & 0xFF);
+  frame->data[3] = static_cast<std::uint8_t>(vu >> 4);
+  frame->data[4] = static_cast<std::uint8_t>(((vu & 0xF) << 4) | (tu >> 8));
+  frame->data[5] = static_cast<std::uint8_t>(tu & 0xFF);
+  frame->data[6] = temperature(mos_temperature_c);
+  frame->data[7] = temperature(rotor_temperature_c);
+  return EncodeStatus::kOk;
+}
+
 DecodeStatus DecodeDmFeedback(const CanFrame& frame, const DmLimits& limits,
                               DmFeedback* feedback) noexcept {
   if (frame.remote || frame.extended || frame.error) return DecodeStatus::kRemoteOrExtended;

@@ -2,18 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 
 #include "wheelleg/drivers/dm_codec.hpp"
+#include "wheelleg/drivers/joint_units.hpp"
 #include "wheelleg/drivers/lk_codec.hpp"
 
 namespace wheelleg::drivers {
 namespace {
 
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
-constexpr int kDmActivationGrace = 3;
-constexpr int kLkEncoderCounts = 65536;  // MF9025: 16-bit encoder (reference section 3)
 
 MotorFault FaultOf(DmStatus s) noexcept {
   switch (s) {
@@ -26,6 +23,12 @@ MotorFault FaultOf(DmStatus s) noexcept {
     case DmStatus::kOverload: return MotorFault::kOverload;
     default: return MotorFault::kNone;
   }
+}
+
+void SetJointValues(MotorState* s, const JointValues& v) noexcept {
+  s->position_rad = v.position_rad;
+  s->velocity_radps = v.velocity_radps;
+  s->torque_nm = v.torque_nm;
 }
 
 void ClearValues(MotorState* s) noexcept {
@@ -65,6 +68,7 @@ std::string_view ToString(MotorFault v) noexcept {
     case MotorFault::kOverload: return "overload";
     case MotorFault::kUnexpectedDisable: return "unexpected_disable";
     case MotorFault::kLimitMismatch: return "limit_mismatch";
+    case MotorFault::kEnableTimeout: return "enable_timeout";
   }
   return "unknown";
 }
@@ -163,7 +167,8 @@ LifecycleStatus MotorBus::Activate(std::size_t i) noexcept {
   switch (m.config.protocol) {
     case Protocol::kDmMit:
       (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kEnable, &f);
-      m.activation_grace = kDmActivationGrace;
+      m.enable_confirmed = false;
+      m.enable_deadline_ns = transport_->NowNs() + kDmEnableTimeoutNs;
       break;
     case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorRun, &f); break;
     case Protocol::kDjiC620: send = false; break;  // no enable: current commands start flowing
@@ -370,10 +375,7 @@ void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) no
   const DecodeStatus s = DecodeDmFeedback(frame, m.config.dm_limits, &fb);
   if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
   if (fb.id_low_nibble != (m.config.command_id & 0x0F)) return MarkBad(m, DecodeStatus::kWrongId, report);
-  const double dir = m.config.direction;
-  m.state.position_rad = dir * fb.position_rad + m.config.zero_offset_rad;
-  m.state.velocity_radps = dir * fb.velocity_radps;
-  m.state.torque_nm = dir * fb.torque_nm;
+  SetJointValues(&m.state, DmToJoint(m.config, fb.position_rad, fb.velocity_radps, fb.torque_nm));
   m.state.temperature_c = fb.rotor_temperature_c;
   MarkFresh(m, transport_->NowNs());
   if (IsFault(fb.status)) {
@@ -384,15 +386,11 @@ void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) no
     return;
   }
   if (m.state.lifecycle == Lifecycle::kActive) {
-    if (fb.status == DmStatus::kDisabled) {
-      if (m.activation_grace > 0) {
-        --m.activation_grace;
-      } else {
-        Enter(m, Lifecycle::kError, MotorFault::kUnexpectedDisable);
-      }
-    } else {
-      m.activation_grace = 0;
-    }
+    if (fb.status == DmStatus::kEnabled) {
+      m.enable_confirmed = true;
+    } else if (m.enable_confirmed) {
+      Enter(m, Lifecycle::kError, MotorFault::kUnexpectedDisable);
+    }  // else: a reply to a frame sent before the enable; Watchdog() enforces the deadline
   } else if (fb.status == DmStatus::kEnabled && m.state.lifecycle == Lifecycle::kInactive) {
     m.resend_disable = true;  // enabled although it should not be: disable again
   }
@@ -402,13 +400,7 @@ void MotorBus::HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) n
   C620Feedback fb;
   const DecodeStatus s = DecodeC620Feedback(frame, &fb);
   if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
-  const double dir = m.config.direction;
-  const double gear = m.config.gear_ratio;
-  const std::int64_t counts = m.unwrapper.Update(fb.angle_raw);
-  m.state.position_rad =
-      dir * static_cast<double>(counts) * kTwoPi / kDjiEncoderCounts / gear + m.config.zero_offset_rad;
-  m.state.velocity_radps = dir * fb.speed_rpm * kTwoPi / 60.0 / gear;
-  m.state.torque_nm = dir * fb.current_a * m.config.torque_constant_nm_per_a;
+  SetJointValues(&m.state, DjiToJoint(m.config, m.unwrapper.Update(fb.angle_raw), fb.speed_rpm, fb.current_a));
   m.state.temperature_c = fb.temperature_c;
   MarkFresh(m, transport_->NowNs());
 }
@@ -426,12 +418,7 @@ void MotorBus::HandleLk(Motor& m, const CanFrame& frame, CycleReport* report) no
     }
     return MarkBad(m, s, report);
   }
-  const double dir = m.config.direction;
-  const std::int64_t counts = m.unwrapper.Update(fb.encoder_raw);
-  m.state.position_rad =
-      dir * static_cast<double>(counts) * kTwoPi / kLkEncoderCounts + m.config.zero_offset_rad;
-  m.state.velocity_radps = dir * fb.speed_dps * std::numbers::pi / 180.0;
-  m.state.torque_nm = dir * fb.iq_raw * m.config.amps_per_lsb * m.config.torque_constant_nm_per_a;
+  SetJointValues(&m.state, LkToJoint(m.config, m.unwrapper.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw));
   m.state.temperature_c = fb.temperature_c;
   MarkFresh(m, transport_->NowNs());
 }
@@ -453,6 +440,11 @@ void MotorBus::HandleFrame(const CanFrame& frame, CycleReport* report) noexcept 
 
 void MotorBus::Watchdog(std::int64_t now_ns) noexcept {
   for (Motor& m : motors_) {
+    if (m.state.lifecycle == Lifecycle::kActive && !m.enable_confirmed &&
+        now_ns > m.enable_deadline_ns) {
+      Enter(m, Lifecycle::kError, MotorFault::kEnableTimeout);
+      m.resend_disable = true;
+    }
     if (m.state.freshness != Freshness::kFresh) continue;
     const auto watchdog_ns = static_cast<std::int64_t>(m.config.watchdog_s * 1e9);
     if (now_ns - m.state.last_feedback_ns > watchdog_ns) {

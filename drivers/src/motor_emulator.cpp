@@ -70,22 +70,10 @@ double DmMotorEmulator::applied_torque_nm() const noexcept {
 }
 
 void DmMotorEmulator::SendState(std::int64_t now_ns) noexcept {
-  const DmLimits& l = registers_;
-  const std::uint32_t pu = DmFloatToUint(position_rad_ - zero_rad_, -l.position_max_rad, l.position_max_rad, 16);
-  const std::uint32_t vu = DmFloatToUint(velocity_radps_, -l.velocity_max_radps, l.velocity_max_radps, 12);
-  const std::uint32_t tu = DmFloatToUint(applied_torque_nm(), -l.torque_max_nm, l.torque_max_nm, 12);
   CanFrame f;
-  f.id = config_.feedback_id;
-  f.dlc = 8;
-  f.data[0] = static_cast<std::uint8_t>((static_cast<std::uint8_t>(status_) << 4) |
-                                        (config_.command_id & 0x0F));
-  f.data[1] = static_cast<std::uint8_t>(pu >> 8);
-  f.data[2] = static_cast<std::uint8_t>(pu & 0xFF);
-  f.data[3] = static_cast<std::uint8_t>(vu >> 4);
-  f.data[4] = static_cast<std::uint8_t>(((vu & 0xF) << 4) | (tu >> 8));
-  f.data[5] = static_cast<std::uint8_t>(tu & 0xFF);
-  f.data[6] = TemperatureByte(options_.temperature_c);
-  f.data[7] = TemperatureByte(options_.temperature_c + 2.0);
+  (void)EncodeDmFeedback(config_.feedback_id, config_.command_id, status_, registers_,
+                         position_rad_ - zero_rad_, velocity_radps_, applied_torque_nm(),
+                         options_.temperature_c, options_.temperature_c + 2.0, &f);
   Reply(f, now_ns);
 }
 
@@ -140,11 +128,10 @@ void DmMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   if (frame.id != config_.command_id) return;
   ++frames_received_;
   last_command_ns_ = now_ns;
-  const bool special = std::all_of(frame.data.begin(), frame.data.begin() + 7,
-                                   [](std::uint8_t b) { return b == 0xFF; });
   const bool faulted = IsFault(status_);
-  if (special && frame.data[7] >= 0xFB) {
-    switch (static_cast<DmSpecial>(frame.data[7])) {
+  DmSpecial code{};
+  if (IsDmSpecial(frame, &code)) {
+    switch (code) {
       case DmSpecial::kEnable: if (!faulted) status_ = DmStatus::kEnabled; break;
       case DmSpecial::kDisable: if (!faulted) status_ = DmStatus::kDisabled; break;
       case DmSpecial::kSaveZero: zero_rad_ = position_rad_; break;
@@ -153,19 +140,7 @@ void DmMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
     return SendState(now_ns);
   }
   // MIT command: decoded with the motor's own registers, as the firmware does.
-  const DmLimits& l = registers_;
-  const std::uint32_t pu = (frame.data[0] << 8) | frame.data[1];
-  const std::uint32_t vu = (frame.data[2] << 4) | (frame.data[3] >> 4);
-  const std::uint32_t kpu = ((frame.data[3] & 0xF) << 8) | frame.data[4];
-  const std::uint32_t kdu = (frame.data[5] << 4) | (frame.data[6] >> 4);
-  const std::uint32_t tu = ((frame.data[6] & 0xF) << 8) | frame.data[7];
-  if (status_ == DmStatus::kEnabled) {
-    last_command_.position_rad = DmUintToFloat(pu, -l.position_max_rad, l.position_max_rad, 16);
-    last_command_.velocity_radps = DmUintToFloat(vu, -l.velocity_max_radps, l.velocity_max_radps, 12);
-    last_command_.kp_nm_per_rad = DmUintToFloat(kpu, 0.0, kDmKpMax, 12);
-    last_command_.kd_nms_per_rad = DmUintToFloat(kdu, 0.0, kDmKdMax, 12);
-    last_command_.torque_nm = DmUintToFloat(tu, -l.torque_max_nm, l.torque_max_nm, 12);
-  }
+  if (status_ == DmStatus::kEnabled) (void)DecodeDmMit(frame, registers_, &last_command_);
   SendState(now_ns);
 }
 

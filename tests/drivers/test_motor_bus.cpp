@@ -184,6 +184,33 @@ TEST(MotorBus, UnexpectedDisableIsAnError) {
   EXPECT_EQ(rig.State("right_hip_front").lifecycle, Lifecycle::kActive);
 }
 
+TEST(MotorBus, LostEnableFrameEndsInEnableTimeout) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  for (auto& b : rig.buses) b->ConfigureAll();
+  rig.CycleN(6);
+  rig.network.Find("left")->DropNext(0x02, 1);  // the enable of left_hip_back never arrives
+  for (auto& b : rig.buses) ASSERT_EQ(b->ActivateAll(), LifecycleStatus::kOk);
+  // 50 ms = 25 cycles of 2 ms: still active (not confirmed) before, error after.
+  rig.CycleN(24);
+  EXPECT_EQ(rig.State("left_hip_back").lifecycle, Lifecycle::kActive);
+  rig.CycleN(2);
+  EXPECT_EQ(rig.State("left_hip_back").lifecycle, Lifecycle::kError);
+  EXPECT_EQ(rig.State("left_hip_back").fault, MotorFault::kEnableTimeout);
+  EXPECT_EQ(rig.State("left_hip_front").lifecycle, Lifecycle::kActive);
+}
+
+TEST(MotorBus, LateEnableReplyIsNotAFault) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  for (auto& b : rig.buses) b->ConfigureAll();
+  rig.CycleN(6);
+  // 5 ms extra latency on the left bus: replies to commands sent before the enable arrive
+  // after it and still say "disabled".
+  rig.network.Find("left")->SetFaults({0, 0, 0, 5'000'000});
+  for (auto& b : rig.buses) ASSERT_EQ(b->ActivateAll(), LifecycleStatus::kOk);
+  rig.CycleN(20);
+  for (const char* name : kAll) EXPECT_EQ(rig.State(name).lifecycle, Lifecycle::kActive) << name;
+}
+
 TEST(MotorBus, LimitRegisterMismatchBlocksActivation) {
   EmulatorOptions options;
   options.override_limits = true;

@@ -126,6 +126,17 @@ struct DmRegisterReply {
 /// motor near -P_MAX, so callers that know a reply is pending should prefer that knowledge.
 [[nodiscard]] bool LooksLikeDmRegisterReply(const CanFrame& frame, std::uint32_t can_id) noexcept;
 
+/// True (and *code set) for the FF x 7 + code special frames (enable/disable/zero/clear).
+[[nodiscard]] bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept;
+/// Decodes an MIT command frame (what the motor does on receiving it; emulators and tools).
+DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits, DmMitCommand* command) noexcept;
+/// Builds the state frame a motor sends (emulators): values clamped into the limits.
+[[nodiscard]] EncodeStatus EncodeDmFeedback(std::uint32_t master_id, std::uint32_t can_id,
+                                            DmStatus status, const DmLimits& limits,
+                                            double position_rad, double velocity_radps,
+                                            double torque_nm, double mos_temperature_c,
+                                            double rotor_temperature_c, CanFrame* frame) noexcept;
+
 /// Decodes a state frame (no ID check: routing by MST_ID is the caller's).
 DecodeStatus DecodeDmFeedback(const CanFrame& frame, const DmLimits& limits,
                               DmFeedback* feedback) noexcept;

@@ -49,7 +49,8 @@ enum class MotorFault {
   kCoilOverTemperature,
   kCommunicationLost,  ///< DM 0xD: the motor's own TIMEOUT expired
   kOverload,
-  kUnexpectedDisable,  ///< DM reports disabled while active (power glitch, reset)
+  kUnexpectedDisable,  ///< DM reports disabled after it had confirmed the enable (reset, brown-out)
+  kEnableTimeout,      ///< DM did not report "enabled" within kDmEnableTimeoutNs of Activate()
   kLimitMismatch,      ///< DM PMAX/VMAX/TMAX register differs from the configuration
 };
 
@@ -113,6 +114,9 @@ struct MotorBusStats {
 class MotorBus {
  public:
   static constexpr std::size_t kMaxMotors = 16;
+  /// After Activate() a DM motor has this long to report "enabled" (replies to frames sent
+  /// before the enable still say "disabled"); afterwards "disabled" is a fault.
+  static constexpr std::int64_t kDmEnableTimeoutNs = 50'000'000;
 
   /// Motors must all name `bus_name`; throws std::invalid_argument otherwise or if more than
   /// kMaxMotors. The transport must outlive the MotorBus.
@@ -167,7 +171,8 @@ class MotorBus {
     std::array<RegisterOp, 4> registers{};
     std::size_t register_head = 0;
     std::size_t register_count = 0;
-    int activation_grace = 0;  // DM replies tolerated as "disabled" right after Activate
+    bool enable_confirmed = true;   // DM: "enabled" seen since Activate()
+    std::int64_t enable_deadline_ns = 0;
     bool resend_disable = false;
   };
   void Enter(Motor& m, Lifecycle next, MotorFault fault) noexcept;

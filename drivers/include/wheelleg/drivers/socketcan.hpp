@@ -8,7 +8,8 @@
 /// - error frames subscribed: TX timeout, controller, ACK, bus-off, restarted;
 /// - non-blocking descriptor; Receive() waits with ppoll() to an absolute CLOCK_MONOTONIC
 ///   deadline; recvmsg() with SO_TIMESTAMPNS (kernel receive time) and SO_RXQ_OVFL (socket
-///   drop counter, reported as rx_overflow_drops);
+///   drop counter, reported as rx_overflow_drops; the kernel attaches the counter to the next
+///   frame it queues, so drops become visible with the first frame after them);
 /// - ENOBUFS / EAGAIN on write are counted and returned as kQueueFull, never retried in a loop;
 ///   ENETDOWN / ENODEV as kDown.
 ///
