@@ -2,6 +2,7 @@
 // and every kind of bad input (clear message, exit code, nothing else printed as a result).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -20,7 +21,8 @@ struct Result {
 };
 
 Result RunCli(const std::string& args) {
-  const std::string err_file = ::testing::TempDir() + "wheelleg_cli_err.txt";
+  // ctest runs the tests of this file as parallel processes: one file per process.
+  const std::string err_file = ::testing::TempDir() + "wheelleg_cli_err_" + std::to_string(getpid()) + ".txt";
   const std::string cmd = std::string(WHEELLEG_CLI_PATH) + " " + args + " 2>" + err_file;
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -34,11 +36,12 @@ Result RunCli(const std::string& args) {
   std::stringstream s;
   s << in.rdbuf();
   r.err = s.str();
+  std::remove(err_file.c_str());
   return r;
 }
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = ::testing::TempDir() + std::to_string(getpid()) + "_" + name;
   std::ofstream(path) << text;
   return path;
 }

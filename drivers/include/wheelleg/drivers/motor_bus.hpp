@@ -23,6 +23,7 @@
 ///
 /// Real-time entry points SetTorque(), Cycle(), state() allocate nothing, take no lock and
 /// throw nothing. Lifecycle calls also allocate nothing but are not meant for every cycle.
+/// Not thread-safe: one thread drives one MotorBus (one thread per bus).
 
 #include <array>
 #include <cstdint>
