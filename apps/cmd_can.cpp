@@ -5,10 +5,9 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -119,7 +118,8 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
                  {{"robot", "FILE", "robot YAML with a can: section", "", true},
                   {"json", "", "one JSON object per frame", "", false}});
   if (!cl.Parse(rest, out)) return 0;
-  if (file.empty()) throw UsageError("missing the candump log FILE (wheelleg can decode FILE --robot R)");
+  if (file.empty())
+    throw UsageError("missing the candump log FILE (wheelleg can decode FILE --robot R)");
   std::ifstream in(file);
   if (!in) {
     err << "wheelleg can decode: cannot open '" << file << "'\n";
@@ -143,7 +143,8 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
     ++frames;
     const drivers::DecodedFrame d = decoder.Decode(parsed->interface, parsed->frame);
     std::ostringstream id;
-    id << "0x" << std::hex << std::uppercase << std::setw(3) << std::setfill('0') << parsed->frame.id;
+    id << "0x" << std::hex << std::uppercase << std::setw(3) << std::setfill('0')
+       << parsed->frame.id;
     if (json) {
       nlohmann::json j;
       j["t"] = parsed->time_s;
@@ -156,8 +157,8 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
       if (!d.problem.empty()) j["problem"] = d.problem;
       out << j.dump() << "\n";
     } else {
-      out << std::fixed << std::setprecision(6) << parsed->time_s << " " << d.bus << " "
-          << id.str() << " " << (d.motor.empty() ? "-" : d.motor) << " " << d.kind;
+      out << std::fixed << std::setprecision(6) << parsed->time_s << " " << d.bus << " " << id.str()
+          << " " << (d.motor.empty() ? "-" : d.motor) << " " << d.kind;
       out << std::defaultfloat << std::setprecision(6);
       for (const auto& [k, v] : d.labels) out << " " << k << "=" << v;
       for (const auto& [k, v] : d.fields) out << " " << k << "=" << v;
@@ -184,7 +185,8 @@ DmTarget ResolveDm(const CommandLine& cl) {
   std::optional<CanConfig> config;
   if (cl.Has("robot")) config = CanConfig::FromConfig(LoadCanSection(cl.Get("robot")));
   if (motor.rfind("dm:", 0) == 0) {
-    t.can_id = static_cast<std::uint32_t>(ParseNumber(motor.substr(3), "--motor dm:N", common::Range::Closed(1, 0x7FE)));
+    t.can_id = static_cast<std::uint32_t>(
+        ParseNumber(motor.substr(3), "--motor dm:N", common::Range::Closed(1, 0x7FE)));
     if (std::floor(t.can_id) != t.can_id) throw UsageError("--motor dm:N: N must be an integer");
   } else if (config) {
     const drivers::MotorConfig* m = config->FindMotor(motor);
@@ -193,7 +195,8 @@ DmTarget ResolveDm(const CommandLine& cl) {
     }
     t.can_id = m->command_id;
   } else {
-    throw UsageError("--motor " + motor + ": expected dm:N (N = the motor's CAN_ID) or a motor name with --robot");
+    throw UsageError("--motor " + motor +
+                     ": expected dm:N (N = the motor's CAN_ID) or a motor name with --robot");
   }
   if (config) {
     for (const auto& m : config->motors) {
@@ -210,13 +213,16 @@ DmTarget ResolveDm(const CommandLine& cl) {
     t.master_id = static_cast<std::uint32_t>(cl.Integer("master-id", 1, 0x7FE));
   }
   if (t.master_id == 0) {
-    throw UsageError("the motor's MST_ID is unknown: give --master-id or --robot with this motor on --bus " + cl.Get("bus"));
+    throw UsageError(
+        "the motor's MST_ID is unknown: give --master-id or --robot with this motor on --bus " +
+        cl.Get("bus"));
   }
   return t;
 }
 
 int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostream& err) {
-  CommandLine cl("wheelleg can " + action + " --bus IFACE --motor dm:N [--master-id ID] [--robot FILE] [--json]",
+  CommandLine cl("wheelleg can " + action +
+                     " --bus IFACE --motor dm:N [--master-id ID] [--robot FILE] [--json]",
                  "Talks to one Damiao motor over SocketCAN and prints its reply. --motor dm:N "
                  "is the motor's CAN_ID (or a motor name from --robot). The reply comes on the "
                  "motor's MST_ID (from --robot or --master-id).",
@@ -238,7 +244,8 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
 
   auto wait_reply = [&](const std::function<bool(const drivers::CanFrame&)>& accept,
                         drivers::CanFrame* reply) {
-    const std::int64_t deadline = drivers::MonotonicNowNs() + static_cast<std::int64_t>(timeout_ms * 1e6);
+    const std::int64_t deadline =
+        drivers::MonotonicNowNs() + static_cast<std::int64_t>(timeout_ms * 1e6);
     while (bus->Receive(deadline, reply) == drivers::ReceiveStatus::kFrame) {
       if (accept(*reply)) return true;
     }
@@ -248,7 +255,10 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
     const drivers::SendStatus s = bus->Send(f);
     if (s != drivers::SendStatus::kOk) {
       throw std::runtime_error("sending on " + cl.Get("bus") + " failed (" +
-                               (s == drivers::SendStatus::kQueueFull ? "TX queue full: is anything ACKing? motor powered?" : "send error") + ")");
+                               (s == drivers::SendStatus::kQueueFull
+                                    ? "TX queue full: is anything ACKing? motor powered?"
+                                    : "send error") +
+                               ")");
     }
   };
 
@@ -265,12 +275,14 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
       (void)drivers::EncodeDmRegisterRead(t.can_id, static_cast<std::uint8_t>(rid), &f);
       send(f);
       drivers::CanFrame r;
-      const bool ok = wait_reply([&](const drivers::CanFrame& c) {
-        drivers::DmRegisterReply rep;
-        return drivers::LooksLikeDmRegisterReply(c, t.can_id) &&
-               drivers::DecodeDmRegisterReply(c, &rep) == drivers::DecodeStatus::kOk &&
-               rep.rid == static_cast<std::uint8_t>(rid);
-      }, &r);
+      const bool ok = wait_reply(
+          [&](const drivers::CanFrame& c) {
+            drivers::DmRegisterReply rep;
+            return drivers::LooksLikeDmRegisterReply(c, t.can_id) &&
+                   drivers::DecodeDmRegisterReply(c, &rep) == drivers::DecodeStatus::kOk &&
+                   rep.rid == static_cast<std::uint8_t>(rid);
+          },
+          &r);
       if (!ok) {
         j[key] = nullptr;
         all = false;
@@ -286,7 +298,9 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
     } else {
       for (const auto& [k, v] : j.items()) out << k << " = " << v.dump() << "\n";
     }
-    if (!all) err << "wheelleg can read-limits: no reply to some register reads within " << timeout_ms << " ms\n";
+    if (!all)
+      err << "wheelleg can read-limits: no reply to some register reads within " << timeout_ms
+          << " ms\n";
     return all ? 0 : 1;
   }
 
@@ -298,10 +312,12 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
   send(f);
   drivers::CanFrame r;
   drivers::DmFeedback fb;
-  const bool ok = wait_reply([&](const drivers::CanFrame& c) {
-    return !drivers::LooksLikeDmRegisterReply(c, t.can_id) &&
-           drivers::DecodeDmFeedback(c, t.limits, &fb) == drivers::DecodeStatus::kOk;
-  }, &r);
+  const bool ok = wait_reply(
+      [&](const drivers::CanFrame& c) {
+        return !drivers::LooksLikeDmRegisterReply(c, t.can_id) &&
+               drivers::DecodeDmFeedback(c, t.limits, &fb) == drivers::DecodeStatus::kOk;
+      },
+      &r);
   j["action"] = action;
   if (!ok) {
     j["reply"] = nullptr;
@@ -322,12 +338,16 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
     out << action << " CAN_ID " << t.can_id << ": status " << j["status"].get<std::string>()
         << ", position " << fb.position_rad << " rad, velocity " << fb.velocity_radps
         << " rad/s, torque " << fb.torque_nm << " N*m, T_mos " << fb.mos_temperature_c
-        << " degC, T_rotor " << fb.rotor_temperature_c << " degC (motor frame, no direction applied)\n";
+        << " degC, T_rotor " << fb.rotor_temperature_c
+        << " degC (motor frame, no direction applied)\n";
   }
-  const bool expected = (code == drivers::DmSpecial::kEnable) ? fb.status == drivers::DmStatus::kEnabled
-                        : (code == drivers::DmSpecial::kDisable) ? fb.status == drivers::DmStatus::kDisabled
-                                                                 : true;
-  if (!expected) err << "wheelleg can " << action << ": motor reports status " << j["status"].get<std::string>() << "\n";
+  const bool expected =
+      (code == drivers::DmSpecial::kEnable)    ? fb.status == drivers::DmStatus::kEnabled
+      : (code == drivers::DmSpecial::kDisable) ? fb.status == drivers::DmStatus::kDisabled
+                                               : true;
+  if (!expected)
+    err << "wheelleg can " << action << ": motor reports status " << j["status"].get<std::string>()
+        << "\n";
   return expected ? 0 : 1;
 }
 
@@ -345,7 +365,8 @@ int RunCan(Args args, std::ostream& out, std::ostream& err) {
   if (action == "enable" || action == "disable" || action == "zero" || action == "read-limits") {
     return RunDmTool(action, rest, out, err);
   }
-  throw UsageError("unknown action '" + action + "' (budget, decode, enable, disable, zero, read-limits)");
+  throw UsageError("unknown action '" + action +
+                   "' (budget, decode, enable, disable, zero, read-limits)");
 }
 
 }  // namespace wheelleg::apps

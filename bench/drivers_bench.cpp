@@ -113,11 +113,16 @@ void SixMotorCycle(benchmark::State& state, const char* robot) {
   state.counters["frames_per_cycle"] =
       benchmark::Counter(static_cast<double>(frames) / static_cast<double>(state.iterations()));
   for (const char* name : {"left_hip_front", "right_wheel"}) {
-    if (rig.State(name).lifecycle != Lifecycle::kActive) state.SkipWithError("motor left active state");
+    if (rig.State(name).lifecycle != Lifecycle::kActive)
+      state.SkipWithError("motor left active state");
   }
 }
-void BM_SixMotorCycleDmBalance(benchmark::State& state) { SixMotorCycle(state, "config/dm_balance.yaml"); }
-void BM_SixMotorCycleRmInfantry(benchmark::State& state) { SixMotorCycle(state, "config/rm_infantry.yaml"); }
+void BM_SixMotorCycleDmBalance(benchmark::State& state) {
+  SixMotorCycle(state, "config/dm_balance.yaml");
+}
+void BM_SixMotorCycleRmInfantry(benchmark::State& state) {
+  SixMotorCycle(state, "config/rm_infantry.yaml");
+}
 BENCHMARK(BM_SixMotorCycleDmBalance);
 BENCHMARK(BM_SixMotorCycleRmInfantry);
 

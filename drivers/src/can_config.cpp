@@ -58,8 +58,8 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
     c.feedback_id = DjiFeedbackId(c.device_id);
     c.gear_ratio = m.Number("gear_ratio", Range::Positive(100.0));
     c.torque_constant_nm_per_a = m.Number("torque_constant_nm_per_a", Range::Positive(10.0));
-    c.torque_limit_nm = m.Number("torque_limit_nm",
-                                 Range::Positive(kC620CurrentMaxA * c.torque_constant_nm_per_a));
+    c.torque_limit_nm =
+        m.Number("torque_limit_nm", Range::Positive(kC620CurrentMaxA * c.torque_constant_nm_per_a));
     c.feedback_rate_hz = m.NumberOr("feedback_rate_hz", 1000.0, Range::Positive(1000.0));
   } else {
     c.protocol = Protocol::kLkTech;
@@ -70,9 +70,9 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
     c.torque_constant_nm_per_a = m.Number("torque_constant_nm_per_a", Range::Positive(10.0));
     c.amps_per_lsb = m.Number("amps_per_lsb", Range::Positive(0.1));
     c.iq_limit_raw = static_cast<std::int16_t>(m.Integer("iq_limit_raw", 1, 2048));
-    c.torque_limit_nm = m.Number(
-        "torque_limit_nm",
-        Range::Positive(c.iq_limit_raw * c.amps_per_lsb * c.torque_constant_nm_per_a));
+    c.torque_limit_nm =
+        m.Number("torque_limit_nm",
+                 Range::Positive(c.iq_limit_raw * c.amps_per_lsb * c.torque_constant_nm_per_a));
   }
   m.Finish();
   return c;
@@ -89,8 +89,8 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
       const auto k = std::make_pair(m.bus, id);
       const auto it = owner.find(k);
       if (it != owner.end() && !(shared_group && it->second.rfind("dji-group:", 0) == 0)) {
-        ms.Fail(key, Hex(id), "CAN id " + Hex(id) + " on bus '" + m.bus + "' already used by " +
-                                  it->second);
+        ms.Fail(key, Hex(id),
+                "CAN id " + Hex(id) + " on bus '" + m.bus + "' already used by " + it->second);
       }
       owner[k] = shared_group ? "dji-group:" + m.name : "motor '" + m.name + "'";
     };
@@ -101,7 +101,8 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
         break;
       case Protocol::kDjiC620:
         if (!dji_esc.insert({m.bus, m.device_id}).second) {
-          ms.Fail("esc_id", std::to_string(m.device_id), "ESC id already used on bus '" + m.bus + "'");
+          ms.Fail("esc_id", std::to_string(m.device_id),
+                  "ESC id already used on bus '" + m.bus + "'");
         }
         claim(m.command_id, "esc_id", true);
         claim(m.feedback_id, "esc_id", false);
@@ -139,7 +140,8 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
   }
   if (c.buses.empty()) section.Fail("buses", "{}", "at least one bus is required");
   const ConfigSection motors = section.Section("motors");
-  for (const auto& name : motors.Keys()) c.motors.push_back(ParseMotor(name, motors.Section(name), c.buses));
+  for (const auto& name : motors.Keys())
+    c.motors.push_back(ParseMotor(name, motors.Section(name), c.buses));
   if (c.motors.empty()) section.Fail("motors", "{}", "at least one motor is required");
   CheckIds(motors, c.motors);
   section.Finish();
@@ -163,9 +165,12 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
 
 std::string_view ToString(Protocol protocol) noexcept {
   switch (protocol) {
-    case Protocol::kDmMit: return "dm_mit";
-    case Protocol::kDjiC620: return "dji_c620";
-    case Protocol::kLkTech: return "lk_tech";
+    case Protocol::kDmMit:
+      return "dm_mit";
+    case Protocol::kDjiC620:
+      return "dji_c620";
+    case Protocol::kLkTech:
+      return "lk_tech";
   }
   return "unknown";
 }

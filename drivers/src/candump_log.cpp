@@ -16,9 +16,10 @@ bool ParseHex(const std::string& s, std::uint32_t* out) {
   std::uint32_t v = 0;
   for (char c : s) {
     if (!std::isxdigit(static_cast<unsigned char>(c))) return false;
-    v = v * 16 + static_cast<std::uint32_t>(std::isdigit(static_cast<unsigned char>(c))
-                                                ? c - '0'
-                                                : std::tolower(static_cast<unsigned char>(c)) - 'a' + 10);
+    v = v * 16 +
+        static_cast<std::uint32_t>(std::isdigit(static_cast<unsigned char>(c))
+                                       ? c - '0'
+                                       : std::tolower(static_cast<unsigned char>(c)) - 'a' + 10);
   }
   *out = v;
   return true;
@@ -66,7 +67,8 @@ std::optional<LogFrame> ParseCandumpLine(const std::string& line, std::string* e
   if (hash == std::string::npos) return fail("frame '" + frame_text + "' has no '#'");
   const std::string id_text = frame_text.substr(0, hash);
   std::string data_text = frame_text.substr(hash + 1);
-  if (!data_text.empty() && data_text[0] == '#') return fail("CAN FD frame '" + frame_text + "' (classic CAN only)");
+  if (!data_text.empty() && data_text[0] == '#')
+    return fail("CAN FD frame '" + frame_text + "' (classic CAN only)");
   std::uint32_t id = 0;
   if (!(id_text.size() == 3 || id_text.size() == 8) || !ParseHex(id_text, &id)) {
     return fail("identifier '" + id_text + "' is not 3 (standard) or 8 (extended) hex digits");
@@ -87,7 +89,8 @@ std::optional<LogFrame> ParseCandumpLine(const std::string& line, std::string* e
     return out;
   }
   data_text.erase(std::remove(data_text.begin(), data_text.end(), '.'), data_text.end());
-  if (data_text.size() % 2 != 0) return fail("data '" + data_text + "' has an odd number of hex digits");
+  if (data_text.size() % 2 != 0)
+    return fail("data '" + data_text + "' has an odd number of hex digits");
   if (data_text.size() > 16) return fail("data '" + data_text + "' longer than 8 bytes");
   for (std::size_t i = 0; i < data_text.size(); i += 2) {
     std::uint32_t b = 0;
@@ -129,7 +132,8 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
     return d;
   }
   const auto motors = config_.MotorsOnBus(bus->name);
-  if (frame.extended || frame.remote) return invalid("", "extended or remote frame: no configured motor uses one");
+  if (frame.extended || frame.remote)
+    return invalid("", "extended or remote frame: no configured motor uses one");
 
   // DJI group command.
   if (frame.id == kDjiGroupLowId || frame.id == kDjiGroupHighId) {
@@ -137,10 +141,12 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
     for (const auto& m : motors) {
       if (m.protocol != Protocol::kDjiC620 || m.command_id != frame.id) continue;
       any = true;
-      if (frame.dlc != 8) return invalid("", "DJI group frame with DLC " + std::to_string(frame.dlc));
+      if (frame.dlc != 8)
+        return invalid("", "DJI group frame with DLC " + std::to_string(frame.dlc));
       const double current_a = C620RawToCurrentA(C620GroupSlot(frame, DjiCommandSlot(m.device_id)));
       d.fields.push_back({m.name + ".current_a", current_a});
-      d.fields.push_back({m.name + ".torque_nm", m.direction * current_a * m.torque_constant_nm_per_a});
+      d.fields.push_back(
+          {m.name + ".torque_nm", m.direction * current_a * m.torque_constant_nm_per_a});
     }
     if (any) {
       d.kind = "dji_command";
@@ -149,17 +155,27 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
   }
   // DM register traffic on 0x7FF.
   if (frame.id == kDmRegisterId) {
-    if (frame.dlc != 8) return invalid("", "DM register frame with DLC " + std::to_string(frame.dlc));
+    if (frame.dlc != 8)
+      return invalid("", "DM register frame with DLC " + std::to_string(frame.dlc));
     const std::uint32_t target = frame.data[0] | (frame.data[1] << 8);
     for (const auto& m : motors) {
       if (m.protocol != Protocol::kDmMit || m.command_id != target) continue;
       d.motor = m.name;
       switch (frame.data[2]) {
-        case 0x33: d.kind = "dm_register_read"; break;
-        case 0x55: d.kind = "dm_register_write"; break;
-        case 0xAA: d.kind = "dm_save_parameters"; return d;
-        case 0xCC: d.kind = "dm_refresh"; return d;
-        default: return invalid(m.name, "DM register operation " + Hex(frame.data[2]) + " unknown");
+        case 0x33:
+          d.kind = "dm_register_read";
+          break;
+        case 0x55:
+          d.kind = "dm_register_write";
+          break;
+        case 0xAA:
+          d.kind = "dm_save_parameters";
+          return d;
+        case 0xCC:
+          d.kind = "dm_refresh";
+          return d;
+        default:
+          return invalid(m.name, "DM register operation " + Hex(frame.data[2]) + " unknown");
       }
       d.fields.push_back({"rid", frame.data[3]});
       if (d.kind == "dm_register_write") {
@@ -177,10 +193,12 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
       case Protocol::kDmMit: {
         if (frame.id == m.command_id) {
           d.motor = m.name;
-          if (frame.dlc != 8) return invalid(m.name, "DM command with DLC " + std::to_string(frame.dlc));
+          if (frame.dlc != 8)
+            return invalid(m.name, "DM command with DLC " + std::to_string(frame.dlc));
           DmSpecial code{};
           if (IsDmSpecial(frame, &code)) {
-            static const char* kNames[] = {"dm_clear_error", "dm_enable", "dm_disable", "dm_save_zero"};
+            static const char* kNames[] = {"dm_clear_error", "dm_enable", "dm_disable",
+                                           "dm_save_zero"};
             d.kind = kNames[static_cast<int>(code) - 0xFB];
             return d;
           }
@@ -230,28 +248,30 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
         const DecodeStatus s = DecodeC620Feedback(frame, &fb);
         if (s != DecodeStatus::kOk) return invalid(m.name, std::string(ToString(s)));
         auto it = unwrappers_.try_emplace(m.name, kDjiEncoderCounts).first;
-        const JointValues j = DjiToJoint(m, it->second.Update(fb.angle_raw), fb.speed_rpm, fb.current_a);
+        const JointValues j =
+            DjiToJoint(m, it->second.Update(fb.angle_raw), fb.speed_rpm, fb.current_a);
         d.kind = "dji_feedback";
-        d.fields = {{"position_rad", j.position_rad},
-                    {"velocity_radps", j.velocity_radps},
-                    {"torque_nm", j.torque_nm},
-                    {"current_a", fb.current_a},
-                    {"temperature_c", fb.temperature_c},
-                    {"rotor_angle_raw", fb.angle_raw}};
+        d.fields = {{"position_rad", j.position_rad},    {"velocity_radps", j.velocity_radps},
+                    {"torque_nm", j.torque_nm},          {"current_a", fb.current_a},
+                    {"temperature_c", fb.temperature_c}, {"rotor_angle_raw", fb.angle_raw}};
         return d;
       }
       case Protocol::kLkTech: {
         if (frame.id != m.command_id) break;
         d.motor = m.name;
-        if (frame.dlc != 8) return invalid(m.name, "LK frame with DLC " + std::to_string(frame.dlc));
+        if (frame.dlc != 8)
+          return invalid(m.name, "LK frame with DLC " + std::to_string(frame.dlc));
         // Same ID both ways: a command has zero bytes 1..3 and 6..7; a reply carries state.
         const std::uint8_t cmd = frame.data[0];
         const bool command_shape = frame.data[1] == 0 && frame.data[2] == 0 && frame.data[3] == 0 &&
                                    frame.data[6] == 0 && frame.data[7] == 0;
         if (cmd == 0xA1 && command_shape) {
-          const auto iq = static_cast<std::int16_t>(static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
+          const auto iq = static_cast<std::int16_t>(
+              static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
           d.kind = "lk_torque_command";
-          d.fields = {{"iq_raw", iq}, {"torque_nm", m.direction * iq * m.amps_per_lsb * m.torque_constant_nm_per_a}};
+          d.fields = {
+              {"iq_raw", iq},
+              {"torque_nm", m.direction * iq * m.amps_per_lsb * m.torque_constant_nm_per_a}};
           return d;
         }
         LkFeedback fb;
@@ -262,7 +282,8 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
           return d;
         }
         auto it = unwrappers_.try_emplace(m.name, kLkEncoderCounts).first;
-        const JointValues j = LkToJoint(m, it->second.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw);
+        const JointValues j =
+            LkToJoint(m, it->second.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw);
         d.kind = "lk_reply";
         d.fields = {{"position_rad", j.position_rad},
                     {"velocity_radps", j.velocity_radps},

@@ -66,10 +66,10 @@ DecodeStatus DecodeC620Feedback(const CanFrame& frame, C620Feedback* feedback) n
   out.esc_id = static_cast<int>(frame.id - 0x200);
   out.angle_raw = static_cast<std::uint16_t>((frame.data[0] << 8) | frame.data[1]);
   if (out.angle_raw >= kDjiEncoderCounts) return DecodeStatus::kOutOfRange;
-  out.speed_rpm = static_cast<std::int16_t>(
-      static_cast<std::uint16_t>((frame.data[2] << 8) | frame.data[3]));
-  out.current_raw = static_cast<std::int16_t>(
-      static_cast<std::uint16_t>((frame.data[4] << 8) | frame.data[5]));
+  out.speed_rpm =
+      static_cast<std::int16_t>(static_cast<std::uint16_t>((frame.data[2] << 8) | frame.data[3]));
+  out.current_raw =
+      static_cast<std::int16_t>(static_cast<std::uint16_t>((frame.data[4] << 8) | frame.data[5]));
   out.temperature_c = frame.data[6];
   out.current_a = C620RawToCurrentA(out.current_raw);
   *feedback = out;

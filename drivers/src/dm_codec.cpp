@@ -48,15 +48,24 @@ EncodeStatus RegisterFrame(std::uint32_t can_id, std::uint8_t op, std::uint8_t r
 
 std::string_view ToString(DmStatus status) noexcept {
   switch (status) {
-    case DmStatus::kDisabled: return "disabled";
-    case DmStatus::kEnabled: return "enabled";
-    case DmStatus::kOverVoltage: return "over_voltage";
-    case DmStatus::kUnderVoltage: return "under_voltage";
-    case DmStatus::kOverCurrent: return "over_current";
-    case DmStatus::kMosOverTemperature: return "mos_over_temperature";
-    case DmStatus::kCoilOverTemperature: return "coil_over_temperature";
-    case DmStatus::kCommunicationLost: return "communication_lost";
-    case DmStatus::kOverload: return "overload";
+    case DmStatus::kDisabled:
+      return "disabled";
+    case DmStatus::kEnabled:
+      return "enabled";
+    case DmStatus::kOverVoltage:
+      return "over_voltage";
+    case DmStatus::kUnderVoltage:
+      return "under_voltage";
+    case DmStatus::kOverCurrent:
+      return "over_current";
+    case DmStatus::kMosOverTemperature:
+      return "mos_over_temperature";
+    case DmStatus::kCoilOverTemperature:
+      return "coil_over_temperature";
+    case DmStatus::kCommunicationLost:
+      return "communication_lost";
+    case DmStatus::kOverload:
+      return "overload";
   }
   return "unknown";
 }
@@ -89,8 +98,8 @@ EncodeStatus EncodeDmSpecial(std::uint32_t can_id, DmSpecial code, CanFrame* fra
   return EncodeStatus::kOk;
 }
 
-EncodeStatus EncodeDmMit(std::uint32_t can_id, const DmLimits& limits,
-                         const DmMitCommand& command, CanFrame* frame) noexcept {
+EncodeStatus EncodeDmMit(std::uint32_t can_id, const DmLimits& limits, const DmMitCommand& command,
+                         CanFrame* frame) noexcept {
   if (!ValidStandardId(can_id) || can_id == kDmRegisterId) return EncodeStatus::kInvalidId;
   EncodeStatus status = EncodeStatus::kOk;
   const double pmax = limits.position_max_rad;
@@ -170,7 +179,8 @@ bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept {
   return true;
 }
 
-DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits, DmMitCommand* command) noexcept {
+DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits,
+                         DmMitCommand* command) noexcept {
   if (frame.remote || frame.extended || frame.error) return DecodeStatus::kRemoteOrExtended;
   if (frame.dlc != 8) return DecodeStatus::kWrongLength;
   const auto& d = frame.data;
@@ -205,7 +215,8 @@ EncodeStatus EncodeDmFeedback(std::uint32_t master_id, std::uint32_t can_id, DmS
     return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
   };
   StartFrame(master_id, frame);
-  frame->data[0] = static_cast<std::uint8_t>((static_cast<std::uint8_t>(status) << 4) | (can_id & 0x0F));
+  frame->data[0] =
+      static_cast<std::uint8_t>((static_cast<std::uint8_t>(status) << 4) | (can_id & 0x0F));
   frame->data[1] = static_cast<std::uint8_t>(pu >> 8);
   frame->data[2] = static_cast<std::uint8_t>(pu & 0xFF);
   frame->data[3] = static_cast<std::uint8_t>(vu >> 4);

@@ -113,17 +113,34 @@ int WitParser::Feed(const std::uint8_t* data, std::size_t size, std::int64_t now
 std::unique_ptr<SerialPort> SerialPort::Open(const std::string& device, int baud) {
   speed_t speed = 0;
   switch (baud) {
-    case 9600: speed = B9600; break;
-    case 19200: speed = B19200; break;
-    case 38400: speed = B38400; break;
-    case 57600: speed = B57600; break;
-    case 115200: speed = B115200; break;
-    case 230400: speed = B230400; break;
-    case 460800: speed = B460800; break;
-    case 921600: speed = B921600; break;
+    case 9600:
+      speed = B9600;
+      break;
+    case 19200:
+      speed = B19200;
+      break;
+    case 38400:
+      speed = B38400;
+      break;
+    case 57600:
+      speed = B57600;
+      break;
+    case 115200:
+      speed = B115200;
+      break;
+    case 230400:
+      speed = B230400;
+      break;
+    case 460800:
+      speed = B460800;
+      break;
+    case 921600:
+      speed = B921600;
+      break;
     default:
-      throw SerialError("serial " + device + ": baud " + std::to_string(baud) +
-                        " not supported (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)");
+      throw SerialError(
+          "serial " + device + ": baud " + std::to_string(baud) +
+          " not supported (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)");
   }
   const int fd = ::open(device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) throw SerialError("serial " + device + ": open: " + std::strerror(errno));
@@ -195,7 +212,8 @@ ImuPollStatus WitImu::Poll(std::int64_t deadline_ns) noexcept {
     }
   }
   const std::int64_t now = MonotonicNowNs();
-  const std::int64_t last = sample_.status == ImuStatus::kNoData ? created_ns_ : sample_.timestamp_ns;
+  const std::int64_t last =
+      sample_.status == ImuStatus::kNoData ? created_ns_ : sample_.timestamp_ns;
   if (now - last > stale_after_ns_) {
     if (sample_.status != ImuStatus::kStale) {
       ++parser_.stats().stale_events;

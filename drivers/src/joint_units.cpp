@@ -15,9 +15,10 @@ JointValues DmToJoint(const MotorConfig& m, double position_rad, double velocity
           m.direction * torque_nm};
 }
 
-JointValues DjiToJoint(const MotorConfig& m, std::int64_t rotor_counts, std::int16_t rotor_speed_rpm,
-                       double current_a) noexcept {
-  const double output_rad = static_cast<double>(rotor_counts) * kTwoPi / kDjiEncoderCounts / m.gear_ratio;
+JointValues DjiToJoint(const MotorConfig& m, std::int64_t rotor_counts,
+                       std::int16_t rotor_speed_rpm, double current_a) noexcept {
+  const double output_rad =
+      static_cast<double>(rotor_counts) * kTwoPi / kDjiEncoderCounts / m.gear_ratio;
   const double output_radps = rotor_speed_rpm * kTwoPi / 60.0 / m.gear_ratio;
   return DmToJoint(m, output_rad, output_radps, current_a * m.torque_constant_nm_per_a);
 }
@@ -26,7 +27,8 @@ JointValues LkToJoint(const MotorConfig& m, std::int64_t encoder_counts, std::in
                       std::int16_t iq_raw) noexcept {
   const double output_rad = static_cast<double>(encoder_counts) * kTwoPi / kLkEncoderCounts;
   const double output_radps = speed_dps * std::numbers::pi / 180.0;
-  return DmToJoint(m, output_rad, output_radps, iq_raw * m.amps_per_lsb * m.torque_constant_nm_per_a);
+  return DmToJoint(m, output_rad, output_radps,
+                   iq_raw * m.amps_per_lsb * m.torque_constant_nm_per_a);
 }
 
 }  // namespace wheelleg::drivers

@@ -48,10 +48,10 @@ DecodeStatus DecodeLkFeedback(const CanFrame& frame, std::uint8_t expected_comma
   out.motor_id = static_cast<int>(frame.id - kLkBaseId);
   out.command = cmd;
   out.temperature_c = static_cast<std::int8_t>(frame.data[1]);
-  out.iq_raw = static_cast<std::int16_t>(
-      static_cast<std::uint16_t>(frame.data[2] | (frame.data[3] << 8)));
-  out.speed_dps = static_cast<std::int16_t>(
-      static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
+  out.iq_raw =
+      static_cast<std::int16_t>(static_cast<std::uint16_t>(frame.data[2] | (frame.data[3] << 8)));
+  out.speed_dps =
+      static_cast<std::int16_t>(static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
   out.encoder_raw = static_cast<std::uint16_t>(frame.data[6] | (frame.data[7] << 8));
   *feedback = out;
   return DecodeStatus::kOk;

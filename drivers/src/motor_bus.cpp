@@ -11,17 +11,24 @@
 namespace wheelleg::drivers {
 namespace {
 
-
 MotorFault FaultOf(DmStatus s) noexcept {
   switch (s) {
-    case DmStatus::kOverVoltage: return MotorFault::kOverVoltage;
-    case DmStatus::kUnderVoltage: return MotorFault::kUnderVoltage;
-    case DmStatus::kOverCurrent: return MotorFault::kOverCurrent;
-    case DmStatus::kMosOverTemperature: return MotorFault::kMosOverTemperature;
-    case DmStatus::kCoilOverTemperature: return MotorFault::kCoilOverTemperature;
-    case DmStatus::kCommunicationLost: return MotorFault::kCommunicationLost;
-    case DmStatus::kOverload: return MotorFault::kOverload;
-    default: return MotorFault::kNone;
+    case DmStatus::kOverVoltage:
+      return MotorFault::kOverVoltage;
+    case DmStatus::kUnderVoltage:
+      return MotorFault::kUnderVoltage;
+    case DmStatus::kOverCurrent:
+      return MotorFault::kOverCurrent;
+    case DmStatus::kMosOverTemperature:
+      return MotorFault::kMosOverTemperature;
+    case DmStatus::kCoilOverTemperature:
+      return MotorFault::kCoilOverTemperature;
+    case DmStatus::kCommunicationLost:
+      return MotorFault::kCommunicationLost;
+    case DmStatus::kOverload:
+      return MotorFault::kOverload;
+    default:
+      return MotorFault::kNone;
   }
 }
 
@@ -39,58 +46,86 @@ void ClearValues(MotorState* s) noexcept {
 
 std::string_view ToString(Lifecycle v) noexcept {
   switch (v) {
-    case Lifecycle::kUnconfigured: return "unconfigured";
-    case Lifecycle::kInactive: return "inactive";
-    case Lifecycle::kActive: return "active";
-    case Lifecycle::kError: return "error";
+    case Lifecycle::kUnconfigured:
+      return "unconfigured";
+    case Lifecycle::kInactive:
+      return "inactive";
+    case Lifecycle::kActive:
+      return "active";
+    case Lifecycle::kError:
+      return "error";
   }
   return "unknown";
 }
 
 std::string_view ToString(Freshness v) noexcept {
   switch (v) {
-    case Freshness::kNoData: return "no_data";
-    case Freshness::kFresh: return "fresh";
-    case Freshness::kStale: return "stale";
+    case Freshness::kNoData:
+      return "no_data";
+    case Freshness::kFresh:
+      return "fresh";
+    case Freshness::kStale:
+      return "stale";
   }
   return "unknown";
 }
 
 std::string_view ToString(MotorFault v) noexcept {
   switch (v) {
-    case MotorFault::kNone: return "none";
-    case MotorFault::kOverVoltage: return "over_voltage";
-    case MotorFault::kUnderVoltage: return "under_voltage";
-    case MotorFault::kOverCurrent: return "over_current";
-    case MotorFault::kMosOverTemperature: return "mos_over_temperature";
-    case MotorFault::kCoilOverTemperature: return "coil_over_temperature";
-    case MotorFault::kCommunicationLost: return "communication_lost";
-    case MotorFault::kOverload: return "overload";
-    case MotorFault::kUnexpectedDisable: return "unexpected_disable";
-    case MotorFault::kLimitMismatch: return "limit_mismatch";
-    case MotorFault::kEnableTimeout: return "enable_timeout";
+    case MotorFault::kNone:
+      return "none";
+    case MotorFault::kOverVoltage:
+      return "over_voltage";
+    case MotorFault::kUnderVoltage:
+      return "under_voltage";
+    case MotorFault::kOverCurrent:
+      return "over_current";
+    case MotorFault::kMosOverTemperature:
+      return "mos_over_temperature";
+    case MotorFault::kCoilOverTemperature:
+      return "coil_over_temperature";
+    case MotorFault::kCommunicationLost:
+      return "communication_lost";
+    case MotorFault::kOverload:
+      return "overload";
+    case MotorFault::kUnexpectedDisable:
+      return "unexpected_disable";
+    case MotorFault::kLimitMismatch:
+      return "limit_mismatch";
+    case MotorFault::kEnableTimeout:
+      return "enable_timeout";
   }
   return "unknown";
 }
 
 std::string_view ToString(CycleStatus v) noexcept {
   switch (v) {
-    case CycleStatus::kOk: return "ok";
-    case CycleStatus::kSendFailed: return "send_failed";
-    case CycleStatus::kBusOff: return "bus_off";
-    case CycleStatus::kReceiveError: return "receive_error";
+    case CycleStatus::kOk:
+      return "ok";
+    case CycleStatus::kSendFailed:
+      return "send_failed";
+    case CycleStatus::kBusOff:
+      return "bus_off";
+    case CycleStatus::kReceiveError:
+      return "receive_error";
   }
   return "unknown";
 }
 
 std::string_view ToString(LifecycleStatus v) noexcept {
   switch (v) {
-    case LifecycleStatus::kOk: return "ok";
-    case LifecycleStatus::kWrongState: return "wrong_state";
-    case LifecycleStatus::kNoFeedback: return "no_feedback";
-    case LifecycleStatus::kNotVerified: return "not_verified";
-    case LifecycleStatus::kSendFailed: return "send_failed";
-    case LifecycleStatus::kNoSuchMotor: return "no_such_motor";
+    case LifecycleStatus::kOk:
+      return "ok";
+    case LifecycleStatus::kWrongState:
+      return "wrong_state";
+    case LifecycleStatus::kNoFeedback:
+      return "no_feedback";
+    case LifecycleStatus::kNotVerified:
+      return "not_verified";
+    case LifecycleStatus::kSendFailed:
+      return "send_failed";
+    case LifecycleStatus::kNoSuchMotor:
+      return "no_such_motor";
   }
   return "unknown";
 }
@@ -141,11 +176,14 @@ LifecycleStatus MotorBus::Configure(std::size_t i) noexcept {
   m.register_count = 0;
   if (m.config.protocol == Protocol::kDmMit) {
     if (m.config.comm_timeout_s > 0.0) {
-      m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kTimeout), true,
-                                         static_cast<double>(DmTimeoutRaw(m.config.comm_timeout_s))};
+      m.registers[m.register_count++] = {
+          static_cast<std::uint8_t>(DmRegister::kTimeout), true,
+          static_cast<double>(DmTimeoutRaw(m.config.comm_timeout_s))};
     }
-    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kPositionMax), false, 0};
-    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kVelocityMax), false, 0};
+    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kPositionMax), false,
+                                       0};
+    m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kVelocityMax), false,
+                                       0};
     m.registers[m.register_count++] = {static_cast<std::uint8_t>(DmRegister::kTorqueMax), false, 0};
   }
   Enter(m, Lifecycle::kInactive, MotorFault::kNone);
@@ -170,8 +208,12 @@ LifecycleStatus MotorBus::Activate(std::size_t i) noexcept {
       m.enable_confirmed = false;
       m.enable_deadline_ns = transport_->NowNs() + kDmEnableTimeoutNs;
       break;
-    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorRun, &f); break;
-    case Protocol::kDjiC620: send = false; break;  // no enable: current commands start flowing
+    case Protocol::kLkTech:
+      (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorRun, &f);
+      break;
+    case Protocol::kDjiC620:
+      send = false;
+      break;  // no enable: current commands start flowing
   }
   if (send && transport_->Send(f) != SendStatus::kOk) {
     ++stats_.send_failures;
@@ -201,9 +243,15 @@ LifecycleStatus MotorBus::Deactivate(std::size_t i) noexcept {
   CanFrame f;
   bool send = true;
   switch (m.config.protocol) {
-    case Protocol::kDmMit: (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f); break;
-    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorOff, &f); break;
-    case Protocol::kDjiC620: send = false; break;  // zero current from now on
+    case Protocol::kDmMit:
+      (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f);
+      break;
+    case Protocol::kLkTech:
+      (void)EncodeLkSimple(m.config.device_id, LkCommand::kMotorOff, &f);
+      break;
+    case Protocol::kDjiC620:
+      send = false;
+      break;  // zero current from now on
   }
   if (send && transport_->Send(f) != SendStatus::kOk) {
     ++stats_.send_failures;
@@ -229,9 +277,15 @@ LifecycleStatus MotorBus::ClearError(std::size_t i) noexcept {
   CanFrame f;
   bool send = true;
   switch (m.config.protocol) {
-    case Protocol::kDmMit: (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kClearError, &f); break;
-    case Protocol::kLkTech: (void)EncodeLkSimple(m.config.device_id, LkCommand::kClearError, &f); break;
-    case Protocol::kDjiC620: send = false; break;
+    case Protocol::kDmMit:
+      (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kClearError, &f);
+      break;
+    case Protocol::kLkTech:
+      (void)EncodeLkSimple(m.config.device_id, LkCommand::kClearError, &f);
+      break;
+    case Protocol::kDjiC620:
+      send = false;
+      break;
   }
   if (send && transport_->Send(f) != SendStatus::kOk) {
     ++stats_.send_failures;
@@ -326,7 +380,8 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
           (void)EncodeLkSimple(m.config.device_id, LkCommand::kReadStatus2, &f);
         }
         break;
-      case Protocol::kDjiC620: continue;  // sent as a group above
+      case Protocol::kDjiC620:
+        continue;  // sent as a group above
     }
     (void)SendOne(f, report);
   }
@@ -348,17 +403,25 @@ void MotorBus::MarkFresh(Motor& m, std::int64_t now_ns) noexcept {
 void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept {
   if (m.register_count > 0 && LooksLikeDmRegisterReply(frame, m.config.command_id)) {
     DmRegisterReply reply;
-    if (DecodeDmRegisterReply(frame, &reply) != DecodeStatus::kOk) return MarkBad(m, DecodeStatus::kWrongKind, report);
+    if (DecodeDmRegisterReply(frame, &reply) != DecodeStatus::kOk)
+      return MarkBad(m, DecodeStatus::kWrongKind, report);
     ++stats_.register_replies;
     const RegisterOp& op = m.registers[m.register_head];
     if (reply.rid != op.rid) return;  // a late reply to an earlier request: ignore
     double expected = op.value;
     if (!op.write) {
       switch (static_cast<DmRegister>(op.rid)) {
-        case DmRegister::kPositionMax: expected = m.config.dm_limits.position_max_rad; break;
-        case DmRegister::kVelocityMax: expected = m.config.dm_limits.velocity_max_radps; break;
-        case DmRegister::kTorqueMax: expected = m.config.dm_limits.torque_max_nm; break;
-        default: break;
+        case DmRegister::kPositionMax:
+          expected = m.config.dm_limits.position_max_rad;
+          break;
+        case DmRegister::kVelocityMax:
+          expected = m.config.dm_limits.velocity_max_radps;
+          break;
+        case DmRegister::kTorqueMax:
+          expected = m.config.dm_limits.torque_max_nm;
+          break;
+        default:
+          break;
       }
     }
     // float32 registers: compare at float precision.
@@ -374,7 +437,8 @@ void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) no
   DmFeedback fb;
   const DecodeStatus s = DecodeDmFeedback(frame, m.config.dm_limits, &fb);
   if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
-  if (fb.id_low_nibble != (m.config.command_id & 0x0F)) return MarkBad(m, DecodeStatus::kWrongId, report);
+  if (fb.id_low_nibble != (m.config.command_id & 0x0F))
+    return MarkBad(m, DecodeStatus::kWrongId, report);
   SetJointValues(&m.state, DmToJoint(m.config, fb.position_rad, fb.velocity_radps, fb.torque_nm));
   m.state.temperature_c = fb.rotor_temperature_c;
   MarkFresh(m, transport_->NowNs());
@@ -400,7 +464,8 @@ void MotorBus::HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) n
   C620Feedback fb;
   const DecodeStatus s = DecodeC620Feedback(frame, &fb);
   if (s != DecodeStatus::kOk) return MarkBad(m, s, report);
-  SetJointValues(&m.state, DjiToJoint(m.config, m.unwrapper.Update(fb.angle_raw), fb.speed_rpm, fb.current_a));
+  SetJointValues(
+      &m.state, DjiToJoint(m.config, m.unwrapper.Update(fb.angle_raw), fb.speed_rpm, fb.current_a));
   m.state.temperature_c = fb.temperature_c;
   MarkFresh(m, transport_->NowNs());
 }
@@ -418,7 +483,8 @@ void MotorBus::HandleLk(Motor& m, const CanFrame& frame, CycleReport* report) no
     }
     return MarkBad(m, s, report);
   }
-  SetJointValues(&m.state, LkToJoint(m.config, m.unwrapper.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw));
+  SetJointValues(&m.state,
+                 LkToJoint(m.config, m.unwrapper.Update(fb.encoder_raw), fb.speed_dps, fb.iq_raw));
   m.state.temperature_c = fb.temperature_c;
   MarkFresh(m, transport_->NowNs());
 }
@@ -429,9 +495,12 @@ void MotorBus::HandleFrame(const CanFrame& frame, CycleReport* report) noexcept 
     if (m.config.feedback_id != frame.id || frame.extended) continue;
     if (m.state.lifecycle == Lifecycle::kUnconfigured) return;
     switch (m.config.protocol) {
-      case Protocol::kDmMit: return HandleDm(m, frame, report);
-      case Protocol::kDjiC620: return HandleDji(m, frame, report);
-      case Protocol::kLkTech: return HandleLk(m, frame, report);
+      case Protocol::kDmMit:
+        return HandleDm(m, frame, report);
+      case Protocol::kDjiC620:
+        return HandleDji(m, frame, report);
+      case Protocol::kLkTech:
+        return HandleLk(m, frame, report);
     }
   }
   ++report->unknown_id_frames;

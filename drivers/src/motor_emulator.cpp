@@ -89,12 +89,23 @@ void DmMotorEmulator::HandleRegister(const CanFrame& frame, std::int64_t now_ns)
   double* float_reg = nullptr;
   std::uint32_t* int_reg = nullptr;
   switch (static_cast<DmRegister>(rid)) {
-    case DmRegister::kPositionMax: float_reg = &registers_.position_max_rad; break;
-    case DmRegister::kVelocityMax: float_reg = &registers_.velocity_max_radps; break;
-    case DmRegister::kTorqueMax: float_reg = &registers_.torque_max_nm; break;
-    case DmRegister::kTimeout: int_reg = &timeout_raw_; break;
-    case DmRegister::kControlMode: int_reg = &control_mode_; break;
-    default: return;  // not modelled: no reply
+    case DmRegister::kPositionMax:
+      float_reg = &registers_.position_max_rad;
+      break;
+    case DmRegister::kVelocityMax:
+      float_reg = &registers_.velocity_max_radps;
+      break;
+    case DmRegister::kTorqueMax:
+      float_reg = &registers_.torque_max_nm;
+      break;
+    case DmRegister::kTimeout:
+      int_reg = &timeout_raw_;
+      break;
+    case DmRegister::kControlMode:
+      int_reg = &control_mode_;
+      break;
+    default:
+      return;  // not modelled: no reply
   }
   if (op == 0x55) {
     if (float_reg != nullptr) *float_reg = as_float;
@@ -132,10 +143,18 @@ void DmMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   DmSpecial code{};
   if (IsDmSpecial(frame, &code)) {
     switch (code) {
-      case DmSpecial::kEnable: if (!faulted) status_ = DmStatus::kEnabled; break;
-      case DmSpecial::kDisable: if (!faulted) status_ = DmStatus::kDisabled; break;
-      case DmSpecial::kSaveZero: zero_rad_ = position_rad_; break;
-      case DmSpecial::kClearError: if (faulted) status_ = DmStatus::kDisabled; break;
+      case DmSpecial::kEnable:
+        if (!faulted) status_ = DmStatus::kEnabled;
+        break;
+      case DmSpecial::kDisable:
+        if (!faulted) status_ = DmStatus::kDisabled;
+        break;
+      case DmSpecial::kSaveZero:
+        zero_rad_ = position_rad_;
+        break;
+      case DmSpecial::kClearError:
+        if (faulted) status_ = DmStatus::kDisabled;
+        break;
     }
     return SendState(now_ns);
   }
@@ -179,8 +198,8 @@ void C620Emulator::OnTimer(std::int64_t now_ns) noexcept {
   const double rotor_rad = position_rad_ * config_.gear_ratio;
   double turns = rotor_rad / kTwoPi;
   turns -= std::floor(turns);
-  const auto angle = static_cast<std::uint16_t>(
-      std::min<long>(kDjiEncoderCounts - 1, std::lround(turns * kDjiEncoderCounts) % kDjiEncoderCounts));
+  const auto angle = static_cast<std::uint16_t>(std::min<long>(
+      kDjiEncoderCounts - 1, std::lround(turns * kDjiEncoderCounts) % kDjiEncoderCounts));
   const double rpm = velocity_radps_ * config_.gear_ratio * 60.0 / kTwoPi;
   const auto rpm_raw = static_cast<std::int16_t>(std::clamp(std::lround(rpm), -32768L, 32767L));
   CanFrame f;
@@ -214,18 +233,28 @@ void LkMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   r.dlc = 8;
   r.data[0] = cmd;
   switch (static_cast<LkCommand>(cmd)) {
-    case LkCommand::kMotorRun: running_ = true; return Reply(r, now_ns);
-    case LkCommand::kMotorOff: running_ = false; iq_raw_ = 0; return Reply(r, now_ns);
-    case LkCommand::kMotorStop: iq_raw_ = 0; return Reply(r, now_ns);
-    case LkCommand::kClearError: return Reply(r, now_ns);
+    case LkCommand::kMotorRun:
+      running_ = true;
+      return Reply(r, now_ns);
+    case LkCommand::kMotorOff:
+      running_ = false;
+      iq_raw_ = 0;
+      return Reply(r, now_ns);
+    case LkCommand::kMotorStop:
+      iq_raw_ = 0;
+      return Reply(r, now_ns);
+    case LkCommand::kClearError:
+      return Reply(r, now_ns);
     case LkCommand::kTorque: {
       const auto iq = static_cast<std::int16_t>(
           static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
       if (running_) iq_raw_ = std::clamp<std::int16_t>(iq, -kLkIqMaxRawV235, kLkIqMaxRawV235);
       break;
     }
-    case LkCommand::kReadStatus2: break;
-    default: return;  // not modelled
+    case LkCommand::kReadStatus2:
+      break;
+    default:
+      return;  // not modelled
   }
   const double dps = velocity_radps_ * 180.0 / std::numbers::pi;
   double turns = position_rad_ / kTwoPi;
@@ -233,7 +262,8 @@ void LkMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   const auto enc = static_cast<std::uint16_t>(std::lround(turns * 65536.0) % 65536);
   const auto spd = static_cast<std::int16_t>(std::clamp(std::lround(dps), -32768L, 32767L));
   const std::int16_t iq_out = running_ ? iq_raw_ : std::int16_t{0};
-  r.data[1] = static_cast<std::uint8_t>(static_cast<std::int8_t>(std::lround(options_.temperature_c)));
+  r.data[1] =
+      static_cast<std::uint8_t>(static_cast<std::int8_t>(std::lround(options_.temperature_c)));
   r.data[2] = static_cast<std::uint8_t>(static_cast<std::uint16_t>(iq_out) & 0xFF);
   r.data[3] = static_cast<std::uint8_t>(static_cast<std::uint16_t>(iq_out) >> 8);
   r.data[4] = static_cast<std::uint8_t>(static_cast<std::uint16_t>(spd) & 0xFF);
@@ -255,9 +285,15 @@ std::vector<std::unique_ptr<MotorEmulator>> MakeEmulators(const CanConfig& confi
   for (const auto& m : config.motors) {
     VirtualBus* bus = network->Find(m.bus);
     switch (m.protocol) {
-      case Protocol::kDmMit: out.push_back(std::make_unique<DmMotorEmulator>(bus, m, options)); break;
-      case Protocol::kDjiC620: out.push_back(std::make_unique<C620Emulator>(bus, m, options)); break;
-      case Protocol::kLkTech: out.push_back(std::make_unique<LkMotorEmulator>(bus, m, options)); break;
+      case Protocol::kDmMit:
+        out.push_back(std::make_unique<DmMotorEmulator>(bus, m, options));
+        break;
+      case Protocol::kDjiC620:
+        out.push_back(std::make_unique<C620Emulator>(bus, m, options));
+        break;
+      case Protocol::kLkTech:
+        out.push_back(std::make_unique<LkMotorEmulator>(bus, m, options));
+        break;
     }
   }
   return out;

@@ -38,14 +38,16 @@ std::string SocketCanTransport::ProbeSupport() {
 std::unique_ptr<SocketCanTransport> SocketCanTransport::Open(const std::string& interface,
                                                              const SocketCanOptions& options) {
   if (interface.empty() || interface.size() >= IFNAMSIZ) {
-    throw SocketCanError("SocketCAN: interface name '" + interface + "' is empty or too long", EINVAL);
+    throw SocketCanError("SocketCAN: interface name '" + interface + "' is empty or too long",
+                         EINVAL);
   }
   const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0) Throw(-1, interface, "socket(PF_CAN, SOCK_RAW, CAN_RAW)");
 
   ifreq ifr{};
   std::memcpy(ifr.ifr_name, interface.c_str(), interface.size() + 1);
-  if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0) Throw(fd, interface, "SIOCGIFINDEX (no such interface?)");
+  if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0)
+    Throw(fd, interface, "SIOCGIFINDEX (no such interface?)");
 
   std::vector<can_filter> filters;
   for (const std::uint32_t id : options.filter_ids) {
@@ -138,7 +140,8 @@ ReceiveStatus SocketCanTransport::Receive(std::int64_t deadline_ns, CanFrame* fr
       const std::int64_t now = MonotonicNowNs();
       if (now >= deadline_ns) return ReceiveStatus::kTimeout;
       const std::int64_t wait = deadline_ns - now;
-      timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
+      timespec ts{static_cast<time_t>(wait / 1'000'000'000),
+                  static_cast<long>(wait % 1'000'000'000)};
       pollfd pfd{fd_, POLLIN, 0};
       const int p = ::ppoll(&pfd, 1, &ts, nullptr);
       if (p < 0 && errno != EINTR) {

@@ -43,9 +43,15 @@ void VirtualCanPort::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcep
 SendStatus VirtualCanPort::Send(const CanFrame& frame) noexcept {
   const SendStatus status = bus_->Transmit(frame, this);
   switch (status) {
-    case SendStatus::kOk: ++stats_.tx_frames; break;
-    case SendStatus::kQueueFull: ++stats_.tx_queue_full; break;
-    default: ++stats_.tx_errors; break;
+    case SendStatus::kOk:
+      ++stats_.tx_frames;
+      break;
+    case SendStatus::kQueueFull:
+      ++stats_.tx_queue_full;
+      break;
+    default:
+      ++stats_.tx_errors;
+      break;
   }
   return status;
 }
@@ -215,7 +221,8 @@ void VirtualBus::CorruptNext(std::uint32_t id, int count) noexcept {
   }
 }
 
-void VirtualBus::InjectErrorFrame(std::uint32_t error_class, std::uint8_t controller_detail) noexcept {
+void VirtualBus::InjectErrorFrame(std::uint32_t error_class,
+                                  std::uint8_t controller_detail) noexcept {
   CanFrame f;
   f.error = true;
   f.id = error_class;
@@ -235,7 +242,8 @@ void VirtualBus::SetBusOff(bool bus_off) noexcept {
 
 VirtualBus& VirtualCanNetwork::AddBus(const std::string& name, double bitrate_bps,
                                       std::uint64_t seed) {
-  if (Find(name) != nullptr) throw std::invalid_argument("VirtualCanNetwork: duplicate bus " + name);
+  if (Find(name) != nullptr)
+    throw std::invalid_argument("VirtualCanNetwork: duplicate bus " + name);
   buses_.push_back(std::make_unique<VirtualBus>(name, bitrate_bps, seed));
   return *buses_.back();
 }

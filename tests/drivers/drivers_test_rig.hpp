@@ -50,10 +50,15 @@ struct Rig {
   void CycleN(int n) {
     for (int i = 0; i < n; ++i) Cycle();
   }
-  /// Configure everything, cycle until DM registers are verified, then activate.
-  void BringUp() {
+  /// Configure everything and cycle until the DM registers are verified (6 cycles: TIMEOUT
+  /// write, PMAX/VMAX/TMAX reads, a refresh, one spare).
+  void ConfigureAndVerify() {
     for (auto& b : buses) b->ConfigureAll();
     CycleN(6);
+  }
+  /// ConfigureAndVerify(), then activate everything.
+  void BringUp() {
+    ConfigureAndVerify();
     for (auto& b : buses) (void)b->ActivateAll();
     CycleN(2);
   }

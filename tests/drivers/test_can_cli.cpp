@@ -7,10 +7,9 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -22,7 +21,8 @@ struct Result {
 
 Result RunCli(const std::string& args) {
   // ctest runs the tests of this file as parallel processes: one file per process.
-  const std::string err_file = ::testing::TempDir() + "wheelleg_cli_err_" + std::to_string(getpid()) + ".txt";
+  const std::string err_file =
+      ::testing::TempDir() + "wheelleg_cli_err_" + std::to_string(getpid()) + ".txt";
   const std::string cmd = std::string(WHEELLEG_CLI_PATH) + " " + args + " 2>" + err_file;
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -48,7 +48,8 @@ std::string WriteTemp(const std::string& name, const std::string& text) {
 
 TEST(CanCli, BudgetOfBothPresets) {
   for (const auto& [robot, frames, worst] :
-       {std::tuple{"config/dm_balance.yaml", 3000.0, 0.405}, std::tuple{"config/rm_infantry.yaml", 3500.0, 0.4725}}) {
+       {std::tuple{"config/dm_balance.yaml", 3000.0, 0.405},
+        std::tuple{"config/rm_infantry.yaml", 3500.0, 0.4725}}) {
     const Result r = RunCli(std::string("can budget --json --robot ") + robot);
     ASSERT_EQ(r.rc, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
@@ -67,11 +68,15 @@ TEST(CanCli, BudgetOfBothPresets) {
 }
 
 TEST(CanCli, BudgetReportsAnOverloadedBus) {
-  std::string y = "name: x\ndynamics: {}\ncan:\n  loop_rate_hz: 1000\n  buses: {a: {interface: can0, bitrate_bps: 1000000}}\n  motors:\n";
+  std::string y =
+      "name: x\ndynamics: {}\ncan:\n  loop_rate_hz: 1000\n  buses: {a: {interface: can0, "
+      "bitrate_bps: 1000000}}\n  motors:\n";
   for (int i = 1; i <= 4; ++i) {
-    y += "    m" + std::to_string(i) + ": {protocol: dm_mit, model: DM-J4310-2EC, bus: a, can_id: " + std::to_string(i) +
+    y += "    m" + std::to_string(i) +
+         ": {protocol: dm_mit, model: DM-J4310-2EC, bus: a, can_id: " + std::to_string(i) +
          ", master_id: " + std::to_string(16 + i) +
-         ", direction: 1, torque_limit_nm: 3, watchdog_s: 0.01, comm_timeout_s: 0.1, position_max_rad: 12.5, "
+         ", direction: 1, torque_limit_nm: 3, watchdog_s: 0.01, comm_timeout_s: 0.1, "
+         "position_max_rad: 12.5, "
          "velocity_max_radps: 30, torque_max_nm: 10}\n";
   }
   const std::string path = WriteTemp("overloaded.yaml", y);
@@ -88,7 +93,9 @@ TEST(CanCli, BudgetReportsAnOverloadedBus) {
 }
 
 TEST(CanCli, DecodeJsonLines) {
-  const Result r = RunCli("can decode tests/drivers/data/rm_infantry_bringup.log --robot config/rm_infantry.yaml --json");
+  const Result r = RunCli(
+      "can decode tests/drivers/data/rm_infantry_bringup.log --robot config/rm_infantry.yaml "
+      "--json");
   EXPECT_EQ(r.rc, 0) << r.err;
   std::istringstream lines(r.out);
   std::vector<nlohmann::json> rows;
@@ -103,7 +110,8 @@ TEST(CanCli, DecodeJsonLines) {
   EXPECT_EQ(rows[1]["kind"], "dm_feedback");
   EXPECT_EQ(rows[1]["status"], "enabled");
   EXPECT_EQ(rows[2]["kind"], "dji_command");
-  EXPECT_DOUBLE_EQ(rows[2]["left_wheel.current_a"].get<double>(), 10.0);  // 0x2000 = 8192 raw = 10 A
+  EXPECT_DOUBLE_EQ(rows[2]["left_wheel.current_a"].get<double>(),
+                   10.0);  // 0x2000 = 8192 raw = 10 A
   EXPECT_EQ(rows[3]["kind"], "dji_feedback");
   EXPECT_EQ(rows[3]["id"], "0x201");
   // 8191 -> 0: the unwrapped output angle grows by one rotor count (2 pi / 8192 / 19.2032 rad).
@@ -120,10 +128,12 @@ TEST(CanCli, DecodeJsonLines) {
 }
 
 TEST(CanCli, DecodeReportsMalformedLinesWithLineNumbers) {
-  const std::string path = WriteTemp("bad.log", "(1.0) can0 201#1FFF01F4FC182800\n(2.0) can0 201#1FF\n");
+  const std::string path =
+      WriteTemp("bad.log", "(1.0) can0 201#1FFF01F4FC182800\n(2.0) can0 201#1FF\n");
   const Result r = RunCli("can decode " + path + " --robot config/rm_infantry.yaml");
   EXPECT_EQ(r.rc, 1);
-  EXPECT_NE(r.err.find(path + ":2: data '1FF' has an odd number of hex digits"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(path + ":2: data '1FF' has an odd number of hex digits"), std::string::npos)
+      << r.err;
   EXPECT_NE(r.out.find("dji_feedback"), std::string::npos) << "good lines are still decoded";
 }
 
@@ -150,7 +160,8 @@ TEST(CanCli, ConfigurationErrorsNameFileAndKey) {
   EXPECT_EQ(missing.rc, 1);
   EXPECT_NE(missing.err.find("/nonexistent/robot.yaml"), std::string::npos) << missing.err;
   const std::string path = WriteTemp("badkey.yaml",
-                                     "can:\n  loop_rate_hz: 50000\n  buses: {a: {interface: can0, bitrate_bps: 1000000}}\n  motors: {}\n");
+                                     "can:\n  loop_rate_hz: 50000\n  buses: {a: {interface: can0, "
+                                     "bitrate_bps: 1000000}}\n  motors: {}\n");
   const Result r = RunCli("can budget --robot " + path);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("can.loop_rate_hz = 50000"), std::string::npos) << r.err;

@@ -61,8 +61,9 @@ std::string FourDmOneBus(double rate_hz) {
   std::string y = "can:\n  loop_rate_hz: " + std::to_string(rate_hz) +
                   "\n  buses: {a: {interface: can0, bitrate_bps: 1000000}}\n  motors:\n";
   for (int i = 1; i <= 4; ++i) {
-    y += "    m" + std::to_string(i) + ": {protocol: dm_mit, model: DM-J4310-2EC, bus: a, can_id: " +
-         std::to_string(i) + ", master_id: " + std::to_string(0x10 + i) +
+    y += "    m" + std::to_string(i) +
+         ": {protocol: dm_mit, model: DM-J4310-2EC, bus: a, can_id: " + std::to_string(i) +
+         ", master_id: " + std::to_string(0x10 + i) +
          ", direction: 1, torque_limit_nm: 3, watchdog_s: 0.01, comm_timeout_s: 0.1, "
          "position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}\n";
   }
@@ -91,8 +92,10 @@ TEST(CanConfig, FourDmJointsAt1kHzOnOneBusAreRejected) {
   EXPECT_NEAR(c.ComputeBusLoads()[0].load_worst_case, 1.08, 1e-12);
 }
 
-// Replaces `from` with `to` in the 4-motor config and expects a ConfigError mentioning all of `needles`.
-void ExpectRejected(const std::string& from, const std::string& to, std::vector<std::string> needles) {
+// Replaces `from` with `to` in the 4-motor config and expects a ConfigError mentioning all of
+// `needles`.
+void ExpectRejected(const std::string& from, const std::string& to,
+                    std::vector<std::string> needles) {
   std::string y = FourDmOneBus(500);
   const auto pos = y.find(from);
   ASSERT_NE(pos, std::string::npos) << from;
@@ -101,7 +104,8 @@ void ExpectRejected(const std::string& from, const std::string& to, std::vector<
     (void)CanConfigFromYaml(y);
     ADD_FAILURE() << "accepted: " << to;
   } catch (const common::ConfigError& e) {
-    for (const auto& n : needles) EXPECT_NE(std::string(e.what()).find(n), std::string::npos) << e.what();
+    for (const auto& n : needles)
+      EXPECT_NE(std::string(e.what()).find(n), std::string::npos) << e.what();
   }
 }
 
@@ -110,13 +114,17 @@ TEST(CanConfig, BadValuesNameKeyAndProblem) {
   ExpectRejected("protocol: dm_mit", "protocol: canopen", {"can.motors.m1.protocol", "canopen"});
   ExpectRejected("bus: a,", "bus: b,", {"can.motors.m1.bus", "no such bus"});
   ExpectRejected("master_id: 17", "master_id: 1", {"can.motors.m1.master_id", "differ"});
-  ExpectRejected("master_id: 18", "master_id: 17", {"can.motors.m2.master_id", "already used by motor 'm1'"});
+  ExpectRejected("master_id: 18", "master_id: 17",
+                 {"can.motors.m2.master_id", "already used by motor 'm1'"});
   ExpectRejected("can_id: 2,", "can_id: 17,", {"can.motors.m2.can_id", "already used"});
-  ExpectRejected("torque_limit_nm: 3,", "torque_limit_nm: 30,", {"can.motors.m1.torque_limit_nm", "30"});
+  ExpectRejected("torque_limit_nm: 3,", "torque_limit_nm: 30,",
+                 {"can.motors.m1.torque_limit_nm", "30"});
   ExpectRejected("watchdog_s: 0.01,", "watchdog_s: 0,", {"can.motors.m1.watchdog_s"});
   ExpectRejected("model: DM-J4310-2EC", "model: DM-X", {"can.motors.m1.model", "DM-X"});
-  ExpectRejected("comm_timeout_s: 0.1,", "comm_timeout_s: 0.1, colour: red,", {"can.motors.m1.colour"});
-  ExpectRejected("bitrate_bps: 1000000", "bitrate_bps: 2000000", {"can.buses.a.bitrate_bps", "2000000"});
+  ExpectRejected("comm_timeout_s: 0.1,", "comm_timeout_s: 0.1, colour: red,",
+                 {"can.motors.m1.colour"});
+  ExpectRejected("bitrate_bps: 1000000", "bitrate_bps: 2000000",
+                 {"can.buses.a.bitrate_bps", "2000000"});
   ExpectRejected("can_id: 1,", "can_id: 2047,", {"can.motors.m1.can_id"});
 }
 

@@ -70,8 +70,9 @@ TEST(DmCodec, GoldenFeedbackDecode) {
   // Hand: p = 32768*25/65535 - 12.5 = 1.9074e-4; v = 2048*60/4095 - 30 = 7.326e-3;
   // t = 2048*20/4095 - 10 = 2.442e-3.
   DmFeedback fb;
-  ASSERT_EQ(DecodeDmFeedback(Frame(0x11, {0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20}), kJ4310, &fb),
-            DecodeStatus::kOk);
+  ASSERT_EQ(
+      DecodeDmFeedback(Frame(0x11, {0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20}), kJ4310, &fb),
+      DecodeStatus::kOk);
   EXPECT_EQ(fb.id_low_nibble, 1);
   EXPECT_EQ(fb.status, DmStatus::kEnabled);
   EXPECT_NEAR(fb.position_rad, 1.9074e-4, 1e-8);
@@ -93,7 +94,8 @@ TEST(DmCodec, ZeroCommandDecodesToReferenceTruncationBias) {
 TEST(DmCodec, LsbSizesMatchReference) {
   // Reference section 7: pos 0.000381 rad, vel 0.01465 rad/s, tau 0.00488 N*m, kp 0.1221,
   // kd 0.001221 per LSB.
-  EXPECT_NEAR(DmUintToFloat(1, -12.5, 12.5, 16) - DmUintToFloat(0, -12.5, 12.5, 16), 0.000381, 1e-6);
+  EXPECT_NEAR(DmUintToFloat(1, -12.5, 12.5, 16) - DmUintToFloat(0, -12.5, 12.5, 16), 0.000381,
+              1e-6);
   EXPECT_NEAR(DmUintToFloat(1, -30, 30, 12) - DmUintToFloat(0, -30, 30, 12), 0.01465, 1e-5);
   EXPECT_NEAR(DmUintToFloat(1, -10, 10, 12) - DmUintToFloat(0, -10, 10, 12), 0.00488, 1e-5);
   EXPECT_NEAR(DmUintToFloat(1, 0, kDmKpMax, 12), 0.1221, 1e-4);
@@ -104,10 +106,11 @@ TEST(DmCodec, LsbSizesMatchReference) {
 // from the byte table in reference 1.4, independent of the decoder).
 CanFrame DmFeedbackFrame(std::uint8_t status, std::uint8_t id, std::uint16_t p, std::uint16_t v,
                          std::uint16_t t) {
-  return Frame(0x11, {static_cast<std::uint8_t>(status << 4 | id), static_cast<std::uint8_t>(p >> 8),
-                      static_cast<std::uint8_t>(p & 0xFF), static_cast<std::uint8_t>(v >> 4),
-                      static_cast<std::uint8_t>((v & 0xF) << 4 | t >> 8),
-                      static_cast<std::uint8_t>(t & 0xFF), 40, 41});
+  return Frame(0x11,
+               {static_cast<std::uint8_t>(status << 4 | id), static_cast<std::uint8_t>(p >> 8),
+                static_cast<std::uint8_t>(p & 0xFF), static_cast<std::uint8_t>(v >> 4),
+                static_cast<std::uint8_t>((v & 0xF) << 4 | t >> 8),
+                static_cast<std::uint8_t>(t & 0xFF), 40, 41});
 }
 
 TEST(DmCodec, RoundTripOverFullRangeWithinOneLsb) {
@@ -142,10 +145,10 @@ TEST(DmCodec, ClampsAtLimitsInsteadOfWrapping) {
   EXPECT_EQ(EncodeDmMit(1, kJ4310, {0, 0, 0, 0, -1e9}, &f), EncodeStatus::kClamped);
   EXPECT_EQ((f.data[6] & 0xF) << 8 | f.data[7], 0x000);
   EXPECT_EQ(EncodeDmMit(1, kJ4310, {20.0, -40.0, 600.0, 9.0, 0}, &f), EncodeStatus::kClamped);
-  EXPECT_EQ(f.data[0] << 8 | f.data[1], 0xFFFF);                 // p = +PMAX
-  EXPECT_EQ(f.data[2] << 4 | f.data[3] >> 4, 0x000);             // v = -VMAX
-  EXPECT_EQ((f.data[3] & 0xF) << 8 | f.data[4], 0xFFF);          // kp = 500
-  EXPECT_EQ(f.data[5] << 4 | f.data[6] >> 4, 0xFFF);             // kd = 5
+  EXPECT_EQ(f.data[0] << 8 | f.data[1], 0xFFFF);         // p = +PMAX
+  EXPECT_EQ(f.data[2] << 4 | f.data[3] >> 4, 0x000);     // v = -VMAX
+  EXPECT_EQ((f.data[3] & 0xF) << 8 | f.data[4], 0xFFF);  // kp = 500
+  EXPECT_EQ(f.data[5] << 4 | f.data[6] >> 4, 0xFFF);     // kd = 5
   // Exactly at the limit is not "clamped".
   EXPECT_EQ(EncodeDmMit(1, kJ4310, {12.5, 30, 500, 5, 10}, &f), EncodeStatus::kOk);
 }
@@ -159,39 +162,48 @@ TEST(DmCodec, NonFiniteCommandGoesLimp) {
 
 TEST(DmCodec, StatusNibbleNamesEveryDocumentedCode) {
   // Reference 1.5 table: 0 disabled, 1 enabled, 8..E faults.
-  const std::pair<std::uint8_t, DmStatus> table[] = {
-      {0x0, DmStatus::kDisabled},           {0x1, DmStatus::kEnabled},
-      {0x8, DmStatus::kOverVoltage},        {0x9, DmStatus::kUnderVoltage},
-      {0xA, DmStatus::kOverCurrent},        {0xB, DmStatus::kMosOverTemperature},
-      {0xC, DmStatus::kCoilOverTemperature}, {0xD, DmStatus::kCommunicationLost},
-      {0xE, DmStatus::kOverload}};
+  const std::pair<std::uint8_t, DmStatus> table[] = {{0x0, DmStatus::kDisabled},
+                                                     {0x1, DmStatus::kEnabled},
+                                                     {0x8, DmStatus::kOverVoltage},
+                                                     {0x9, DmStatus::kUnderVoltage},
+                                                     {0xA, DmStatus::kOverCurrent},
+                                                     {0xB, DmStatus::kMosOverTemperature},
+                                                     {0xC, DmStatus::kCoilOverTemperature},
+                                                     {0xD, DmStatus::kCommunicationLost},
+                                                     {0xE, DmStatus::kOverload}};
   for (const auto& [nibble, status] : table) {
     DmFeedback fb;
-    ASSERT_EQ(DecodeDmFeedback(DmFeedbackFrame(nibble, 1, 0x8000, 0x800, 0x800), kJ4310, &fb), DecodeStatus::kOk);
+    ASSERT_EQ(DecodeDmFeedback(DmFeedbackFrame(nibble, 1, 0x8000, 0x800, 0x800), kJ4310, &fb),
+              DecodeStatus::kOk);
     EXPECT_EQ(fb.status, status);
     EXPECT_EQ(IsFault(status), nibble >= 8);
   }
   EXPECT_EQ(ToString(DmStatus::kOverCurrent), "over_current");
-  for (const std::uint8_t bad : {std::uint8_t{0x2}, std::uint8_t{0x3}, std::uint8_t{0x7}, std::uint8_t{0xF}}) {
+  for (const std::uint8_t bad :
+       {std::uint8_t{0x2}, std::uint8_t{0x3}, std::uint8_t{0x7}, std::uint8_t{0xF}}) {
     DmFeedback fb;
     fb.position_rad = 123.0;
-    EXPECT_EQ(DecodeDmFeedback(DmFeedbackFrame(bad, 1, 0, 0, 0), kJ4310, &fb), DecodeStatus::kUnknownStatus);
+    EXPECT_EQ(DecodeDmFeedback(DmFeedbackFrame(bad, 1, 0, 0, 0), kJ4310, &fb),
+              DecodeStatus::kUnknownStatus);
     EXPECT_EQ(fb.position_rad, 123.0) << "output must be untouched on a bad frame";
   }
 }
 
 TEST(DmCodec, BadFramesAreRejected) {
   DmFeedback fb;
-  EXPECT_EQ(DecodeDmFeedback(Frame(0x11, {0x11, 0, 0, 0, 0, 0, 0, 0}, 7), kJ4310, &fb), DecodeStatus::kWrongLength);
+  EXPECT_EQ(DecodeDmFeedback(Frame(0x11, {0x11, 0, 0, 0, 0, 0, 0, 0}, 7), kJ4310, &fb),
+            DecodeStatus::kWrongLength);
   CanFrame remote = Frame(0x11, {}, 8);
   remote.remote = true;
   EXPECT_EQ(DecodeDmFeedback(remote, kJ4310, &fb), DecodeStatus::kRemoteOrExtended);
   DmRegisterReply r;
-  EXPECT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x44, 21, 0, 0, 0, 0}), &r), DecodeStatus::kWrongKind);
+  EXPECT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x44, 21, 0, 0, 0, 0}), &r),
+            DecodeStatus::kWrongKind);
 }
 
 TEST(DmCodec, RegisterFrames) {
-  // Reference 1.7: read = id_lo id_hi 33 RID 00 00 00 00 on 0x7FF; write = id_lo id_hi 55 RID v0..v3.
+  // Reference 1.7: read = id_lo id_hi 33 RID 00 00 00 00 on 0x7FF; write = id_lo id_hi 55 RID
+  // v0..v3.
   CanFrame f;
   ASSERT_EQ(EncodeDmRegisterRead(0x001, 21, &f), EncodeStatus::kOk);
   EXPECT_EQ(f.id, 0x7FFu);
@@ -211,16 +223,19 @@ TEST(DmCodec, RegisterFrames) {
 
   DmRegisterReply r;
   // Reply to a PMAX read: TMAX 54.0f = 0x42580000 (DM8009).
-  ASSERT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x33, 23, 0x00, 0x00, 0x58, 0x42}), &r), DecodeStatus::kOk);
+  ASSERT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x33, 23, 0x00, 0x00, 0x58, 0x42}), &r),
+            DecodeStatus::kOk);
   EXPECT_EQ(r.can_id, 1);
   EXPECT_FALSE(r.is_write);
   EXPECT_EQ(r.rid, 23);
   EXPECT_DOUBLE_EQ(r.value, 54.0);
-  ASSERT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x55, 9, 0xD0, 0x07, 0, 0}), &r), DecodeStatus::kOk);
+  ASSERT_EQ(DecodeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x55, 9, 0xD0, 0x07, 0, 0}), &r),
+            DecodeStatus::kOk);
   EXPECT_TRUE(r.is_write);
   EXPECT_DOUBLE_EQ(r.value, 2000.0);
   EXPECT_TRUE(LooksLikeDmRegisterReply(Frame(0x11, {0x01, 0x00, 0x33, 23, 0, 0, 0, 0}), 0x01));
-  EXPECT_FALSE(LooksLikeDmRegisterReply(Frame(0x11, {0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20}), 0x01));
+  EXPECT_FALSE(LooksLikeDmRegisterReply(
+      Frame(0x11, {0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20}), 0x01));
 }
 
 // --------------------------------------------------------------------------- DJI --
@@ -243,7 +258,8 @@ TEST(DjiCodec, GoldenFeedbackDecode) {
   // Reference section 7: [1F FF 01 F4 FC 18 28 00] -> ecd 8191, rpm 500, iq_raw -1000
   // (-1.221 A), temp 40 degC.
   C620Feedback fb;
-  ASSERT_EQ(DecodeC620Feedback(Frame(0x201, {0x1F, 0xFF, 0x01, 0xF4, 0xFC, 0x18, 0x28, 0x00}), &fb), DecodeStatus::kOk);
+  ASSERT_EQ(DecodeC620Feedback(Frame(0x201, {0x1F, 0xFF, 0x01, 0xF4, 0xFC, 0x18, 0x28, 0x00}), &fb),
+            DecodeStatus::kOk);
   EXPECT_EQ(fb.esc_id, 1);
   EXPECT_EQ(fb.angle_raw, 8191);
   EXPECT_EQ(fb.speed_rpm, 500);
@@ -296,15 +312,16 @@ TEST(DjiCodec, EncoderWrapCountsForward) {
   EncoderUnwrapper u(8192);
   EXPECT_EQ(u.Update(8100), 8100);
   EXPECT_EQ(u.Update(8191), 8191);
-  EXPECT_EQ(u.Update(0), 8192);      // 8191 -> 0 is +1 count, not -8191
+  EXPECT_EQ(u.Update(0), 8192);  // 8191 -> 0 is +1 count, not -8191
   EXPECT_EQ(u.Update(100), 8292);
-  EXPECT_EQ(u.Update(8000), 8000);   // backwards through the wrap: 100 -> 8000 = -292
-  EXPECT_EQ(u.Update(4000), 4000);   // -4000 counts is still within half a turn
+  EXPECT_EQ(u.Update(8000), 8000);  // backwards through the wrap: 100 -> 8000 = -292
+  EXPECT_EQ(u.Update(4000), 4000);  // -4000 counts is still within half a turn
 }
 
 TEST(DjiCodec, BadFeedbackFrames) {
   C620Feedback fb;
-  EXPECT_EQ(DecodeC620Feedback(Frame(0x201, {0x20, 0x00, 0, 0, 0, 0, 0, 0}), &fb), DecodeStatus::kOutOfRange);  // 8192
+  EXPECT_EQ(DecodeC620Feedback(Frame(0x201, {0x20, 0x00, 0, 0, 0, 0, 0, 0}), &fb),
+            DecodeStatus::kOutOfRange);  // 8192
   EXPECT_EQ(DecodeC620Feedback(Frame(0x201, {}, 6), &fb), DecodeStatus::kWrongLength);
   EXPECT_EQ(DecodeC620Feedback(Frame(0x209, {}), &fb), DecodeStatus::kWrongId);
   EXPECT_EQ(DecodeC620Feedback(Frame(0x200, {}), &fb), DecodeStatus::kWrongId);
@@ -339,19 +356,24 @@ TEST(LkCodec, ReplyDecode) {
   // Reference section 3 table: A1, temp int8, iq int16 LE, speed int16 LE (dps), encoder u16 LE.
   // A1 28 64 00 68 01 00 80: 40 degC, iq 100, 360 dps, encoder 32768.
   LkFeedback fb;
-  ASSERT_EQ(DecodeLkFeedback(Frame(0x141, {0xA1, 0x28, 0x64, 0x00, 0x68, 0x01, 0x00, 0x80}), 0xA1, &fb), DecodeStatus::kOk);
+  ASSERT_EQ(
+      DecodeLkFeedback(Frame(0x141, {0xA1, 0x28, 0x64, 0x00, 0x68, 0x01, 0x00, 0x80}), 0xA1, &fb),
+      DecodeStatus::kOk);
   EXPECT_EQ(fb.motor_id, 1);
   EXPECT_EQ(fb.temperature_c, 40);
   EXPECT_EQ(fb.iq_raw, 100);
   EXPECT_EQ(fb.speed_dps, 360);
   EXPECT_EQ(fb.encoder_raw, 32768);
   // Negative temperature and iq.
-  ASSERT_EQ(DecodeLkFeedback(Frame(0x141, {0x9C, 0xF6, 0x9C, 0xFF, 0, 0, 0, 0}), 0, &fb), DecodeStatus::kOk);
+  ASSERT_EQ(DecodeLkFeedback(Frame(0x141, {0x9C, 0xF6, 0x9C, 0xFF, 0, 0, 0, 0}), 0, &fb),
+            DecodeStatus::kOk);
   EXPECT_EQ(fb.temperature_c, -10);
   EXPECT_EQ(fb.iq_raw, -100);
   // Wrong mode reply: a 0x9C reply where 0xA1 is expected.
-  EXPECT_EQ(DecodeLkFeedback(Frame(0x141, {0x9C, 0, 0, 0, 0, 0, 0, 0}), 0xA1, &fb), DecodeStatus::kWrongCommandEcho);
-  EXPECT_EQ(DecodeLkFeedback(Frame(0x141, {0x88, 0, 0, 0, 0, 0, 0, 0}), 0, &fb), DecodeStatus::kWrongCommandEcho);
+  EXPECT_EQ(DecodeLkFeedback(Frame(0x141, {0x9C, 0, 0, 0, 0, 0, 0, 0}), 0xA1, &fb),
+            DecodeStatus::kWrongCommandEcho);
+  EXPECT_EQ(DecodeLkFeedback(Frame(0x141, {0x88, 0, 0, 0, 0, 0, 0, 0}), 0, &fb),
+            DecodeStatus::kWrongCommandEcho);
   EXPECT_EQ(DecodeLkFeedback(Frame(0x141, {0xA1}, 4), 0, &fb), DecodeStatus::kWrongLength);
   EXPECT_EQ(DecodeLkFeedback(Frame(0x161, {0xA1}), 0, &fb), DecodeStatus::kWrongId);
 }

@@ -15,10 +15,12 @@
 namespace wheelleg::drivers {
 namespace {
 
-std::vector<std::uint8_t> SampleBytes(std::int16_t accel_x, std::int16_t rate_z, std::int16_t pitch) {
+std::vector<std::uint8_t> SampleBytes(std::int16_t accel_x, std::int16_t rate_z,
+                                      std::int16_t pitch) {
   std::vector<std::uint8_t> out;
-  for (const auto& f : {MakeWitFrame(0x51, accel_x, 0, 2048, 2500), MakeWitFrame(0x52, 0, 0, rate_z, 0),
-                        MakeWitFrame(0x53, 0, pitch, -16384, 0)}) {
+  for (const auto& f :
+       {MakeWitFrame(0x51, accel_x, 0, 2048, 2500), MakeWitFrame(0x52, 0, 0, rate_z, 0),
+        MakeWitFrame(0x53, 0, pitch, -16384, 0)}) {
     out.insert(out.end(), f.begin(), f.end());
   }
   return out;
@@ -72,7 +74,8 @@ TEST(WitParser, ChecksumErrorIsCountedAndResynchronised) {
   stream.insert(stream.end(), good.begin(), good.end());
   EXPECT_EQ(p.Feed(stream.data(), stream.size(), 0), 1);
   EXPECT_EQ(p.stats().checksum_errors, 1u);
-  EXPECT_EQ(p.stats().incomplete_samples, 1u) << "the angle frame after a lost accel frame is not a sample";
+  EXPECT_EQ(p.stats().incomplete_samples, 1u)
+      << "the angle frame after a lost accel frame is not a sample";
   EXPECT_EQ(p.stats().samples, 1u);
   EXPECT_GE(p.stats().skipped_bytes, 2u);
 }
@@ -147,7 +150,8 @@ TEST_F(PtyImu, SilentSensorBecomesStale) {
   ASSERT_EQ(imu.Poll(MonotonicNowNs() + 200'000'000), ImuPollStatus::kNewSample);
   // Nothing more arrives: within 20 ms + polling the IMU says stale and forgets the values.
   ImuPollStatus s = ImuPollStatus::kNoNewSample;
-  for (int i = 0; i < 20 && s != ImuPollStatus::kStale; ++i) s = imu.Poll(MonotonicNowNs() + 5'000'000);
+  for (int i = 0; i < 20 && s != ImuPollStatus::kStale; ++i)
+    s = imu.Poll(MonotonicNowNs() + 5'000'000);
   EXPECT_EQ(s, ImuPollStatus::kStale);
   EXPECT_EQ(imu.sample().status, ImuStatus::kStale);
   EXPECT_TRUE(std::isnan(imu.sample().acceleration_mps2[0]));

@@ -16,7 +16,7 @@ namespace {
 using test::LoadCanConfig;
 using test::Rig;
 
-const char* kAll[] = {"left_hip_front", "left_hip_back", "left_wheel",
+const char* kAll[] = {"left_hip_front",  "left_hip_back",  "left_wheel",
                       "right_hip_front", "right_hip_back", "right_wheel"};
 
 TEST(MotorBus, ValuesAreNaNUntilFirstFeedback) {
@@ -178,7 +178,7 @@ TEST(MotorBus, UnexpectedDisableIsAnError) {
   rig.BringUp();
   // The motor resets (power glitch): it answers "disabled" although it should be active.
   static_cast<DmMotorEmulator&>(rig.Emulator("right_hip_back")).InjectStatus(DmStatus::kDisabled);
-  rig.CycleN(4);  // past the activation grace
+  rig.CycleN(2);  // the enable was confirmed during BringUp(): the first "disabled" is a fault
   EXPECT_EQ(rig.State("right_hip_back").lifecycle, Lifecycle::kError);
   EXPECT_EQ(rig.State("right_hip_back").fault, MotorFault::kUnexpectedDisable);
   EXPECT_EQ(rig.State("right_hip_front").lifecycle, Lifecycle::kActive);
@@ -186,8 +186,7 @@ TEST(MotorBus, UnexpectedDisableIsAnError) {
 
 TEST(MotorBus, LostEnableFrameEndsInEnableTimeout) {
   Rig rig(LoadCanConfig("config/dm_balance.yaml"));
-  for (auto& b : rig.buses) b->ConfigureAll();
-  rig.CycleN(6);
+  rig.ConfigureAndVerify();
   rig.network.Find("left")->DropNext(0x02, 1);  // the enable of left_hip_back never arrives
   for (auto& b : rig.buses) ASSERT_EQ(b->ActivateAll(), LifecycleStatus::kOk);
   // 50 ms = 25 cycles of 2 ms: still active (not confirmed) before, error after.
@@ -201,8 +200,7 @@ TEST(MotorBus, LostEnableFrameEndsInEnableTimeout) {
 
 TEST(MotorBus, LateEnableReplyIsNotAFault) {
   Rig rig(LoadCanConfig("config/dm_balance.yaml"));
-  for (auto& b : rig.buses) b->ConfigureAll();
-  rig.CycleN(6);
+  rig.ConfigureAndVerify();
   // 5 ms extra latency on the left bus: replies to commands sent before the enable arrive
   // after it and still say "disabled".
   rig.network.Find("left")->SetFaults({0, 0, 0, 5'000'000});
@@ -216,14 +214,14 @@ TEST(MotorBus, LimitRegisterMismatchBlocksActivation) {
   options.override_limits = true;
   options.register_limits = {3.14159, 30.0, 10.0};  // a motor flashed with PMAX = pi
   Rig rig(LoadCanConfig("config/dm_balance.yaml"), options);
-  for (auto& b : rig.buses) b->ConfigureAll();
-  rig.CycleN(6);
+  rig.ConfigureAndVerify();
   EXPECT_EQ(rig.State("left_hip_front").lifecycle, Lifecycle::kError);
   EXPECT_EQ(rig.State("left_hip_front").fault, MotorFault::kLimitMismatch);
   auto [bus, i] = rig.Motor("left_hip_front");
   EXPECT_EQ(bus->ClearError(i), LifecycleStatus::kWrongState) << "fix the configuration instead";
   EXPECT_EQ(bus->Activate(i), LifecycleStatus::kWrongState);
-  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(), DmStatus::kDisabled);
+  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(),
+            DmStatus::kDisabled);
 }
 
 TEST(MotorBus, BusOffIsReported) {
@@ -293,7 +291,8 @@ TEST(MotorBus, DeactivateDisablesTheMotor) {
   auto [bus, i] = rig.Motor("left_hip_front");
   ASSERT_EQ(bus->Deactivate(i), LifecycleStatus::kOk);
   rig.Cycle();
-  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(), DmStatus::kDisabled);
+  EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(),
+            DmStatus::kDisabled);
   EXPECT_EQ(bus->state(i).lifecycle, Lifecycle::kInactive);
   EXPECT_EQ(bus->SetTorque(i, 1.0), CommandStatus::kNotActive);
 }
@@ -334,7 +333,8 @@ TEST(MotorBus, DjiMultiTurnUnwrappingAcrossRotorWrap) {
     rig.Cycle();
   }
   // One rotor count at the output: 2 pi / 8192 / 19.2032 = 4.0e-5 rad.
-  EXPECT_NEAR(rig.State("left_wheel").position_rad - start, total, 2 * 2 * std::numbers::pi / 8192 / 19.2032);
+  EXPECT_NEAR(rig.State("left_wheel").position_rad - start, total,
+              2 * 2 * std::numbers::pi / 8192 / 19.2032);
 }
 
 TEST(MotorBus, LkMotorTorqueAndReply) {

@@ -5,21 +5,19 @@
 #include <gtest/gtest.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
-#include <sys/socket.h>
-#include <time.h>
 #include <net/if.h>
 #include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
-
-#include <cstring>
 
 #include <atomic>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "drivers_test_rig.hpp"
 #include "wheelleg/drivers/candump_log.hpp"
@@ -107,7 +105,8 @@ TEST_F(SocketCan, SendReceiveWithKernelTimestamp) {
 TEST_F(SocketCan, ExactFiltersPassOnlyConfiguredIds) {
   auto a = Open();
   auto b = Open({.filter_ids = {0x11, 0x201}});
-  for (std::uint32_t id : {0x10u, 0x11u, 0x12u, 0x200u, 0x201u}) ASSERT_EQ(a->Send(Data(id)), SendStatus::kOk);
+  for (std::uint32_t id : {0x10u, 0x11u, 0x12u, 0x200u, 0x201u})
+    ASSERT_EQ(a->Send(Data(id)), SendStatus::kOk);
   CanFrame rtr = Data(0x11);
   rtr.remote = true;
   rtr.dlc = 0;
@@ -167,7 +166,10 @@ TEST_F(SocketCan, ErrorFramesSubscribedBusOffDetectedAndRestartRecovers) {
 
 TEST_F(SocketCan, RxOverflowIsCountedNotHidden) {
   auto a = Open();
-  auto b = Open({.filter_ids = {}, .error_mask = can_error::kSubscribedMask, .receive_own_frames = false, .receive_buffer_bytes = 4096});
+  auto b = Open({.filter_ids = {},
+                 .error_mask = can_error::kSubscribedMask,
+                 .receive_own_frames = false,
+                 .receive_buffer_bytes = 4096});
   std::uint64_t sent = 0;
   for (int i = 0; i < 3000; ++i) {
     const SendStatus s = a->Send(Data(0x100, static_cast<std::uint8_t>(i)));
@@ -183,7 +185,8 @@ TEST_F(SocketCan, RxOverflowIsCountedNotHidden) {
   ++sent;
   while (b->Receive(MonotonicNowNs() + 300'000'000, &f) == ReceiveStatus::kFrame) ++received;
   EXPECT_GT(sent, 1u);
-  EXPECT_GT(b->stats().rx_overflow_drops, 0u) << "a 4 KiB receive buffer cannot hold " << sent << " frames";
+  EXPECT_GT(b->stats().rx_overflow_drops, 0u)
+      << "a 4 KiB receive buffer cannot hold " << sent << " frames";
   EXPECT_EQ(received + b->stats().rx_overflow_drops, sent);
 }
 
@@ -258,14 +261,16 @@ TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
     for (int k = 0; k < n; ++k) {
       next += 2'000'000;
       (void)bus.Cycle(next - 400'000);
-      timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
+      timespec ts{static_cast<time_t>(next / 1'000'000'000),
+                  static_cast<long>(next % 1'000'000'000)};
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     }
   };
   // Under emulation (TCG) replies can be late: allow up to 1 s for registers and feedback.
   for (int k = 0; k < 50 && !(bus.limits_verified(0) && bus.limits_verified(1) &&
-                               bus.state(0).freshness == Freshness::kFresh &&
-                               bus.state(2).freshness == Freshness::kFresh); ++k) {
+                              bus.state(0).freshness == Freshness::kFresh &&
+                              bus.state(2).freshness == Freshness::kFresh);
+       ++k) {
     run_cycles(5);
   }
   ASSERT_TRUE(bus.limits_verified(0));
@@ -294,12 +299,16 @@ bool HaveTool(const char* tool) {
 
 int CanReceiverCount() {
   int n = 0;
-  for (const char* f : {"/proc/net/can/rcvlist_all", "/proc/net/can/rcvlist_fil", "/proc/net/can/rcvlist_sff"}) {  // NOLINT
+  for (const char* f : {"/proc/net/can/rcvlist_all", "/proc/net/can/rcvlist_fil",
+                        "/proc/net/can/rcvlist_sff"}) {  // NOLINT
     std::ifstream in(f);
     std::string line;
-    // Entry lines look like "   vcan0     001    000007ff ..."; an empty list shows "(vcan0: no entry)".
+    // Entry lines look like "   vcan0     001    000007ff ..."; an empty list shows "(vcan0: no
+    // entry)".
     while (std::getline(in, line)) {
-      n += (line.find(" vcan0 ") != std::string::npos && line.find("no entry") == std::string::npos) ? 1 : 0;
+      n += (line.find(" vcan0 ") != std::string::npos && line.find("no entry") == std::string::npos)
+               ? 1
+               : 0;
     }
   }
   return n;
@@ -345,7 +354,8 @@ TEST_F(SocketCan, InteropWithCanUtils) {
 
 nlohmann::json RunCli(const std::string& args, int* rc) {
   const std::string out = "/tmp/wheelleg_cli_out.json";
-  const int status = std::system((std::string(std::getenv("WHEELLEG_CLI")) + " " + args + " > " + out).c_str());
+  const int status =
+      std::system((std::string(std::getenv("WHEELLEG_CLI")) + " " + args + " > " + out).c_str());
   *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream in(out);
   std::stringstream text;
@@ -364,7 +374,8 @@ TEST_F(SocketCan, BringUpToolsAgainstAnEmulatedDamiaoMotor) {
   VcanBridge bridge(config, "left");
   auto& dm = static_cast<DmMotorEmulator&>(bridge.Emulator("left_hip_front"));
   int rc = -1;
-  nlohmann::json j = RunCli("can read-limits --bus vcan0 --motor dm:1 --master-id 0x11 --json --timeout-ms 2000", &rc);
+  nlohmann::json j = RunCli(
+      "can read-limits --bus vcan0 --motor dm:1 --master-id 0x11 --json --timeout-ms 2000", &rc);
   EXPECT_EQ(rc, 0);
   ASSERT_TRUE(j.is_object()) << j;
   EXPECT_DOUBLE_EQ(j["position_max_rad"].get<double>(), 12.5);

@@ -46,7 +46,8 @@ TEST(VirtualBus, ExactFiltersDropOtherIds) {
   VirtualCanPort& tx = bus.AddPort("tx");
   VirtualCanPort& rx = bus.AddPort("rx");
   rx.SetFilters({0x11, 0x201});
-  for (std::uint32_t id : {0x10u, 0x11u, 0x12u, 0x201u, 0x202u}) ASSERT_EQ(tx.Send(Data(id)), SendStatus::kOk);
+  for (std::uint32_t id : {0x10u, 0x11u, 0x12u, 0x201u, 0x202u})
+    ASSERT_EQ(tx.Send(Data(id)), SendStatus::kOk);
   CanFrame f;
   ASSERT_EQ(rx.Receive(10'000'000, &f), ReceiveStatus::kFrame);
   EXPECT_EQ(f.id, 0x11u);
@@ -61,7 +62,8 @@ TEST(VirtualBus, TargetedDropAndCorruption) {
   VirtualCanPort& rx = bus.AddPort("rx");
   bus.DropNext(0x11, 1);
   bus.CorruptNext(0x12, 1);
-  for (std::uint32_t id : {0x11u, 0x11u, 0x12u, 0x12u}) ASSERT_EQ(tx.Send(Data(id)), SendStatus::kOk);
+  for (std::uint32_t id : {0x11u, 0x11u, 0x12u, 0x12u})
+    ASSERT_EQ(tx.Send(Data(id)), SendStatus::kOk);
   CanFrame f;
   ASSERT_EQ(rx.Receive(10'000'000, &f), ReceiveStatus::kFrame);
   EXPECT_EQ(f.id, 0x11u);  // the second 0x11; the first was dropped
@@ -86,7 +88,8 @@ TEST(VirtualBus, RandomFaultsAreDeterministicPerSeed) {
       (void)tx.Send(Data(i % 0x700, static_cast<std::uint8_t>(i)));
       (void)tx.Send(Data((i + 1) % 0x700, static_cast<std::uint8_t>(i + 1)));
       CanFrame f;
-      while (rx.Receive(bus.now_ns() + 300'000, &f) == ReceiveStatus::kFrame) got.push_back(f.data[0] | f.dlc << 8);
+      while (rx.Receive(bus.now_ns() + 300'000, &f) == ReceiveStatus::kFrame)
+        got.push_back(f.data[0] | f.dlc << 8);
     }
     return std::make_pair(got, bus.stats());
   };
@@ -154,7 +157,8 @@ TEST(VirtualBus, ControllerErrorFramesUpdateState) {
   VirtualCanPort& rx = bus.AddPort("rx");
   bus.InjectErrorFrame(can_error::kController, can_error::kCtrlRxWarning);
   EXPECT_EQ(rx.bus_state(), BusState::kErrorWarning);
-  bus.InjectErrorFrame(can_error::kController, can_error::kCtrlTxPassive | can_error::kCtrlRxOverflow);
+  bus.InjectErrorFrame(can_error::kController,
+                       can_error::kCtrlTxPassive | can_error::kCtrlRxOverflow);
   EXPECT_EQ(rx.bus_state(), BusState::kErrorPassive);
   bus.InjectErrorFrame(can_error::kAck | can_error::kTxTimeout);
   EXPECT_EQ(rx.stats().error_frames, 3u);

@@ -37,19 +37,19 @@ struct MotorConfig {
   std::string name;
   Protocol protocol = Protocol::kDmMit;
   std::string model;
-  std::string bus;           ///< name of a BusConfig
+  std::string bus;                ///< name of a BusConfig
   std::uint32_t command_id = 0;   ///< DM CAN_ID; DJI group frame 0x200/0x1FF; LK 0x140+id
   std::uint32_t feedback_id = 0;  ///< DM MST_ID; DJI 0x200+esc_id; LK 0x140+id
   int device_id = 0;              ///< DM CAN_ID, DJI ESC id 1..8, LK id 1..32
   double direction = 1.0;         ///< +1 or -1
   double zero_offset_rad = 0.0;
-  double gear_ratio = 1.0;        ///< rotor turns per output turn (DJI M3508: 3591/187)
-  double torque_limit_nm = 0.0;   ///< host-side clamp at the output shaft
-  double watchdog_s = 0.0;        ///< feedback older than this is stale
-  DmLimits dm_limits;             ///< DM only: P/V/T maxima (registers 21/22/23)
-  double comm_timeout_s = 0.0;    ///< DM only: motor TIMEOUT register (0 = off)
+  double gear_ratio = 1.0;                ///< rotor turns per output turn (DJI M3508: 3591/187)
+  double torque_limit_nm = 0.0;           ///< host-side clamp at the output shaft
+  double watchdog_s = 0.0;                ///< feedback older than this is stale
+  DmLimits dm_limits;                     ///< DM only: P/V/T maxima (registers 21/22/23)
+  double comm_timeout_s = 0.0;            ///< DM only: motor TIMEOUT register (0 = off)
   double torque_constant_nm_per_a = 0.0;  ///< DJI/LK: output N*m per phase A
-  double amps_per_lsb = 0.0;      ///< LK only: iq scale (MF 33/4096)
+  double amps_per_lsb = 0.0;              ///< LK only: iq scale (MF 33/4096)
   std::int16_t iq_limit_raw = 0;  ///< LK only: protocol clamp (2000 for V2.3, 2048 for V2.35)
   double feedback_rate_hz = 0.0;  ///< DJI only: streaming rate (1000); DM/LK reply per command
 };

@@ -15,11 +15,11 @@ namespace wheelleg::drivers {
 
 /// One classic CAN frame (DLC 0..8).
 struct CanFrame {
-  std::uint32_t id = 0;        ///< 11-bit (standard) or 29-bit (extended) identifier
-  bool extended = false;       ///< 29-bit identifier
-  bool remote = false;         ///< remote transmission request
-  bool error = false;          ///< error frame: `id` holds the CAN_ERR_* class bits
-  std::uint8_t dlc = 0;        ///< number of valid data bytes, 0..8
+  std::uint32_t id = 0;   ///< 11-bit (standard) or 29-bit (extended) identifier
+  bool extended = false;  ///< 29-bit identifier
+  bool remote = false;    ///< remote transmission request
+  bool error = false;     ///< error frame: `id` holds the CAN_ERR_* class bits
+  std::uint8_t dlc = 0;   ///< number of valid data bytes, 0..8
   std::array<std::uint8_t, 8> data{};
   /// Receive time in ns: SocketCAN = kernel timestamp (SO_TIMESTAMPNS, CLOCK_REALTIME);
   /// virtual bus = bus time (same clock as CanTransport::NowNs()). 0 for frames to send.
@@ -49,19 +49,19 @@ inline constexpr std::uint8_t kCtrlRxPassive = 0x10;
 inline constexpr std::uint8_t kCtrlTxPassive = 0x20;
 }  // namespace can_error
 
-enum class [[nodiscard]] SendStatus {
-  kOk,
-  kQueueFull,     ///< ENOBUFS / EAGAIN: TX queue full (counted, never retried in a loop)
-  kBusOff,        ///< controller is bus-off
-  kDown,          ///< interface down or gone (ENETDOWN / ENODEV)
-  kInvalidFrame,  ///< DLC > 8 or identifier out of range
-  kError,         ///< any other write error (counted)
+enum class [[nodiscard]] SendStatus{
+    kOk,
+    kQueueFull,     ///< ENOBUFS / EAGAIN: TX queue full (counted, never retried in a loop)
+    kBusOff,        ///< controller is bus-off
+    kDown,          ///< interface down or gone (ENETDOWN / ENODEV)
+    kInvalidFrame,  ///< DLC > 8 or identifier out of range
+    kError,         ///< any other write error (counted)
 };
 
-enum class [[nodiscard]] ReceiveStatus {
-  kFrame,    ///< a data frame was written to *frame
-  kTimeout,  ///< deadline reached, no frame
-  kError,    ///< read error (counted); the caller should end the cycle
+enum class [[nodiscard]] ReceiveStatus{
+    kFrame,    ///< a data frame was written to *frame
+    kTimeout,  ///< deadline reached, no frame
+    kError,    ///< read error (counted); the caller should end the cycle
 };
 
 /// Controller state as far as error frames tell it.
@@ -70,16 +70,16 @@ enum class BusState { kErrorActive, kErrorWarning, kErrorPassive, kBusOff };
 /// Counters since the transport was opened.
 struct TransportStats {
   std::uint64_t tx_frames = 0;
-  std::uint64_t tx_queue_full = 0;     ///< ENOBUFS + EAGAIN on write
-  std::uint64_t tx_errors = 0;         ///< other write failures (incl. bus-off, down)
-  std::uint64_t rx_frames = 0;         ///< data frames delivered
-  std::uint64_t rx_overflow_drops = 0; ///< frames lost to RX queue overflow (SO_RXQ_OVFL)
-  std::uint64_t rx_invalid = 0;        ///< short reads, bad DLC
-  std::uint64_t rx_errors = 0;         ///< read failures
-  std::uint64_t error_frames = 0;      ///< all error frames received
+  std::uint64_t tx_queue_full = 0;      ///< ENOBUFS + EAGAIN on write
+  std::uint64_t tx_errors = 0;          ///< other write failures (incl. bus-off, down)
+  std::uint64_t rx_frames = 0;          ///< data frames delivered
+  std::uint64_t rx_overflow_drops = 0;  ///< frames lost to RX queue overflow (SO_RXQ_OVFL)
+  std::uint64_t rx_invalid = 0;         ///< short reads, bad DLC
+  std::uint64_t rx_errors = 0;          ///< read failures
+  std::uint64_t error_frames = 0;       ///< all error frames received
   std::uint64_t tx_timeouts = 0;
   std::uint64_t ack_errors = 0;
-  std::uint64_t controller_errors = 0; ///< CAN_ERR_CRTL frames (warning/passive/overflow)
+  std::uint64_t controller_errors = 0;  ///< CAN_ERR_CRTL frames (warning/passive/overflow)
   std::uint64_t controller_overflows = 0;
   std::uint64_t bus_off_events = 0;
   std::uint64_t restarted_events = 0;

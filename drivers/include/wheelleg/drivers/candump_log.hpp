@@ -33,8 +33,8 @@ struct DecodedFrame {
   std::string bus;
   std::string motor;  ///< empty for unknown IDs or group frames
   std::string kind;
-  std::string problem;  ///< why a frame is invalid
-  std::vector<std::pair<std::string, double>> fields;  ///< name_with_unit -> value
+  std::string problem;                                      ///< why a frame is invalid
+  std::vector<std::pair<std::string, double>> fields;       ///< name_with_unit -> value
   std::vector<std::pair<std::string, std::string>> labels;  ///< e.g. status -> enabled
 };
 

@@ -20,8 +20,8 @@ namespace wheelleg::drivers {
 
 inline constexpr double kC620CurrentMaxA = 20.0;
 inline constexpr std::int16_t kC620CurrentMaxRaw = 16384;
-inline constexpr double kM3508GearRatio = 3591.0 / 187.0;    ///< rotor turns per output turn
-inline constexpr double kM3508TorqueConstantNmPerA = 0.3;    ///< at the output shaft
+inline constexpr double kM3508GearRatio = 3591.0 / 187.0;  ///< rotor turns per output turn
+inline constexpr double kM3508TorqueConstantNmPerA = 0.3;  ///< at the output shaft
 inline constexpr int kDjiEncoderCounts = 8192;
 inline constexpr std::uint32_t kDjiGroupLowId = 0x200;   ///< ESC IDs 1..4
 inline constexpr std::uint32_t kDjiGroupHighId = 0x1FF;  ///< ESC IDs 5..8
@@ -44,10 +44,10 @@ inline constexpr std::uint32_t kDjiGroupHighId = 0x1FF;  ///< ESC IDs 5..8
 [[nodiscard]] std::int16_t C620GroupSlot(const CanFrame& frame, int slot) noexcept;
 
 struct C620Feedback {
-  int esc_id = 0;                 ///< 1..8 from the frame ID
-  std::uint16_t angle_raw = 0;    ///< 0..8191 rotor
-  std::int16_t speed_rpm = 0;     ///< rotor
-  std::int16_t current_raw = 0;   ///< command scale
+  int esc_id = 0;                ///< 1..8 from the frame ID
+  std::uint16_t angle_raw = 0;   ///< 0..8191 rotor
+  std::int16_t speed_rpm = 0;    ///< rotor
+  std::int16_t current_raw = 0;  ///< command scale
   std::uint8_t temperature_c = 0;
   double current_a = 0.0;
 };

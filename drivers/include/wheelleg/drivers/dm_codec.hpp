@@ -80,13 +80,13 @@ struct DmFeedback {
 
 /// Registers used by the driver (all on 0x7FF; value types per official is_in_ranges()).
 enum class DmRegister : std::uint8_t {
-  kMasterId = 7,       ///< uint32
-  kEscId = 8,          ///< uint32
-  kTimeout = 9,        ///< uint32, units of 50 us (unverified unit, reference section 8)
-  kControlMode = 10,   ///< uint32, 1 = MIT
-  kPositionMax = 21,   ///< float32, rad
-  kVelocityMax = 22,   ///< float32, rad/s
-  kTorqueMax = 23,     ///< float32, N*m
+  kMasterId = 7,      ///< uint32
+  kEscId = 8,         ///< uint32
+  kTimeout = 9,       ///< uint32, units of 50 us (unverified unit, reference section 8)
+  kControlMode = 10,  ///< uint32, 1 = MIT
+  kPositionMax = 21,  ///< float32, rad
+  kVelocityMax = 22,  ///< float32, rad/s
+  kTorqueMax = 23,    ///< float32, N*m
 };
 
 /// True when the register holds a uint32 (RID 7-10, 13-16, 35-36), else float32.
@@ -129,7 +129,8 @@ struct DmRegisterReply {
 /// True (and *code set) for the FF x 7 + code special frames (enable/disable/zero/clear).
 [[nodiscard]] bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept;
 /// Decodes an MIT command frame (what the motor does on receiving it; emulators and tools).
-DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits, DmMitCommand* command) noexcept;
+DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits,
+                         DmMitCommand* command) noexcept;
 /// Builds the state frame a motor sends (emulators): values clamped into the limits.
 [[nodiscard]] EncodeStatus EncodeDmFeedback(std::uint32_t master_id, std::uint32_t can_id,
                                             DmStatus status, const DmLimits& limits,

@@ -27,7 +27,7 @@ enum class ImuStatus { kNoData, kOk, kStale };
 
 struct ImuSample {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  std::array<double, 3> attitude_rad{kNaN, kNaN, kNaN};       ///< roll, pitch, yaw
+  std::array<double, 3> attitude_rad{kNaN, kNaN, kNaN};        ///< roll, pitch, yaw
   std::array<double, 3> angular_rate_radps{kNaN, kNaN, kNaN};  ///< x, y, z
   std::array<double, 3> acceleration_mps2{kNaN, kNaN, kNaN};   ///< x, y, z (incl. gravity)
   double temperature_c = kNaN;
@@ -39,14 +39,14 @@ struct ImuStats {
   std::uint64_t frames_ok = 0;
   std::uint64_t samples = 0;
   std::uint64_t checksum_errors = 0;
-  std::uint64_t skipped_bytes = 0;   ///< bytes discarded while looking for 0x55
+  std::uint64_t skipped_bytes = 0;  ///< bytes discarded while looking for 0x55
   std::uint64_t unknown_types = 0;
   std::uint64_t incomplete_samples = 0;  ///< angle frame without accel+rate before it
   std::uint64_t read_errors = 0;
   std::uint64_t stale_events = 0;
 };
 
-enum class [[nodiscard]] ImuPollStatus { kNewSample, kNoNewSample, kStale, kReadError };
+enum class [[nodiscard]] ImuPollStatus{kNewSample, kNoNewSample, kStale, kReadError};
 
 class Imu {
  public:

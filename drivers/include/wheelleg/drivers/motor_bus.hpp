@@ -70,25 +70,25 @@ struct MotorState {
   MotorFault fault = MotorFault::kNone;
   std::int64_t last_feedback_ns = 0;  ///< transport clock of the newest valid feedback
   std::uint64_t feedback_frames = 0;
-  std::uint64_t bad_frames = 0;       ///< frames on this motor's ID that failed to decode
+  std::uint64_t bad_frames = 0;  ///< frames on this motor's ID that failed to decode
   DecodeStatus last_bad_frame = DecodeStatus::kOk;
-  std::uint64_t stale_events = 0;     ///< fresh -> stale transitions
+  std::uint64_t stale_events = 0;  ///< fresh -> stale transitions
 };
 
-enum class [[nodiscard]] CommandStatus { kOk, kClamped, kNonFinite, kNotActive, kNoSuchMotor };
-enum class [[nodiscard]] LifecycleStatus {
-  kOk,
-  kWrongState,       ///< transition not allowed from the current state
-  kNoFeedback,       ///< Activate() needs fresh feedback
-  kNotVerified,      ///< DM limit registers not yet read back
-  kSendFailed,       ///< the enable/disable/clear frame could not be sent
-  kNoSuchMotor,
+enum class [[nodiscard]] CommandStatus{kOk, kClamped, kNonFinite, kNotActive, kNoSuchMotor};
+enum class [[nodiscard]] LifecycleStatus{
+    kOk,
+    kWrongState,   ///< transition not allowed from the current state
+    kNoFeedback,   ///< Activate() needs fresh feedback
+    kNotVerified,  ///< DM limit registers not yet read back
+    kSendFailed,   ///< the enable/disable/clear frame could not be sent
+    kNoSuchMotor,
 };
-enum class [[nodiscard]] CycleStatus {
-  kOk,
-  kSendFailed,    ///< at least one frame was not sent (queue full, error)
-  kBusOff,        ///< transport reports bus-off: recover the interface (docs/drivers.md)
-  kReceiveError,
+enum class [[nodiscard]] CycleStatus{
+    kOk,
+    kSendFailed,  ///< at least one frame was not sent (queue full, error)
+    kBusOff,      ///< transport reports bus-off: recover the interface (docs/drivers.md)
+    kReceiveError,
 };
 
 [[nodiscard]] std::string_view ToString(CycleStatus v) noexcept;
@@ -147,7 +147,9 @@ class MotorBus {
   CycleReport Cycle(std::int64_t deadline_ns) noexcept;
 
   [[nodiscard]] const MotorState& state(std::size_t i) const noexcept { return motors_[i].state; }
-  [[nodiscard]] const MotorConfig& config(std::size_t i) const noexcept { return motors_[i].config; }
+  [[nodiscard]] const MotorConfig& config(std::size_t i) const noexcept {
+    return motors_[i].config;
+  }
   [[nodiscard]] std::size_t size() const noexcept { return motors_.size(); }
   [[nodiscard]] std::optional<std::size_t> Find(std::string_view name) const noexcept;
   [[nodiscard]] const MotorBusStats& stats() const noexcept { return stats_; }
@@ -172,7 +174,7 @@ class MotorBus {
     std::array<RegisterOp, 4> registers{};
     std::size_t register_head = 0;
     std::size_t register_count = 0;
-    bool enable_confirmed = true;   // DM: "enabled" seen since Activate()
+    bool enable_confirmed = true;  // DM: "enabled" seen since Activate()
     std::int64_t enable_deadline_ns = 0;
     bool resend_disable = false;
   };

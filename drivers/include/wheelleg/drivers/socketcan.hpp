@@ -46,8 +46,8 @@ class SocketCanError : public std::runtime_error {
 struct SocketCanOptions {
   std::vector<std::uint32_t> filter_ids;  ///< exact standard IDs; empty = receive everything
   std::uint32_t error_mask = can_error::kSubscribedMask;
-  bool receive_own_frames = false;        ///< CAN_RAW_RECV_OWN_MSGS (tests)
-  int receive_buffer_bytes = 0;           ///< SO_RCVBUF if > 0
+  bool receive_own_frames = false;  ///< CAN_RAW_RECV_OWN_MSGS (tests)
+  int receive_buffer_bytes = 0;     ///< SO_RCVBUF if > 0
 };
 
 class SocketCanTransport final : public CanTransport {
