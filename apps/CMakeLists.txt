@@ -4,10 +4,8 @@ target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wheelleg_cli PUBLIC wheelleg::common Eigen3::Eigen nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg_cli)
 
-add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp)
-target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot)
+add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_leg.cpp cmd_can.cpp)
+target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot
+  wheelleg::kinematics wheelleg::drivers nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg)
-# leg (kinematics/)
-target_sources(wheelleg PRIVATE cmd_leg.cpp)
-target_link_libraries(wheelleg PRIVATE wheelleg::kinematics nlohmann_json::nlohmann_json)
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -15,6 +15,7 @@ std::vector<Subcommand> AllSubcommands() {
       {"lqr", "LQR design of a seed model, or of a robot at one leg length", RunLqr},
       {"gains", "LQR gain schedule K(L0) of a robot, fitted, as JSON and a C header", RunGains},
       {"leg", "five-bar leg: fk, ik, vmc, workspace (bring-up)", RunLeg},
+      {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
   };
 }
 

@@ -12,3 +12,5 @@ wheelleg_add_bench(bench_lqr SOURCES lqr_bench.cpp DEPS wheelleg::lqr wheelleg::
 target_compile_definitions(bench_dynamics PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(bench_lqr PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 wheelleg_add_bench(kinematics_bench SOURCES kinematics_bench.cpp DEPS wheelleg::kinematics)
+wheelleg_add_bench(drivers_bench SOURCES drivers_bench.cpp DEPS wheelleg::drivers)
+target_include_directories(drivers_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)  # test rig
