@@ -15,6 +15,11 @@ using Args = std::span<const std::string>;
 
 int RunLqr(Args args, std::ostream& out, std::ostream& err);    // cmd_lqr.cpp
 int RunGains(Args args, std::ostream& out, std::ostream& err);  // cmd_gains.cpp
-int RunMpc(Args args, std::ostream& out, std::ostream& err);    // cmd_mpc.cpp (step|sim|roa)
+/// `wheelleg leg fk|ik|vmc|workspace`: five-bar leg bring-up (cmd_leg.cpp).
+int RunLeg(Args args, std::ostream& out, std::ostream& err);
+/// wheelleg can budget|decode|enable|disable|zero|read-limits (apps/cmd_can.cpp).
+int RunCan(Args args, std::ostream& out, std::ostream& err);
+/// wheelleg mpc step|sim|roa (apps/cmd_mpc.cpp).
+int RunMpc(Args args, std::ostream& out, std::ostream& err);
 
 }  // namespace wheelleg::apps

@@ -10,12 +10,14 @@ RobotConfig LoadRobotConfig(const std::string& path) {
   c.file = path;
   c.name = root.String("name");
   if (c.name.empty()) root.Fail("name", "(empty)", "must be a non-empty robot name");
-  c.dynamics = dynamics::WheelLegParams::FromConfig(root.Section("dynamics"));
+  c.five_bar = kinematics::FiveBarConfig::FromConfig(root.Section("five_bar"));
+  const common::ConfigSection dynamics_section = root.Section("dynamics");
+  c.dynamics = dynamics::WheelLegParams::FromConfig(dynamics_section);
+  // The range is valid by itself here; now it must also be reachable by the legs.
+  kinematics::CheckLegRangeReachable(c.five_bar, dynamics_section);
   c.limits = dynamics::WheelLegLimits::FromConfig(root.Section("limits"));
   c.lqr = lqr::LqrDesign::FromConfig(root.Section("lqr"));
-  // Sections read by other modules' loaders.
-  root.MarkRead("five_bar");
-  root.MarkRead("can");
+  root.MarkRead("can");  // parsed by drivers::CanConfig
   root.Finish();
   return c;
 }

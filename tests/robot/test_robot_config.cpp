@@ -71,8 +71,19 @@ TEST(RobotConfig, EachBadValueGivesItsClearError) {
             "bad.yaml: dynamics.wheel.inertia.model = hollow: must be one of: solid_disk, given");
   EXPECT_EQ(ErrorWithEdit("name: dm_balance", "name: dm_balance\nlimitz: {}"),
             "bad.yaml: limitz: unknown key (misspelled, or not used by this section)");
+  EXPECT_EQ(ErrorWithEdit("  l5_m: 0.08 ", "  l5_m: -0.08 "),
+            "bad.yaml: five_bar.l5_m = -0.08: out of range, allowed (0, 2]");
   EXPECT_EQ(ErrorWithEdit("  theta_max_rad: 0.8 ", "  theta_max_rad: 2.0 "),
             "bad.yaml: limits.theta_max_rad = 2.0: out of range, allowed (0, 1.5]");
+}
+
+TEST(RobotConfig, LegRangeOutsideTheFiveBarReachIsRejected) {
+  // With l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 the fully stretched vertical leg reaches at
+  // most sqrt(0.215^2 - 0.04^2) = 0.2112 m (hand calculation: both link pairs in line, C above
+  // the midpoint of AE), so 0.25 m cannot be reached.
+  const std::string e = ErrorWithEdit("leg_length_range_m: [0.065, 0.18]", "leg_length_range_m: [0.065, 0.25]");
+  EXPECT_EQ(e.rfind("bad.yaml: dynamics.leg_length_range_m = [0.065, 0.25]: ", 0), 0u) << e;
+  EXPECT_NE(e.find("reach"), std::string::npos) << e;
 }
 
 TEST(RobotConfig, ParamsValidateRejectsBadValuesProgrammatically) {
