@@ -131,7 +131,8 @@ class MpcController {
   MpcController& operator=(const MpcController&) = delete;
 
   /// One receding-horizon step from measured state x at leg length L0. Never throws.
-  const MpcSolution& Solve(const State& x, const MpcReference& reference, double leg_length_m);
+  [[nodiscard]] const MpcSolution& Solve(const State& x, const MpcReference& reference,
+                                         double leg_length_m);
 
   /// Saturated LQR input -sat(K(L0) x) with the gain of the last leg length (non-finite state
   /// entries count as 0).
