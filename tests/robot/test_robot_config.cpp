@@ -3,7 +3,6 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <regex>
 #include <sstream>
 
 #include "wheelleg/robot/robot_config.hpp"
@@ -29,9 +28,11 @@ std::string ErrorWithEdit(const std::string& from, const std::string& to) {
   try {
     (void)LoadRobotConfig(path);
   } catch (const common::ConfigError& e) {
-    std::string msg = e.what();
     // Report relative to the file name so expectations do not depend on the temp directory.
-    return std::regex_replace(msg, std::regex(".*wheelleg_bad_robot\\.yaml"), "bad.yaml");
+    std::string msg = e.what();
+    const std::string name = "wheelleg_bad_robot.yaml";
+    const auto at = msg.find(name);
+    return at == std::string::npos ? msg : "bad.yaml" + msg.substr(at + name.size());
   }
   return "(no error)";
 }
