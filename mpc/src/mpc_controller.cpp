@@ -234,6 +234,72 @@ struct MpcController::IpoptState {
   Ipopt::SmartPtr<CollocationTnlp> nlp;
 };
 
+// The sensitivity KKT system
+//   [H J' E'; J 0 0; E 0 I_inactive] d = [0; 0; e_x0]
+// has one bound row e for EVERY variable that has a finite bound. An active bound (or a fixed
+// x0 entry) gets E(e, var) = 1 and a zero diagonal; an inactive one E = 0 and diagonal 1, which
+// makes its multiplier 0 and removes it. So the sparsity pattern is the same at every solve: it
+// is declared and analysed by UMFPACK once, and each solve only fills values and factorizes.
+struct MpcController::SensitivitySystem {
+  int n = 0, m = 0;
+  std::vector<int> bounded;  // variables with a finite bound: bound row n + m + e
+  std::vector<double> lo, hi, hess_values, jac_values;
+  std::vector<int> hess_pos, hess_pos_mirror, jac_pos, jac_pos_mirror;  // into kkt.valuePtr()
+  std::vector<int> e_pos, e_pos_mirror, diag_pos;
+  Eigen::SparseMatrix<double> kkt;
+  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> lu;
+  Eigen::MatrixXd rhs;
+  bool analyzed = false;
+
+  explicit SensitivitySystem(const Transcription& t) : n(t.num_variables()), m(t.num_constraints()) {
+    lo.resize(n);
+    hi.resize(n);
+    t.Bounds(lo.data(), hi.data());
+    for (int i = 0; i < n; ++i) {
+      if (lo[i] > -kNoBound || hi[i] < kNoBound) bounded.push_back(i);
+    }
+    const int nb = static_cast<int>(bounded.size());
+    std::vector<int> hr(t.hessian_nonzeros()), hc(t.hessian_nonzeros());
+    std::vector<int> jr(t.jacobian_nonzeros()), jc(t.jacobian_nonzeros());
+    t.HessianStructure(hr.data(), hc.data());
+    t.JacobianStructure(jr.data(), jc.data());
+    hess_values.resize(hr.size());
+    jac_values.resize(jr.size());
+    std::vector<Eigen::Triplet<double>> pattern;
+    for (std::size_t i = 0; i < hr.size(); ++i) {
+      pattern.emplace_back(hr[i], hc[i], 1.0);
+      pattern.emplace_back(hc[i], hr[i], 1.0);
+    }
+    for (std::size_t i = 0; i < jr.size(); ++i) {
+      pattern.emplace_back(n + jr[i], jc[i], 1.0);
+      pattern.emplace_back(jc[i], n + jr[i], 1.0);
+    }
+    for (int e = 0; e < nb; ++e) {
+      pattern.emplace_back(n + m + e, bounded[e], 1.0);
+      pattern.emplace_back(bounded[e], n + m + e, 1.0);
+      pattern.emplace_back(n + m + e, n + m + e, 1.0);
+    }
+    kkt.resize(n + m + nb, n + m + nb);
+    kkt.setFromTriplets(pattern.begin(), pattern.end());
+    kkt.makeCompressed();
+    auto pos = [this](int r, int c) { return static_cast<int>(&kkt.coeffRef(r, c) - kkt.valuePtr()); };
+    for (std::size_t i = 0; i < hr.size(); ++i) {
+      hess_pos.push_back(pos(hr[i], hc[i]));
+      hess_pos_mirror.push_back(hr[i] == hc[i] ? -1 : pos(hc[i], hr[i]));
+    }
+    for (std::size_t i = 0; i < jr.size(); ++i) {
+      jac_pos.push_back(pos(n + jr[i], jc[i]));
+      jac_pos_mirror.push_back(pos(jc[i], n + jr[i]));
+    }
+    for (int e = 0; e < nb; ++e) {
+      e_pos.push_back(pos(n + m + e, bounded[e]));
+      e_pos_mirror.push_back(pos(bounded[e], n + m + e));
+      diag_pos.push_back(pos(n + m + e, n + m + e));
+    }
+    rhs.resize(n + m + nb, kNx);
+  }
+};
+
 MpcController::MpcController(const dynamics::WheelLegModel& model,
                              const dynamics::WheelLegLimits& limits,
                              const lqr::LqrDesign& design, const MpcOptions& options)
@@ -419,58 +485,45 @@ void MpcController::ShiftWarmStart(double shift_s) {
 }
 
 bool MpcController::ComputeSensitivity() {
-  // KKT system at the solution with x0 and the active bounds as equalities:
-  //   [H J' E'; J 0 0; E 0 0] d = [0; 0; e_x0], then du0/dx0 = d(u0 indices).
   Transcription& t = *transcription_;
-  const int n = t.num_variables();
-  const int m = t.num_constraints();
-  std::vector<double> lo(n), hi(n);
-  t.Bounds(lo.data(), hi.data());
-  std::vector<int> fixed;
-  for (int i = 0; i < n; ++i) {
-    if (lo[i] == hi[i]) {
-      fixed.push_back(i);
-    } else if ((lo[i] > -kNoBound && z_lower_[i] > primal_[i] - lo[i]) ||
-               (hi[i] < kNoBound && z_upper_[i] > hi[i] - primal_[i])) {
-      fixed.push_back(i);
-    }
-  }
-  const int ne = static_cast<int>(fixed.size());
-  const int size = n + m + ne;
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(2 * t.hessian_nonzeros() + 2 * t.jacobian_nonzeros() + 2 * ne);
-  std::vector<int> hr(t.hessian_nonzeros()), hc(t.hessian_nonzeros());
-  std::vector<double> hv(t.hessian_nonzeros());
-  t.HessianStructure(hr.data(), hc.data());
-  t.HessianValues(primal_.data(), 1.0, lambda_.data(), hv.data());
-  for (std::size_t i = 0; i < hv.size(); ++i) {
-    triplets.emplace_back(hr[i], hc[i], hv[i]);
-    if (hr[i] != hc[i]) triplets.emplace_back(hc[i], hr[i], hv[i]);
-  }
-  std::vector<int> jr(t.jacobian_nonzeros()), jc(t.jacobian_nonzeros());
-  std::vector<double> jv(t.jacobian_nonzeros());
-  t.JacobianStructure(jr.data(), jc.data());
+  if (!sensitivity_) sensitivity_ = std::make_unique<SensitivitySystem>(t);
+  SensitivitySystem& k = *sensitivity_;
+  const int n = k.n, m = k.m;
+  t.Bounds(k.lo.data(), k.hi.data());
+  t.HessianValues(primal_.data(), 1.0, lambda_.data(), k.hess_values.data());
   t.Prepare(primal_.data());
-  t.JacobianValues(jv.data());
-  for (std::size_t i = 0; i < jv.size(); ++i) {
-    triplets.emplace_back(n + jr[i], jc[i], jv[i]);
-    triplets.emplace_back(jc[i], n + jr[i], jv[i]);
+  t.JacobianValues(k.jac_values.data());
+  double* v = k.kkt.valuePtr();
+  std::fill(v, v + k.kkt.nonZeros(), 0.0);
+  for (std::size_t i = 0; i < k.hess_values.size(); ++i) {
+    v[k.hess_pos[i]] += k.hess_values[i];
+    if (k.hess_pos_mirror[i] >= 0) v[k.hess_pos_mirror[i]] += k.hess_values[i];
   }
-  for (int e = 0; e < ne; ++e) {
-    triplets.emplace_back(n + m + e, fixed[e], 1.0);
-    triplets.emplace_back(fixed[e], n + m + e, 1.0);
+  for (std::size_t i = 0; i < k.jac_values.size(); ++i) {
+    v[k.jac_pos[i]] += k.jac_values[i];
+    v[k.jac_pos_mirror[i]] += k.jac_values[i];
   }
-  Eigen::SparseMatrix<double> kkt(size, size);
-  kkt.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> lu;
-  lu.compute(kkt);
-  if (lu.info() != Eigen::Success) return false;
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, kNx);
-  for (int e = 0; e < ne; ++e) {
-    if (fixed[e] < kNx) rhs(n + m + e, fixed[e]) = 1.0;  // x0 entries are the first 6 variables
+  k.rhs.setZero();
+  for (std::size_t e = 0; e < k.bounded.size(); ++e) {
+    const int i = k.bounded[e];
+    const bool active = k.lo[i] == k.hi[i] ||
+                        (k.lo[i] > -kNoBound && z_lower_[i] > primal_[i] - k.lo[i]) ||
+                        (k.hi[i] < kNoBound && z_upper_[i] > k.hi[i] - primal_[i]);
+    v[k.e_pos[e]] = active ? 1.0 : 0.0;
+    v[k.e_pos_mirror[e]] = active ? 1.0 : 0.0;
+    v[k.diag_pos[e]] = active ? 0.0 : 1.0;
+    // x0 entries are the first 6 variables and always fixed.
+    if (active && i < kNx) k.rhs(n + m + static_cast<int>(e), i) = 1.0;
   }
-  const Eigen::MatrixXd d = lu.solve(rhs);
-  if (lu.info() != Eigen::Success || !d.allFinite()) return false;
+  if (!k.analyzed) {
+    k.lu.analyzePattern(k.kkt);
+    k.analyzed = k.lu.info() == Eigen::Success;
+    if (!k.analyzed) return false;
+  }
+  k.lu.factorize(k.kkt);
+  if (k.lu.info() != Eigen::Success) return false;
+  const Eigen::MatrixXd d = k.lu.solve(k.rhs);
+  if (k.lu.info() != Eigen::Success || !d.allFinite()) return false;
   solution_.k_mpc = d.block<kNu, kNx>(kNx, 0);
   return true;
 }

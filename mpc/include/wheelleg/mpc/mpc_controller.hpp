@@ -164,6 +164,7 @@ class MpcController {
   void ColdStart(const State& x0);
   void ShiftWarmStart(double shift_s);
   bool ComputeSensitivity();
+  struct SensitivitySystem;  // KKT matrix with a fixed pattern and its UMFPACK factorization
   void Finish(MpcStatus status, const State& x, std::chrono::steady_clock::time_point start);
 
   const dynamics::WheelLegModel* model_;
@@ -171,6 +172,7 @@ class MpcController {
   lqr::LqrDesign design_;
   MpcOptions options_;
   std::unique_ptr<Transcription> transcription_;
+  std::unique_ptr<SensitivitySystem> sensitivity_;
   NonlinearWheelLeg nonlinear_;
   LinearWheelLeg linear_;
   double leg_length_m_ = -1.0;
