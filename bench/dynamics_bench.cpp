@@ -3,15 +3,14 @@
 
 #include "wheelleg/dynamics/cart_pole_model.hpp"
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
-#include "wheelleg/robot/robot_config.hpp"
+#include "bench_robot.hpp"
 
 namespace {
 
 using namespace wheelleg;
 
 const dynamics::WheelLegModel& Model() {
-  static const dynamics::WheelLegModel model(
-      robot::LoadRobotConfig(WHEELLEG_SOURCE_DIR "/config/dm_balance.yaml").dynamics);
+  static const dynamics::WheelLegModel model(wheelleg::bench::DmBalance().dynamics);
   return model;
 }
 

@@ -2,17 +2,13 @@
 #include <benchmark/benchmark.h>
 
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
-#include "wheelleg/robot/robot_config.hpp"
+#include "bench_robot.hpp"
 
 namespace {
 
 using namespace wheelleg;
 
-const robot::RobotConfig& Config() {
-  static const robot::RobotConfig cfg =
-      robot::LoadRobotConfig(WHEELLEG_SOURCE_DIR "/config/dm_balance.yaml");
-  return cfg;
-}
+const robot::RobotConfig& Config() { return wheelleg::bench::DmBalance(); }
 
 void BM_CareWheelLeg(benchmark::State& st) {
   const dynamics::WheelLegModel model(Config().dynamics);

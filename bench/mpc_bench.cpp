@@ -14,17 +14,13 @@
 
 #include "wheelleg/mpc/closed_loop.hpp"
 #include "wheelleg/mpc/mpc_controller.hpp"
-#include "wheelleg/robot/robot_config.hpp"
+#include "bench_robot.hpp"
 
 namespace {
 
 using namespace wheelleg;
 
-const robot::RobotConfig& Config() {
-  static const robot::RobotConfig cfg =
-      robot::LoadRobotConfig(WHEELLEG_SOURCE_DIR "/config/dm_balance.yaml");
-  return cfg;
-}
+const robot::RobotConfig& Config() { return wheelleg::bench::DmBalance(); }
 
 double MidLeg() {
   return 0.5 * (Config().dynamics.leg_length_min_m + Config().dynamics.leg_length_max_m);

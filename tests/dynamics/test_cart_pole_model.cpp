@@ -37,26 +37,7 @@ TEST(CartPoleModel, EquilibriumSymmetryAndDerivatives) {
     model.Dynamics(-samples.back().head<4>(), -samples.back().tail<1>(), &f2);
     EXPECT_LE((f1 + f2).norm(), 1e-12 * (1 + f1.norm()));
   }
-  const auto e = testing::CheckModelDerivatives<4>(
-      [&](const Eigen::VectorXd& z) {
-        CartPoleState out;
-        model.Dynamics(z.head<4>(), z.tail<1>(), &out);
-        return Eigen::VectorXd(out);
-      },
-      [&](const Eigen::VectorXd& z) {
-        Eigen::Matrix4d fx;
-        Eigen::Matrix<double, 4, 1> fu;
-        model.Jacobians(z.head<4>(), z.tail<1>(), nullptr, &fx, &fu);
-        Eigen::MatrixXd j(4, 5);
-        j << fx, fu;
-        return j;
-      },
-      [&](const Eigen::VectorXd& z) {
-        std::array<Eigen::Matrix<double, 5, 5>, 4> h;
-        model.Hessians(z.head<4>(), z.tail<1>(), &h);
-        return h;
-      },
-      samples);
+  const auto e = testing::CheckModelDerivatives<4, 1>(model, samples);
   EXPECT_LE(e.jacobian, 1e-7);
   EXPECT_LE(e.hessian, 1e-6);
   EXPECT_LE(e.asymmetry, 1e-12);

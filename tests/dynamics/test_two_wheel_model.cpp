@@ -72,26 +72,7 @@ TEST(TwoWheelModel, DerivativesAndSymmetry) {
     model.Dynamics(-samples.back().head<6>(), -samples.back().tail<2>(), &f2);
     EXPECT_LE((f1 + f2).norm(), 1e-12 * (1 + f1.norm()));
   }
-  const auto e = testing::CheckModelDerivatives<6>(
-      [&](const Eigen::VectorXd& z) {
-        TwoWheelState out;
-        model.Dynamics(z.head<6>(), z.tail<2>(), &out);
-        return Eigen::VectorXd(out);
-      },
-      [&](const Eigen::VectorXd& z) {
-        Eigen::Matrix<double, 6, 6> fx;
-        Eigen::Matrix<double, 6, 2> fu;
-        model.Jacobians(z.head<6>(), z.tail<2>(), nullptr, &fx, &fu);
-        Eigen::MatrixXd j(6, 8);
-        j << fx, fu;
-        return j;
-      },
-      [&](const Eigen::VectorXd& z) {
-        std::array<Eigen::Matrix<double, 8, 8>, 6> h;
-        model.Hessians(z.head<6>(), z.tail<2>(), &h);
-        return h;
-      },
-      samples);
+  const auto e = testing::CheckModelDerivatives<6, 2>(model, samples);
   EXPECT_LE(e.jacobian, 1e-7);
   EXPECT_LE(e.hessian, 1e-6);
   EXPECT_LE(e.asymmetry, 1e-12);

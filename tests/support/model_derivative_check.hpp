@@ -37,4 +37,33 @@ DerivativeErrors CheckModelDerivatives(const F& f, const J& jac, const H& hess,
   return e;
 }
 
+/// The same check for a model with the common interface `Dynamics(x, u, &xdot)`,
+/// `Jacobians(x, u, nullptr, &fx, &fu)`, `Hessians(x, u, &array)` (cart-pole, two-wheel).
+template <int NX, int NU, typename Model>
+DerivativeErrors CheckModelDerivatives(const Model& model,
+                                       const std::vector<Eigen::VectorXd>& samples) {
+  using X = Eigen::Matrix<double, NX, 1>;
+  using U = Eigen::Matrix<double, NU, 1>;
+  return CheckModelDerivatives<NX>(
+      [&](const Eigen::VectorXd& z) {
+        X out;
+        model.Dynamics(X(z.head(NX)), U(z.tail(NU)), &out);
+        return Eigen::VectorXd(out);
+      },
+      [&](const Eigen::VectorXd& z) {
+        Eigen::Matrix<double, NX, NX> fx;
+        Eigen::Matrix<double, NX, NU> fu;
+        model.Jacobians(X(z.head(NX)), U(z.tail(NU)), nullptr, &fx, &fu);
+        Eigen::MatrixXd j(NX, NX + NU);
+        j << fx, fu;
+        return j;
+      },
+      [&](const Eigen::VectorXd& z) {
+        std::array<Eigen::Matrix<double, NX + NU, NX + NU>, NX> h;
+        model.Hessians(X(z.head(NX)), U(z.tail(NU)), &h);
+        return h;
+      },
+      samples);
+}
+
 }  // namespace wheelleg::testing
