@@ -17,6 +17,7 @@
 #include "commands.hpp"
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/kinematics/five_bar_config.hpp"
+#include "wheelleg/robot/robot_config.hpp"
 
 namespace wheelleg::apps {
 namespace {
@@ -32,24 +33,9 @@ using nlohmann::json;
 constexpr double kPi = std::numbers::pi;
 const common::Range kAngle = common::Range::Closed(-4.0 * kPi, 4.0 * kPi);
 
-/// Loads the robot file, its five_bar section, and checks dynamics.leg_length_range_m against
-/// the five-bar's reach (a bad preset fails here, at load time). Other sections are not this
-/// command's business and are marked read.
-FiveBarConfig LoadRobot(const std::string& path) {
-  const auto file = common::ConfigSection::LoadFile(path);
-  FiveBarConfig config = FiveBarConfig::FromConfig(file.Section("five_bar"));
-  const auto dynamics = file.Section("dynamics");
-  kinematics::CheckLegRangeReachable(config, dynamics);
-  for (const auto& key : dynamics.Keys()) {
-    if (key != "leg_length_range_m") dynamics.MarkRead(key);
-  }
-  dynamics.Finish();
-  for (const auto& key : file.Keys()) {
-    if (key != "five_bar" && key != "dynamics") file.MarkRead(key);
-  }
-  file.Finish();
-  return config;
-}
+/// The robot file's five-bar legs, through the whole-file loader (which also rejects a
+/// dynamics.leg_length_range_m the five-bar cannot reach upright, at load time).
+FiveBarConfig LoadRobot(const std::string& path) { return robot::LoadRobotConfig(path).five_bar; }
 
 std::vector<FlagSpec> CommonFlags() {
   return {{"robot", "FILE", "robot configuration, e.g. config/dm_balance.yaml", "", true},
