@@ -24,6 +24,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)   # libeigen3-dev
 find_package(yaml-cpp REQUIRED)               # libyaml-cpp-dev
 find_package(nlohmann_json 3 REQUIRED)        # nlohmann-json3-dev
 find_package(Threads REQUIRED)
+find_package(MuJoCo 2.2)                      # libmujoco-dev (cmake/FindMuJoCo.cmake); optional: sim/
 
 # Modules, in dependency order (dependencies point one way).
 add_subdirectory(common)
@@ -34,6 +35,11 @@ add_subdirectory(lqr)
 add_subdirectory(robot)
 add_subdirectory(mpc)
 add_subdirectory(apps)
+if(MuJoCo_FOUND)
+  add_subdirectory(sim)
+else()
+  message(STATUS "MuJoCo not found (libmujoco-dev): sim/, its tests and benchmark are not built")
+endif()
 
 if(WHEELLEG_BUILD_TESTS)
   find_package(GTest REQUIRED)                # libgtest-dev, libgmock-dev
