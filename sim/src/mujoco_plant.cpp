@@ -162,6 +162,8 @@ MujocoPlant::MujocoPlant(mjModel* model, robot::RobotConfig robot, std::string x
 
   // Geometry at qpos0 from a scratch mjData.
   data_.reset(mj_makeData(m));
+  jac_p_.assign(3 * static_cast<std::size_t>(m->nv), 0.0);
+  jac_r_.assign(3 * static_cast<std::size_t>(m->nv), 0.0);
   mjData* d = data_.get();
   mj_resetData(m, d);
   mj_kinematics(m, d);
@@ -587,12 +589,23 @@ void MujocoPlant::GetGroundTruth(GroundTruth* out) const noexcept {
   const Eigen::Vector3d left = z.cross(fwd);
   const double phi = std::atan2(ae.z(), ae.dot(fwd));
   out->yaw_rad = std::atan2(fwd.y(), fwd.x());
-  // Base velocity: [angular; linear] in the world frame at the base frame origin.
-  mjtNum vel[6];
-  mj_objectVelocity(m, d, mjOBJ_BODY, base_body_, vel, 0);
-  const Eigen::Vector3d w_base(vel[0], vel[1], vel[2]);
-  const Eigen::Vector3d v_base(vel[3], vel[4], vel[5]);
-  const Eigen::Vector3d p_base = V3(d->xpos + 3 * base_body_);
+  // Point velocities v = Jp qvel and the base rate w = Jr qvel (mj_jac: a world point attached
+  // to a body; unambiguous about the reference point, unlike mj_objectVelocity).
+  const int nv = m->nv;
+  auto point_velocity = [&](const Eigen::Vector3d& p_W, int body) {
+    mjtNum point[3] = {p_W.x(), p_W.y(), p_W.z()};
+    mj_jac(m, d, jac_p_.data(), nullptr, point, body);
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < nv; ++c) v[r] += jac_p_[r * nv + c] * d->qvel[c];
+    }
+    return v;
+  };
+  mj_jacBody(m, d, nullptr, jac_r_.data(), base_body_);
+  Eigen::Vector3d w_base = Eigen::Vector3d::Zero();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < nv; ++c) w_base[r] += jac_r_[r * nv + c] * d->qvel[c];
+  }
   const double dphi = -w_base.dot(left);
   double theta = 0.0, dtheta = 0.0, height = 0.0;
   Eigen::Vector3d axle = Eigen::Vector3d::Zero(), v_axle = Eigen::Vector3d::Zero();
@@ -600,11 +613,9 @@ void MujocoPlant::GetGroundTruth(GroundTruth* out) const noexcept {
     const SideIds& ids = ids_[s];
     const Eigen::Vector3d hip =
         0.5 * (V3(d->xanchor + 3 * ids.hip_rear_joint) + V3(d->xanchor + 3 * ids.hip_front_joint));
-    const Eigen::Vector3d v_hip = v_base + w_base.cross(hip - p_base);
+    const Eigen::Vector3d v_hip = point_velocity(hip, base_body_);
     const Eigen::Vector3d c = V3(d->site_xpos + 3 * ids.site_c_rear);
-    mjtNum vc[6];
-    mj_objectVelocity(m, d, mjOBJ_SITE, ids.site_c_rear, vc, 0);
-    const Eigen::Vector3d v_c(vc[3], vc[4], vc[5]);
+    const Eigen::Vector3d v_c = point_velocity(c, m->site_bodyid[ids.site_c_rear]);
     const Eigen::Vector3d leg = hip - c, v_leg = v_hip - v_c;
     const double p = leg.dot(fwd), q = leg.dot(z), dp = v_leg.dot(fwd), dq = v_leg.dot(z);
     LegTruth& t = out->legs[s];

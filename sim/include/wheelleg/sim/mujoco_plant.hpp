@@ -43,6 +43,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
 #include "wheelleg/kinematics/five_bar.hpp"
@@ -258,6 +259,7 @@ class MujocoPlant {
   unsigned long callback_warnings_seen_ = 0;
   double last_time_s_ = 0.0;
   double max_loop_error_m_ = 0.0;
+  mutable std::vector<double> jac_p_, jac_r_;  // 3 x nv Jacobian buffers of GetGroundTruth
 };
 
 }  // namespace wheelleg::sim
