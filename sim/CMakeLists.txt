@@ -2,3 +2,18 @@
 wheelleg_add_module(sim
   SOURCES src/mjcf_model.cpp src/mujoco_plant.cpp
   PUBLIC_DEPS wheelleg::robot wheelleg::kinematics wheelleg::dynamics MuJoCo::MuJoCo Eigen3::Eigen)
+
+# Headless rendering (EGL surfaceless on Mesa llvmpipe) and the PNG writer: optional.
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(EGL IMPORTED_TARGET egl)   # libegl-dev (+ libegl-mesa0, libgl1-mesa-dri)
+endif()
+find_package(ZLIB)                             # zlib1g-dev
+if(EGL_FOUND AND ZLIB_FOUND)
+  wheelleg_add_module(sim_render
+    SOURCES src/render.cpp src/png_writer.cpp
+    PUBLIC_DEPS wheelleg::sim
+    PRIVATE_DEPS PkgConfig::EGL ZLIB::ZLIB)
+else()
+  message(STATUS "EGL or zlib not found: wheelleg::sim_render (headless rendering) not built")
+endif()
