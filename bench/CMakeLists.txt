@@ -16,3 +16,12 @@ wheelleg_add_bench(drivers_bench SOURCES drivers_bench.cpp DEPS wheelleg::driver
 target_include_directories(drivers_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)  # test rig
 wheelleg_add_bench(bench_mpc SOURCES mpc_bench.cpp DEPS wheelleg::mpc wheelleg::robot)
 target_compile_definitions(bench_mpc PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(TARGET wheelleg::sim)
+  wheelleg_add_bench(bench_sim SOURCES sim_bench.cpp DEPS wheelleg::sim wheelleg::lqr)
+  target_compile_definitions(bench_sim PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)  # test controller
+  if(TARGET wheelleg::sim_render)
+    target_link_libraries(bench_sim PRIVATE wheelleg::sim_render)
+    target_compile_definitions(bench_sim PRIVATE WHEELLEG_BENCH_RENDER)
+  endif()
+endif()

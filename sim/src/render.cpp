@@ -5,7 +5,6 @@
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
-#include <GL/gl.h>
 #include <mujoco/mujoco.h>
 
 #include <cstring>
@@ -101,10 +100,11 @@ std::unique_ptr<OffscreenRenderer> OffscreenRenderer::Create(const MujocoPlant& 
     return fail("eglMakeCurrent (surfaceless) failed");
   }
   // glGetString through EGL: no libGL (GLX) in the process, one GL provider (mujoco-notes 6).
-  using GetString = const GLubyte* (*)(GLenum);
+  constexpr unsigned int kGlRenderer = 0x1F01;  // GL_RENDERER (no GL header needed)
+  using GetString = const unsigned char* (*)(unsigned int);
   auto get_string = reinterpret_cast<GetString>(eglGetProcAddress("glGetString"));
   if (get_string == nullptr) return fail("EGL does not provide glGetString");
-  const auto* gl_renderer = reinterpret_cast<const char*>(get_string(GL_RENDERER));
+  const auto* gl_renderer = reinterpret_cast<const char*>(get_string(kGlRenderer));
   if (gl_renderer == nullptr) return fail("the GL context does not answer glGetString");
   state->model = m;
   state->data = mj_makeData(m);
