@@ -335,9 +335,9 @@ SimStatus MujocoPlant::Reset(const InitialPose& pose) {
   };
   if (!std::isfinite(pose.leg_length_m) || !std::isfinite(pose.theta_rad) ||
       !std::isfinite(pose.phi_rad) || !std::isfinite(pose.x_m) ||
-      !std::isfinite(pose.clearance_m) || pose.clearance_m < 0.0 ||
+      !std::isfinite(pose.clearance_m) || pose.clearance_m < -0.01 ||
       std::abs(pose.phi_rad) >= std::numbers::pi / 2.0) {
-    return invalid("non-finite value, negative clearance or |phi| >= pi/2");
+    return invalid("non-finite value, clearance below -0.01 m or |phi| >= pi/2");
   }
   const double phi0 = kinematics::Phi0FromTheta(pose.theta_rad, pose.phi_rad);
   kinematics::JointVector q;

@@ -133,7 +133,7 @@ struct InitialPose {
   double theta_rad = 0.0;     ///< leg angle (dynamics convention)
   double phi_rad = 0.0;       ///< body pitch, > 0 nose up
   double x_m = 0.0;           ///< axle position along world x
-  double clearance_m = 0.0;   ///< wheel bottom above the ground (0: touching)
+  double clearance_m = 0.0;   ///< wheel bottom above the ground (0: touching; >= -0.01: pressed in)
 };
 
 enum class NamedPose {
