@@ -192,8 +192,11 @@ std::string GenerateMjcf(const robot::RobotConfig& robot, const SimModelOptions&
     << "\" rgba=\"0.8 0.5 0.2 1\" contype=\"1\" conaffinity=\"0\"/>\n";
   o << "      <site name=\"imu\" pos=\"0 0 " << Num(dyn.body_com_offset_m)
     << "\" size=\"0.005\"/>\n";
-  o << "      <camera name=\"side\" mode=\"trackcom\" pos=\"0 " << Num(-view) << " 0\""
-    << " xyaxes=\"1 0 0 0 0 1\"/>\n";
+  // Side camera on the robot's right, looking along +y and 0.12 rad down at the hip midpoint.
+  const double tilt = 0.12;
+  o << "      <camera name=\"side\" mode=\"trackcom\" pos=\"0 " << Num(-view) << ' '
+    << Num(view * std::tan(tilt)) << "\" xyaxes=\"1 0 0 0 " << Num(std::sin(tilt)) << ' '
+    << Num(std::cos(tilt)) << "\"/>\n";
 
   for (int s = 0; s < 2; ++s) {
     const std::string side(kSideNames[s]);

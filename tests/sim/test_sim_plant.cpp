@@ -204,7 +204,8 @@ TEST_P(Plant, ImpulseChangesTheMomentumByItsValue) {
   EXPECT_EQ(plant.ApplyImpulse(Eigen::Vector3d(std::nan(""), 0, 0), 0.1), SimStatus::kInvalidInput);
 }
 
-// Static sanity: standing balanced with the motors holding, the floor carries the whole weight.
+// Static sanity: standing balanced with the motors holding, the floor carries the whole weight
+// and the accelerometer reads g.
 // Hand: dm_balance (1.44 + 0.045 + 0.6) kg * 9.8 = 20.433 N; rm_infantry (10.6 + 1.2 + 1.6) kg *
 // 9.81 = 131.454 N. Tolerance 0.1 %: the remaining accelerations of a robot at rest.
 TEST_P(Plant, StandingRobotWeighsItsTotalMass) {
@@ -214,6 +215,7 @@ TEST_P(Plant, StandingRobotWeighsItsTotalMass) {
   ASSERT_EQ(plant.Reset(InitialPose{l0, 0.0, 0.0}), SimStatus::kOk);
   testing::BalanceController c(plant, testing::LqrGain(robot_, l0), l0, true);
   double sum = 0.0;
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();
   int n = 0;
   for (int k = 0; k < 2000; ++k) {
     ASSERT_EQ(plant.Step1(), SimStatus::kOk) << plant.status_message();
@@ -221,10 +223,17 @@ TEST_P(Plant, StandingRobotWeighsItsTotalMass) {
     ASSERT_EQ(plant.Step2(), SimStatus::kOk) << plant.status_message();
     if (k >= 1500) {
       sum += plant.FloorNormalForce();
+      accel += c.sensors().imu_accel_mps2_I;
       ++n;
     }
   }
   EXPECT_NEAR(sum / n, weight, 1e-3 * weight);
+  // The accelerometer at rest reads the specific force: +g along the IMU's z (up), 0 elsewhere.
+  accel /= n;
+  const double g = robot_.dynamics.gravity_mps2;
+  EXPECT_NEAR(accel.z(), g, 1e-3 * g);
+  EXPECT_NEAR(accel.x(), 0.0, 1e-3 * g);
+  EXPECT_NEAR(accel.y(), 0.0, 1e-3 * g);
   RecordProperty("normal_force_n", std::to_string(sum / n));
 }
 
