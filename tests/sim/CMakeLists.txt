@@ -1,12 +1,17 @@
-# MuJoCo plant tests (issue 10). Labelled no_sanitizer: see docs/sim.md (ASan/UBSan).
+# MuJoCo plant tests (issue 10). test_sim runs in the ASan/UBSan job too; test_sim_render is
+# labelled no_sanitizer: LeakSanitizer reports 240 bytes leaked inside Mesa's dlopened EGL/DRI
+# driver (not our code, not symbolizable after dlclose), see docs/sim.md.
 wheelleg_add_test(test_sim
   SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp
   DEPS wheelleg::sim wheelleg::lqr
   LABELS "sim")
 if(TARGET wheelleg::sim_render)
   find_package(PNG REQUIRED)                   # libpng-dev: the independent decoder of the test
-  wheelleg_add_test(test_sim_render
-    SOURCES test_sim_render.cpp
-    DEPS wheelleg::sim_render PNG::PNG
-    LABELS "sim")
+  # One ctest entry for the whole binary (gtest_discover_tests cannot carry two labels).
+  add_executable(test_sim_render test_sim_render.cpp)
+  target_link_libraries(test_sim_render PRIVATE wheelleg::sim_render PNG::PNG
+    wheelleg_test_support GTest::gtest GTest::gtest_main)
+  wheelleg_set_warnings(test_sim_render)
+  add_test(NAME sim_render COMMAND test_sim_render WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(sim_render PROPERTIES LABELS "sim;no_sanitizer")
 endif()
