@@ -168,7 +168,8 @@ TEST_P(Plant, TorquesActInTheJointSense) {
 }
 
 // An impulse of J N*s on the robot in the air changes its total linear momentum by J (hand:
-// momentum theorem; gravity acts along z only) and, applied above the CoM, pitches it nose-down.
+// momentum theorem; gravity acts along z only) and, applied above the CoM, pitches it nose-down;
+// a held force F changes it by F t until cleared.
 TEST_P(Plant, ImpulseChangesTheMomentumByItsValue) {
   MujocoPlant plant = MujocoPlant::Generated(robot_);
   ASSERT_EQ(plant.Reset(InitialPose{testing::StandingLegLength(robot_), 0.0, 0.0, 0.0, 0.5}),
@@ -200,8 +201,25 @@ TEST_P(Plant, ImpulseChangesTheMomentumByItsValue) {
   ASSERT_EQ(plant.Step2(), SimStatus::kOk);
   ASSERT_EQ(plant.Step1(), SimStatus::kOk);
   EXPECT_NEAR(momentum_x(), p1, 1e-4 * impulse);
+  // A constant force F for 50 steps, then cleared: momentum change F * 50 dt, then no more.
+  const double p_before = momentum_x();
+  const double force = 0.5 * mass, change = force * 50 * plant.timestep_s();
+  ASSERT_EQ(plant.SetExternalForce(Eigen::Vector3d(force, 0.0, 0.0), height), SimStatus::kOk);
+  ASSERT_EQ(plant.Step2(), SimStatus::kOk);
+  for (int k = 0; k < 49; ++k) ASSERT_EQ(plant.Step(), SimStatus::kOk);
+  plant.ClearExternalForce();
+  ASSERT_EQ(plant.Step1(), SimStatus::kOk);
+  const double p2 = momentum_x();
+  EXPECT_NEAR(p2 - p_before, change, 2e-3 * change);
+  ASSERT_EQ(plant.Step2(), SimStatus::kOk);
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(plant.Step(), SimStatus::kOk);
+  ASSERT_EQ(plant.Step1(), SimStatus::kOk);
+  EXPECT_NEAR(momentum_x(), p2, 2e-3 * change);
+  ASSERT_EQ(plant.Step2(), SimStatus::kOk);
   mj_deleteData(scratch);
   EXPECT_EQ(plant.ApplyImpulse(Eigen::Vector3d(std::nan(""), 0, 0), 0.1), SimStatus::kInvalidInput);
+  EXPECT_EQ(plant.SetExternalForce(Eigen::Vector3d::Zero(), std::nan("")),
+            SimStatus::kInvalidInput);
 }
 
 // Static sanity: standing balanced with the motors holding, the floor carries the whole weight
