@@ -20,8 +20,20 @@ std::string Hex(std::uint32_t id) {
   return s.str();
 }
 
+// A value that must span at least two loop periods (one reply per cycle, checked once per
+// cycle: one late or lost reply must not trip it, and shorter values are never met).
+void RequireTwoPeriods(const ConfigSection& s, const char* key, double value, double rate_hz,
+                       const char* rate_key = "loop_rate_hz") {
+  const double min_s = 2.0 / rate_hz;
+  if (value < min_s) {
+    s.Fail(key, common::FormatNumber(value),
+           std::string("must be at least 2 periods of ") + rate_key + " (2 / " +
+               common::FormatNumber(rate_hz) + " Hz = " + common::FormatNumber(min_s) + " s)");
+  }
+}
+
 MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
-                       const std::vector<BusConfig>& buses) {
+                       const std::vector<BusConfig>& buses, double loop_rate_hz) {
   MotorConfig c;
   c.name = name;
   const std::string protocol = m.String("protocol", {"dm_mit", "dji_c620", "lk_tech"});
@@ -36,6 +48,7 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
   c.direction = direction;
   c.zero_offset_rad = m.NumberOr("zero_offset_rad", 0.0, Range::Closed(-7.0, 7.0));
   c.watchdog_s = m.Number("watchdog_s", Range::Closed(0.001, 1.0));
+  RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, loop_rate_hz);
   if (protocol == "dm_mit") {
     c.protocol = Protocol::kDmMit;
     c.model = m.String("model", {"DM-J4310-2EC", "DM-J8009-2EC", "DM-H6215"});
@@ -50,6 +63,8 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
     c.dm_limits.torque_max_nm = m.Number("torque_max_nm", Range::Positive(500.0));
     c.torque_limit_nm = m.Number("torque_limit_nm", Range::Positive(c.dm_limits.torque_max_nm));
     c.comm_timeout_s = m.Number("comm_timeout_s", Range::Closed(0.0, 10.0));
+    if (c.comm_timeout_s != 0.0)
+      RequireTwoPeriods(m, "comm_timeout_s", c.comm_timeout_s, loop_rate_hz);
   } else if (protocol == "dji_c620") {
     c.protocol = Protocol::kDjiC620;
     c.model = m.String("model", {"M3508"});
@@ -61,6 +76,7 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
     c.torque_limit_nm =
         m.Number("torque_limit_nm", Range::Positive(kC620CurrentMaxA * c.torque_constant_nm_per_a));
     c.feedback_rate_hz = m.NumberOr("feedback_rate_hz", 1000.0, Range::Positive(1000.0));
+    RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, c.feedback_rate_hz, "feedback_rate_hz");
   } else {
     c.protocol = Protocol::kLkTech;
     c.model = m.String("model", {"MF9025"});
@@ -121,6 +137,9 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
   CanConfig c;
   c.loop_rate_hz = section.Number("loop_rate_hz", Range::Closed(10.0, 4000.0));
   c.max_bus_load = section.NumberOr("max_bus_load", 0.8, Range::Closed(0.1, 1.0));
+  c.command_timeout_s =
+      section.NumberOr("command_timeout_s", 4.0 / c.loop_rate_hz, Range::Closed(0.0, 1.0));
+  RequireTwoPeriods(section, "command_timeout_s", c.command_timeout_s, c.loop_rate_hz);
   const ConfigSection buses = section.Section("buses");
   std::set<std::string> interfaces;
   for (const auto& name : buses.Keys()) {
@@ -141,7 +160,8 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
   if (c.buses.empty()) section.Fail("buses", "{}", "at least one bus is required");
   const ConfigSection motors = section.Section("motors");
   for (const auto& name : motors.Keys())
-    c.motors.push_back(ParseMotor(name, motors.Section(name), c.buses));
+    c.motors.push_back(ParseMotor(name, motors.Section(name), c.buses, c.loop_rate_hz));
+  for (auto& m : c.motors) m.command_timeout_s = c.command_timeout_s;
   if (c.motors.empty()) section.Fail("motors", "{}", "at least one motor is required");
   CheckIds(motors, c.motors);
   section.Finish();

@@ -4,8 +4,28 @@
 
 namespace wheelleg::drivers {
 
+std::string_view ToString(BusState v) noexcept {
+  switch (v) {
+    case BusState::kErrorActive:
+      return "error_active";
+    case BusState::kErrorWarning:
+      return "error_warning";
+    case BusState::kErrorPassive:
+      return "error_passive";
+    case BusState::kBusOff:
+      return "bus_off";
+    case BusState::kDown:
+      return "down";
+  }
+  return "unknown";
+}
+
 void ApplyErrorFrame(const CanFrame& frame, TransportStats* stats, BusState* state) noexcept {
   ++stats->error_frames;
+  auto to_active = [&] {
+    if (*state == BusState::kBusOff || *state == BusState::kDown) ++stats->recoveries;
+    *state = BusState::kErrorActive;
+  };
   const std::uint32_t cls = frame.id;
   if (cls & can_error::kTxTimeout) ++stats->tx_timeouts;
   if (cls & can_error::kAck) ++stats->ack_errors;
@@ -15,7 +35,9 @@ void ApplyErrorFrame(const CanFrame& frame, TransportStats* stats, BusState* sta
     if (detail & (can_error::kCtrlRxOverflow | can_error::kCtrlTxOverflow)) {
       ++stats->controller_overflows;
     }
-    if (*state != BusState::kBusOff) {
+    if (detail & can_error::kCtrlActive) {
+      to_active();  // the controller's error counters fell back below 96/128
+    } else if (*state != BusState::kBusOff && *state != BusState::kDown) {
       if (detail & (can_error::kCtrlRxPassive | can_error::kCtrlTxPassive)) {
         *state = BusState::kErrorPassive;
       } else if (detail & (can_error::kCtrlRxWarning | can_error::kCtrlTxWarning)) {
@@ -29,7 +51,7 @@ void ApplyErrorFrame(const CanFrame& frame, TransportStats* stats, BusState* sta
   }
   if (cls & can_error::kRestarted) {
     ++stats->restarted_events;
-    *state = BusState::kErrorActive;
+    to_active();
   }
 }
 

@@ -70,7 +70,7 @@ DecodeStatus DecodeC620Feedback(const CanFrame& frame, C620Feedback* feedback) n
       static_cast<std::int16_t>(static_cast<std::uint16_t>((frame.data[2] << 8) | frame.data[3]));
   out.current_raw =
       static_cast<std::int16_t>(static_cast<std::uint16_t>((frame.data[4] << 8) | frame.data[5]));
-  out.temperature_c = frame.data[6];
+  out.temperature_c = static_cast<std::int8_t>(frame.data[6]);  // int8: reference 2.2
   out.current_a = C620RawToCurrentA(out.current_raw);
   *feedback = out;
   return DecodeStatus::kOk;

@@ -127,6 +127,13 @@ EncodeStatus EncodeDmMit(std::uint32_t can_id, const DmLimits& limits, const DmM
   frame->data[5] = static_cast<std::uint8_t>(kdu >> 4);
   frame->data[6] = static_cast<std::uint8_t>(((kdu & 0xF) << 4) | (tu >> 8));
   frame->data[7] = static_cast<std::uint8_t>(tu & 0xFF);
+  DmSpecial special{};
+  if (IsDmSpecial(*frame, &special)) {
+    // p, v, kp, kd at their maxima and t within 4 LSB of it spell enable/disable/zero/clear,
+    // which the firmware obeys instead: one position LSB less keeps it an MIT command.
+    frame->data[1] = 0xFE;
+    if (status == EncodeStatus::kOk) status = EncodeStatus::kClamped;
+  }
   return status;
 }
 
@@ -171,7 +178,8 @@ bool LooksLikeDmRegisterReply(const CanFrame& frame, std::uint32_t can_id) noexc
 }
 
 bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept {
-  if (frame.dlc != 8 || frame.data[7] < 0xFB) return false;
+  // Exactly FF x 7 + FB/FC/FD/FE: FF x 8 is a legal MIT command (every field at its maximum).
+  if (frame.dlc != 8 || frame.data[7] < 0xFB || frame.data[7] > 0xFE) return false;
   for (int i = 0; i < 7; ++i) {
     if (frame.data[i] != 0xFF) return false;
   }

@@ -108,6 +108,8 @@ std::string_view ToString(CycleStatus v) noexcept {
       return "bus_off";
     case CycleStatus::kReceiveError:
       return "receive_error";
+    case CycleStatus::kLinkDown:
+      return "link_down";
   }
   return "unknown";
 }
@@ -139,6 +141,10 @@ MotorBus::MotorBus(std::string bus_name, std::vector<MotorConfig> motors, CanTra
     if (c.bus != name_) {
       throw std::invalid_argument("MotorBus '" + name_ + "': motor '" + c.name + "' is on bus '" +
                                   c.bus + "'");
+    }
+    if (!(c.watchdog_s > 0.0) || !(c.command_timeout_s > 0.0)) {
+      throw std::invalid_argument("MotorBus '" + name_ + "': motor '" + c.name +
+                                  "' needs watchdog_s > 0 and command_timeout_s > 0");
     }
     Motor m;
     m.config = std::move(c);
@@ -174,6 +180,7 @@ LifecycleStatus MotorBus::Configure(std::size_t i) noexcept {
   if (m.state.lifecycle != Lifecycle::kUnconfigured) return LifecycleStatus::kWrongState;
   m.register_head = 0;
   m.register_count = 0;
+  m.limit_mismatch = false;
   if (m.config.protocol == Protocol::kDmMit) {
     if (m.config.comm_timeout_s > 0.0) {
       m.registers[m.register_count++] = {
@@ -199,7 +206,7 @@ LifecycleStatus MotorBus::Activate(std::size_t i) noexcept {
   Motor& m = motors_[i];
   if (m.state.lifecycle != Lifecycle::kInactive) return LifecycleStatus::kWrongState;
   if (m.state.freshness != Freshness::kFresh) return LifecycleStatus::kNoFeedback;
-  if (m.register_count != 0) return LifecycleStatus::kNotVerified;
+  if (m.register_count != 0 || m.limit_mismatch) return LifecycleStatus::kNotVerified;
   CanFrame f;
   bool send = true;
   switch (m.config.protocol) {
@@ -221,6 +228,8 @@ LifecycleStatus MotorBus::Activate(std::size_t i) noexcept {
   }
   m.resend_disable = false;
   m.command_torque_nm = 0.0;
+  m.command_ns = transport_->NowNs();
+  m.state.command_timed_out = false;
   Enter(m, Lifecycle::kActive, MotorFault::kNone);
   return LifecycleStatus::kOk;
 }
@@ -296,9 +305,15 @@ LifecycleStatus MotorBus::ClearError(std::size_t i) noexcept {
 }
 
 CommandStatus MotorBus::SetTorque(std::size_t i, double torque_nm) noexcept {
+  return SetTorque(i, torque_nm, transport_->NowNs());
+}
+
+CommandStatus MotorBus::SetTorque(std::size_t i, double torque_nm,
+                                  std::int64_t command_ns) noexcept {
   if (i >= motors_.size()) return CommandStatus::kNoSuchMotor;
   Motor& m = motors_[i];
   if (m.state.lifecycle != Lifecycle::kActive) return CommandStatus::kNotActive;
+  m.command_ns = command_ns;
   if (!std::isfinite(torque_nm)) {
     m.command_torque_nm = 0.0;
     return CommandStatus::kNonFinite;
@@ -319,12 +334,30 @@ bool MotorBus::SendOne(const CanFrame& frame, CycleReport* report) noexcept {
   return false;
 }
 
+double MotorBus::CommandTorque(Motor& m, std::int64_t now_ns) noexcept {
+  const auto timeout_ns = static_cast<std::int64_t>(m.config.command_timeout_s * 1e9);
+  if (now_ns - m.command_ns <= timeout_ns) {
+    m.state.command_timed_out = false;
+    return m.command_torque_nm;
+  }
+  if (!m.state.command_timed_out) {
+    m.state.command_timed_out = true;
+    ++m.state.command_timeouts;
+    ++stats_.command_timeouts;
+  }
+  return 0.0;  // limp until the controller commands again
+}
+
 void MotorBus::SendCommands(CycleReport* report) noexcept {
+  const std::int64_t now_ns = transport_->NowNs();
+  for (Motor& m : motors_) {
+    if (m.state.lifecycle != Lifecycle::kActive) m.state.command_timed_out = false;
+  }
   // DJI groups first: one frame per group ID present on this bus.
   for (std::uint32_t group : {kDjiGroupLowId, kDjiGroupHighId}) {
     std::array<std::int16_t, 4> raw{};
     bool present = false;
-    for (const Motor& m : motors_) {
+    for (Motor& m : motors_) {
       if (m.config.protocol != Protocol::kDjiC620 || m.config.command_id != group ||
           m.state.lifecycle == Lifecycle::kUnconfigured) {
         continue;
@@ -332,7 +365,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
       present = true;
       if (m.state.lifecycle == Lifecycle::kActive) {
         const double current_a =
-            m.config.direction * m.command_torque_nm / m.config.torque_constant_nm_per_a;
+            m.config.direction * CommandTorque(m, now_ns) / m.config.torque_constant_nm_per_a;
         (void)C620CurrentToRaw(current_a, &raw[DjiCommandSlot(m.config.device_id)]);
       }
     }
@@ -349,7 +382,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
       case Protocol::kDmMit:
         if (active) {
           DmMitCommand cmd;
-          cmd.torque_nm = m.config.direction * m.command_torque_nm;
+          cmd.torque_nm = m.config.direction * CommandTorque(m, now_ns);
           (void)EncodeDmMit(m.config.command_id, m.config.dm_limits, cmd, &f);
         } else if (m.resend_disable) {
           (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f);
@@ -368,7 +401,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
         break;
       case Protocol::kLkTech:
         if (active) {
-          const double iq = m.config.direction * m.command_torque_nm /
+          const double iq = m.config.direction * CommandTorque(m, now_ns) /
                             (m.config.torque_constant_nm_per_a * m.config.amps_per_lsb);
           (void)EncodeLkTorque(m.config.device_id, static_cast<std::int32_t>(std::lround(iq)),
                                m.config.iq_limit_raw, &f);
@@ -401,11 +434,17 @@ void MotorBus::MarkFresh(Motor& m, std::int64_t now_ns) noexcept {
 }
 
 void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept {
-  if (m.register_count > 0 && LooksLikeDmRegisterReply(frame, m.config.command_id)) {
+  // A register reply is never motor state, pending or not: a late duplicate of the last read
+  // (reads are repeated every cycle until answered) would decode as a fresh shaft near -P_MAX.
+  if (LooksLikeDmRegisterReply(frame, m.config.command_id)) {
     DmRegisterReply reply;
     if (DecodeDmRegisterReply(frame, &reply) != DecodeStatus::kOk)
       return MarkBad(m, DecodeStatus::kWrongKind, report);
     ++stats_.register_replies;
+    if (m.register_count == 0) {
+      ++stats_.unsolicited_register_replies;
+      return;
+    }
     const RegisterOp& op = m.registers[m.register_head];
     if (reply.rid != op.rid) return;  // a late reply to an earlier request: ignore
     double expected = op.value;
@@ -428,6 +467,7 @@ void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) no
     if (std::abs(reply.value - expected) > 1e-4 * std::max(1.0, std::abs(expected))) {
       Enter(m, Lifecycle::kError, MotorFault::kLimitMismatch);
       m.register_count = 0;
+      m.limit_mismatch = true;
       return;
     }
     m.register_head = (m.register_head + 1) % m.registers.size();
@@ -527,9 +567,13 @@ void MotorBus::Watchdog(std::int64_t now_ns) noexcept {
 CycleReport MotorBus::Cycle(std::int64_t deadline_ns) noexcept {
   CycleReport report;
   ++stats_.cycles;
-  if (transport_->bus_state() != BusState::kBusOff) SendCommands(&report);
+  // Sent whatever the transport believes about the bus: after a bus-off the motors' replies to
+  // these frames are one way the host learns the bus is back.
+  SendCommands(&report);
   CanFrame frame;
-  while (true) {
+  // The deadline is also checked here, so a transport that keeps returning frames cannot hold
+  // the cycle.
+  while (transport_->NowNs() < deadline_ns) {
     const ReceiveStatus r = transport_->Receive(deadline_ns, &frame);
     if (r == ReceiveStatus::kTimeout) break;
     if (r == ReceiveStatus::kError) {
@@ -539,7 +583,9 @@ CycleReport MotorBus::Cycle(std::int64_t deadline_ns) noexcept {
     HandleFrame(frame, &report);
   }
   Watchdog(transport_->NowNs());
-  if (transport_->bus_state() == BusState::kBusOff) {
+  if (transport_->bus_state() == BusState::kDown) {
+    report.status = CycleStatus::kLinkDown;
+  } else if (transport_->bus_state() == BusState::kBusOff) {
     report.status = CycleStatus::kBusOff;
   } else if (report.status == CycleStatus::kOk && report.send_failures > 0) {
     report.status = CycleStatus::kSendFailed;

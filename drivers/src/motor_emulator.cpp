@@ -12,8 +12,10 @@ namespace wheelleg::drivers {
 namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
+// DJI D6 is an int8 (reference 2.2).
 std::uint8_t TemperatureByte(double c) noexcept {
-  return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
+  return static_cast<std::uint8_t>(
+      static_cast<std::int8_t>(std::clamp(std::lround(c), -128L, 127L)));
 }
 }  // namespace
 

@@ -30,6 +30,10 @@ void VirtualCanPort::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcep
     return;
   }
   if (frame.extended || !Accepts(frame.id)) return;
+  if (state_ == BusState::kBusOff || state_ == BusState::kDown) {
+    state_ = BusState::kErrorActive;  // only a running controller receives
+    ++stats_.recoveries;
+  }
   if (rx_count_ == kRxCapacity) {
     ++stats_.rx_overflow_drops;
     return;
@@ -57,6 +61,7 @@ SendStatus VirtualCanPort::Send(const CanFrame& frame) noexcept {
 }
 
 ReceiveStatus VirtualCanPort::Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept {
+  if (bus_->now_ns() >= deadline_ns) return ReceiveStatus::kTimeout;
   while (rx_count_ == 0) {
     if (!bus_->StepUntil(deadline_ns)) {
       bus_->AdvanceTo(deadline_ns);

@@ -64,6 +64,44 @@ TEST(DmCodec, GoldenSpecialFrames) {
   EXPECT_EQ(EncodeDmSpecial(0x800, DmSpecial::kEnable, &f), EncodeStatus::kInvalidId);
 }
 
+TEST(DmCodec, SpecialFramesAreExactlyFourCodes) {
+  // FF x 8 is a legal MIT command: p, v, kp, kd and t all at their maxima (every field's
+  // 2^bits - 1 code, reference 0.1 packing). Only FF x 7 + FB/FC/FD/FE are special.
+  DmMitCommand max{12.5, 30.0, kDmKpMax, kDmKdMax, 10.0};
+  CanFrame f;
+  ASSERT_EQ(EncodeDmMit(0x001, kJ4310, max, &f), EncodeStatus::kOk);
+  EXPECT_EQ(f.data, (Bytes{0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF}));
+  DmSpecial code = DmSpecial::kEnable;
+  EXPECT_FALSE(IsDmSpecial(f, &code));
+  for (int last : {0x00, 0xFA, 0xFF}) {
+    f.data[7] = static_cast<std::uint8_t>(last);
+    EXPECT_FALSE(IsDmSpecial(f, &code)) << last;
+  }
+  const std::pair<std::uint8_t, DmSpecial> kCodes[] = {{0xFB, DmSpecial::kClearError},
+                                                       {0xFC, DmSpecial::kEnable},
+                                                       {0xFD, DmSpecial::kDisable},
+                                                       {0xFE, DmSpecial::kSaveZero}};
+  for (const auto& [last, expected] : kCodes) {
+    f.data[7] = last;
+    ASSERT_TRUE(IsDmSpecial(f, &code)) << int{last};
+    EXPECT_EQ(code, expected);
+  }
+}
+
+TEST(DmCodec, MitEncoderNeverSpellsASpecialFrame) {
+  // t code 0xFFE with everything else at its maximum would read FF x 7 + FE ("save zero").
+  // t = 0xFFE * 20 / 4095 - 10 (DmUintToFloat by hand) = 9.99511..., plus half an LSB so
+  // truncation lands on 0xFFE.
+  const double t = 0xFFE * 20.0 / 4095.0 - 10.0 + 0.5 * 20.0 / 4095.0;
+  CanFrame f;
+  const EncodeStatus s = EncodeDmMit(0x001, kJ4310, {12.5, 30.0, kDmKpMax, kDmKdMax, t}, &f);
+  EXPECT_EQ(s, EncodeStatus::kClamped);
+  DmSpecial code{};
+  EXPECT_FALSE(IsDmSpecial(f, &code));
+  // One position LSB lower (0xFFFE), everything else as commanded.
+  EXPECT_EQ(f.data, (Bytes{0xFF, 0xFE, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFE}));
+}
+
 TEST(DmCodec, GoldenFeedbackDecode) {
   // Reference section 7: [11 80 00 80 08 00 1E 20] -> id 1, err 0x1, pos 0.00019 rad,
   // vel 0.0073 rad/s, tau 0.0024 N*m, T_MOS 30 degC, T_rotor 32 degC.
@@ -266,6 +304,17 @@ TEST(DjiCodec, GoldenFeedbackDecode) {
   EXPECT_EQ(fb.current_raw, -1000);
   EXPECT_NEAR(fb.current_a, -1.221, 1e-3);
   EXPECT_EQ(fb.temperature_c, 40);
+}
+
+TEST(DjiCodec, TemperatureIsSigned) {
+  // Reference 2.2 (taproot dji_motor.cpp): D6 is an int8, so 0xFB is -5 degC, not 251 degC.
+  C620Feedback fb;
+  ASSERT_EQ(DecodeC620Feedback(Frame(0x201, {0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xFB, 0x00}), &fb),
+            DecodeStatus::kOk);
+  EXPECT_EQ(fb.temperature_c, -5);
+  ASSERT_EQ(DecodeC620Feedback(Frame(0x201, {0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x7F, 0x00}), &fb),
+            DecodeStatus::kOk);
+  EXPECT_EQ(fb.temperature_c, 127);
 }
 
 TEST(DjiCodec, IdsAndSlots) {

@@ -218,6 +218,7 @@ TEST(MotorBus, LimitRegisterMismatchBlocksActivation) {
   EXPECT_EQ(rig.State("left_hip_front").lifecycle, Lifecycle::kError);
   EXPECT_EQ(rig.State("left_hip_front").fault, MotorFault::kLimitMismatch);
   auto [bus, i] = rig.Motor("left_hip_front");
+  EXPECT_FALSE(bus->limits_verified(i)) << "a mismatch is not a verification";
   EXPECT_EQ(bus->ClearError(i), LifecycleStatus::kWrongState) << "fix the configuration instead";
   EXPECT_EQ(bus->Activate(i), LifecycleStatus::kWrongState);
   EXPECT_EQ(static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front")).status(),
@@ -381,9 +382,131 @@ TEST(MotorBus, CycleAndSetTorqueAllocateNothing) {
       rig.network.bus(b).AdvanceTo(start + 2'000'000);
     }
   }
+  // The command-timeout path (no SetTorque for 10 cycles: limp frames) and stamped commands.
+  for (int k = 0; k < 10; ++k) rig.Cycle();
+  for (auto& [b, i] : motors) (void)b->SetTorque(i, 0.1, 0);
+  rig.Cycle();
   EXPECT_EQ(scope.count(), 0u);
   // Per cycle and bus: 2 DM replies + 2 C620 frames.
   EXPECT_EQ(frames, 50u * 2u * 4u);
+  EXPECT_TRUE(rig.State("left_hip_front").command_timed_out);
+}
+
+TEST(MotorBus, LateRegisterRepliesAreNeverMotorState) {
+  // Replies arrive after the Cycle() deadline (1.6 ms of 2 ms): each register read is re-sent
+  // before its reply is seen, so it is answered twice; the duplicate of the last read (TMAX
+  // 10.0f = 00 00 20 41 -> D1..D2 = 00 33) would decode as a disabled motor 1 at
+  // 51 * 25 / 65535 - 12.5 = -12.48 rad. The shafts are at 0.
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  for (const char* bus : {"left", "right"}) rig.network.Find(bus)->SetFaults({0, 0, 0, 1'700'000});
+  for (auto& b : rig.buses) b->ConfigureAll();
+  for (int k = 0; k < 30; ++k) {
+    rig.Cycle();
+    for (const char* name : kAll) {
+      const MotorState& s = rig.State(name);
+      if (s.freshness != Freshness::kFresh) continue;
+      EXPECT_NEAR(s.position_rad, 0.0, 0.01) << name << " cycle " << k;
+      EXPECT_NEAR(s.velocity_radps, 0.0, 0.05) << name << " cycle " << k;
+      EXPECT_NEAR(s.torque_nm, 0.0, 0.01) << name << " cycle " << k;
+    }
+  }
+  for (const char* name : kAll) {
+    auto [b, i] = rig.Motor(name);
+    EXPECT_TRUE(b->limits_verified(i)) << name;
+    EXPECT_EQ(b->state(i).freshness, Freshness::kFresh) << name;
+  }
+  EXPECT_GT(rig.buses[0]->stats().unsolicited_register_replies, 0u)
+      << "the scenario must produce duplicate replies";
+}
+
+TEST(MotorBus, CommandTimeoutMakesTheMotorsLimp) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  ASSERT_DOUBLE_EQ(rig.config.command_timeout_s, 0.008) << "default: 4 periods of 500 Hz";
+  rig.BringUp();
+  auto [lb, li] = rig.Motor("left_hip_front");
+  auto [wb, wi] = rig.Motor("left_wheel");
+  auto& hip = rig.Emulator("left_hip_front");
+  const double lsb = 20.0 / 4095.0;  // MIT torque LSB over +-10 N*m
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_EQ(lb->SetTorque(li, 2.0), CommandStatus::kOk);
+    ASSERT_EQ(wb->SetTorque(wi, 0.5), CommandStatus::kOk);
+    rig.Cycle();
+  }
+  EXPECT_NEAR(hip.applied_torque_nm(), 2.0, lsb);
+  EXPECT_FALSE(lb->state(li).command_timed_out);
+  // The controller stalls: the last command ages. 8 ms = 4 periods: still sent at the 4th
+  // cycle after it (age exactly 8 ms at send time), zero torque from the 5th.
+  int cycles = 0;
+  // Zero torque reads -0.0024 N*m: the MIT truncation bias of half an LSB (reference 7).
+  while (std::abs(hip.applied_torque_nm()) > lsb && cycles < 20) {
+    rig.Cycle();
+    ++cycles;
+  }
+  EXPECT_EQ(cycles, 5);
+  EXPECT_NEAR(rig.Emulator("left_wheel").applied_torque_nm(), 0.0, lsb);
+  EXPECT_TRUE(lb->state(li).command_timed_out);
+  EXPECT_EQ(lb->state(li).command_timeouts, 1u);
+  EXPECT_EQ(lb->state(li).lifecycle, Lifecycle::kActive) << "limp, not disabled";
+  EXPECT_EQ(lb->state(li).freshness, Freshness::kFresh);
+  // A fresh command brings the torque back at once.
+  ASSERT_EQ(lb->SetTorque(li, 2.0), CommandStatus::kOk);
+  rig.Cycle();
+  EXPECT_NEAR(hip.applied_torque_nm(), 2.0, lsb);
+  EXPECT_FALSE(lb->state(li).command_timed_out);
+  // A command stamped by the controller 20 ms ago is already too old when handed over.
+  ASSERT_EQ(lb->SetTorque(li, 2.0, rig.ports[0]->NowNs() - 20'000'000), CommandStatus::kOk);
+  rig.Cycle();
+  EXPECT_NEAR(hip.applied_torque_nm(), 0.0, lsb);
+  EXPECT_EQ(lb->state(li).command_timeouts, 2u);
+}
+
+TEST(MotorBus, DjiAndLkCommandsTimeOutToo) {
+  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  rig.BringUp();
+  auto [wb, wi] = rig.Motor("left_wheel");
+  ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
+  rig.Cycle();
+  auto& c620 = static_cast<C620Emulator&>(rig.Emulator("left_wheel"));
+  EXPECT_EQ(c620.current_raw(), 8192);  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw
+  rig.CycleN(6);
+  EXPECT_EQ(c620.current_raw(), 0);
+  EXPECT_TRUE(wb->state(wi).command_timed_out);
+}
+
+// A transport that always has another frame (a babbling node, a feedback flood) and whose
+// clock moves 10 us per call; it ignores the deadline, as the SocketCAN transport once did.
+class FloodTransport final : public CanTransport {
+ public:
+  SendStatus Send(const CanFrame&) noexcept override { return SendStatus::kOk; }
+  ReceiveStatus Receive(std::int64_t, CanFrame* frame) noexcept override {
+    now_ns_ += 10'000;
+    if (++calls_ > 100'000) return ReceiveStatus::kTimeout;  // a bound for the failing case
+    *frame = CanFrame{};
+    frame->id = 0x555;
+    frame->dlc = 8;
+    return ReceiveStatus::kFrame;
+  }
+  [[nodiscard]] std::int64_t NowNs() const noexcept override { return now_ns_; }
+  [[nodiscard]] const TransportStats& stats() const noexcept override { return stats_; }
+  [[nodiscard]] BusState bus_state() const noexcept override { return BusState::kErrorActive; }
+  [[nodiscard]] std::string_view name() const noexcept override { return "flood"; }
+  std::int64_t now_ns_ = 0;
+  int calls_ = 0;
+  TransportStats stats_;
+};
+
+TEST(MotorBus, CycleEndsAtItsDeadlineUnderAFlood) {
+  const CanConfig c = LoadCanConfig("config/dm_balance.yaml");
+  FloodTransport flood;
+  MotorBus bus("left", c.MotorsOnBus("left"), &flood);
+  bus.ConfigureAll();
+  testing::AllocationScope scope;
+  const CycleReport r = bus.Cycle(1'000'000);  // 1 ms from t = 0
+  EXPECT_EQ(scope.count(), 0u);
+  // 10 us per frame: at most 100 frames fit before the 1 ms deadline.
+  EXPECT_LE(r.frames_received, 100);
+  EXPECT_GE(r.frames_received, 99);
+  EXPECT_LE(flood.now_ns_, 1'010'000);
 }
 
 TEST(MotorBus, RejectsMotorOfAnotherBus) {

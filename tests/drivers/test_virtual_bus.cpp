@@ -169,6 +169,34 @@ TEST(VirtualBus, ControllerErrorFramesUpdateState) {
   EXPECT_EQ(rx.stats().rx_frames, 0u);  // error frames are not data
 }
 
+TEST(VirtualBus, ErrorPassiveReturnsToActiveOnCrtlActive) {
+  // Linux can_change_state() reports the way back with CAN_ERR_CRTL_ACTIVE (data[1] 0x40).
+  VirtualBus bus("a", 1e6);
+  VirtualCanPort& rx = bus.AddPort("rx");
+  bus.InjectErrorFrame(can_error::kController, can_error::kCtrlRxPassive);
+  ASSERT_EQ(rx.bus_state(), BusState::kErrorPassive);
+  bus.InjectErrorFrame(can_error::kController, can_error::kCtrlActive);
+  EXPECT_EQ(rx.bus_state(), BusState::kErrorActive);
+  bus.InjectErrorFrame(can_error::kBusOff);
+  ASSERT_EQ(rx.bus_state(), BusState::kBusOff);
+  bus.InjectErrorFrame(can_error::kController, can_error::kCtrlActive);
+  EXPECT_EQ(rx.bus_state(), BusState::kErrorActive);
+  EXPECT_EQ(rx.stats().recoveries, 1u);
+}
+
+TEST(VirtualBus, ReceiveReturnsAtTheDeadlineWithFramesQueued) {
+  VirtualBus bus("a", 1e6);
+  VirtualCanPort& tx = bus.AddPort("tx");
+  VirtualCanPort& rx = bus.AddPort("rx");
+  for (int i = 0; i < 10; ++i) ASSERT_EQ(tx.Send(Data(0x1)), SendStatus::kOk);
+  bus.AdvanceTo(10'000'000);
+  ASSERT_EQ(rx.rx_pending(), 10u);
+  CanFrame f;
+  EXPECT_EQ(rx.Receive(bus.now_ns(), &f), ReceiveStatus::kTimeout) << "deadline already reached";
+  EXPECT_EQ(rx.rx_pending(), 10u);
+  EXPECT_EQ(rx.Receive(bus.now_ns() + 1, &f), ReceiveStatus::kFrame);
+}
+
 TEST(VirtualBus, RxOverflowIsCounted) {
   VirtualBus bus("a", 1e6);
   VirtualCanPort& tx = bus.AddPort("tx");

@@ -7,6 +7,7 @@
 ///   can:
 ///     loop_rate_hz: 500
 ///     max_bus_load: 0.8                # optional, default 0.8 (worst-case bit stuffing)
+///     command_timeout_s: 0.008         # optional, default 4 loop periods; >= 2 loop periods
 ///     buses:
 ///       left: {interface: can0, bitrate_bps: 1000000}
 ///     motors:
@@ -43,11 +44,12 @@ struct MotorConfig {
   int device_id = 0;              ///< DM CAN_ID, DJI ESC id 1..8, LK id 1..32
   double direction = 1.0;         ///< +1 or -1
   double zero_offset_rad = 0.0;
-  double gear_ratio = 1.0;                ///< rotor turns per output turn (DJI M3508: 3591/187)
-  double torque_limit_nm = 0.0;           ///< host-side clamp at the output shaft
-  double watchdog_s = 0.0;                ///< feedback older than this is stale
-  DmLimits dm_limits;                     ///< DM only: P/V/T maxima (registers 21/22/23)
-  double comm_timeout_s = 0.0;            ///< DM only: motor TIMEOUT register (0 = off)
+  double gear_ratio = 1.0;         ///< rotor turns per output turn (DJI M3508: 3591/187)
+  double torque_limit_nm = 0.0;    ///< host-side clamp at the output shaft
+  double watchdog_s = 0.0;         ///< feedback older than this is stale
+  double command_timeout_s = 0.0;  ///< torque command older than this -> zero torque (can-level)
+  DmLimits dm_limits;              ///< DM only: P/V/T maxima (registers 21/22/23)
+  double comm_timeout_s = 0.0;     ///< DM only: motor TIMEOUT register (0 = off)
   double torque_constant_nm_per_a = 0.0;  ///< DJI/LK: output N*m per phase A
   double amps_per_lsb = 0.0;              ///< LK only: iq scale (MF 33/4096)
   std::int16_t iq_limit_raw = 0;  ///< LK only: protocol clamp (2000 for V2.3, 2048 for V2.35)
@@ -89,6 +91,7 @@ class CanConfig {
 
   double loop_rate_hz = 0.0;
   double max_bus_load = 0.8;
+  double command_timeout_s = 0.0;  ///< copied into every MotorConfig
   std::vector<BusConfig> buses;
   std::vector<MotorConfig> motors;
 };

@@ -4,8 +4,10 @@
 /// (SocketCAN in socketcan.hpp, the in-process virtual bus in virtual_bus.hpp).
 ///
 /// Real-time contract: Send() and Receive() allocate nothing, take no lock, throw nothing and
-/// never block past the caller's deadline. Error frames (CAN_ERR_FLAG) are consumed by the
-/// transport itself: they update TransportStats and bus_state() and are not returned as data.
+/// never block past the caller's deadline; Receive() returns kTimeout once the deadline has
+/// passed even while frames keep arriving (a flood cannot hold the caller). Error frames
+/// (CAN_ERR_FLAG) are consumed by the transport itself: they update TransportStats and bus_state()
+/// and are not returned as data.
 
 #include <array>
 #include <cstdint>
@@ -47,6 +49,7 @@ inline constexpr std::uint8_t kCtrlRxWarning = 0x04;
 inline constexpr std::uint8_t kCtrlTxWarning = 0x08;
 inline constexpr std::uint8_t kCtrlRxPassive = 0x10;
 inline constexpr std::uint8_t kCtrlTxPassive = 0x20;
+inline constexpr std::uint8_t kCtrlActive = 0x40;  ///< CAN_ERR_CRTL_ACTIVE: back to error-active
 }  // namespace can_error
 
 enum class [[nodiscard]] SendStatus{
@@ -64,8 +67,11 @@ enum class [[nodiscard]] ReceiveStatus{
     kError,    ///< read error (counted); the caller should end the cycle
 };
 
-/// Controller state as far as error frames tell it.
-enum class BusState { kErrorActive, kErrorWarning, kErrorPassive, kBusOff };
+/// Controller state as far as error frames and the interface flags tell it.
+/// kDown: the interface is down (ENETDOWN, IFF_UP clear) or gone (deleted, adapter unplugged).
+enum class BusState { kErrorActive, kErrorWarning, kErrorPassive, kBusOff, kDown };
+
+[[nodiscard]] std::string_view ToString(BusState v) noexcept;
 
 /// Counters since the transport was opened.
 struct TransportStats {
@@ -83,9 +89,15 @@ struct TransportStats {
   std::uint64_t controller_overflows = 0;
   std::uint64_t bus_off_events = 0;
   std::uint64_t restarted_events = 0;
+  std::uint64_t link_down_events = 0;  ///< interface seen down or gone (not an error frame)
+  std::uint64_t reopen_events = 0;     ///< socket re-opened on a re-created interface
+  std::uint64_t recoveries = 0;        ///< kBusOff/kDown -> kErrorActive, by any path
 };
 
 /// Updates stats and state from one error frame. Pure; shared by every transport.
+/// CAN_ERR_BUSOFF -> kBusOff; CAN_ERR_RESTARTED or a controller frame with CAN_ERR_CRTL_ACTIVE
+/// -> kErrorActive (from any state); controller passive/warning bits -> kErrorPassive /
+/// kErrorWarning unless bus-off or down.
 void ApplyErrorFrame(const CanFrame& frame, TransportStats* stats, BusState* state) noexcept;
 
 /// Bits on the wire of a classic data frame with an 11-bit ID and `dlc` bytes, including the
@@ -105,9 +117,12 @@ class CanTransport {
   CanTransport(const CanTransport&) = delete;
   CanTransport& operator=(const CanTransport&) = delete;
 
-  /// Queues one frame for transmission; never blocks, never retries.
+  /// Queues one frame for transmission; never blocks, never retries. The transport never
+  /// refuses a valid frame because of its own belief about the bus (a bus-off it was told about
+  /// may have ended without a word): the kernel / wire decides.
   virtual SendStatus Send(const CanFrame& frame) noexcept = 0;
-  /// Returns the next accepted data frame, waiting at most until `deadline_ns` (NowNs() clock).
+  /// Returns the next accepted data frame, waiting at most until `deadline_ns` (NowNs() clock);
+  /// at or after the deadline it returns kTimeout without reading.
   /// Error frames met on the way are applied to stats()/bus_state() and skipped.
   virtual ReceiveStatus Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept = 0;
   /// This transport's clock (CLOCK_MONOTONIC for SocketCAN, bus time for the virtual bus).

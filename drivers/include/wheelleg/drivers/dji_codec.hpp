@@ -7,7 +7,8 @@
 /// - Command: 0x200 carries ESC IDs 1-4, 0x1FF IDs 5-8; int16 big-endian per slot,
 ///   -16384..16384 <-> -20..20 A (round to nearest, saturating).
 /// - Feedback on 0x200 + ESC ID at 1 kHz: rotor angle u16 BE 0..8191 (0..360 deg), rotor speed
-///   int16 BE rpm, torque current int16 BE (command scale), temperature uint8 degC.
+///   int16 BE rpm, torque current int16 BE (command scale), temperature int8 degC
+///   (signed: reference 2.2, taproot dji_motor.cpp reads D6 as int8; 0xFB = -5 degC).
 /// - Rotor values are before the 3591/187 gearbox; output torque = 0.3 N*m/A * current.
 
 #include <array>
@@ -44,11 +45,11 @@ inline constexpr std::uint32_t kDjiGroupHighId = 0x1FF;  ///< ESC IDs 5..8
 [[nodiscard]] std::int16_t C620GroupSlot(const CanFrame& frame, int slot) noexcept;
 
 struct C620Feedback {
-  int esc_id = 0;                ///< 1..8 from the frame ID
-  std::uint16_t angle_raw = 0;   ///< 0..8191 rotor
-  std::int16_t speed_rpm = 0;    ///< rotor
-  std::int16_t current_raw = 0;  ///< command scale
-  std::uint8_t temperature_c = 0;
+  int esc_id = 0;                 ///< 1..8 from the frame ID
+  std::uint16_t angle_raw = 0;    ///< 0..8191 rotor
+  std::int16_t speed_rpm = 0;     ///< rotor
+  std::int16_t current_raw = 0;   ///< command scale
+  std::int8_t temperature_c = 0;  ///< D6 as int8 (reference 2.2)
   double current_a = 0.0;
 };
 

@@ -105,6 +105,9 @@ struct DmRegisterReply {
 [[nodiscard]] EncodeStatus EncodeDmSpecial(std::uint32_t can_id, DmSpecial code,
                                            CanFrame* frame) noexcept;
 /// MIT command; clamps every field; NaN/inf fields become 0 (kp = kd = 0, zero torque).
+/// Never produces a special frame: the one MIT bit pattern that would read FF x 7 + FB..FE
+/// (p, v, kp, kd at their maxima, t within 4 LSB of +T_MAX) gets its position one LSB lower
+/// and returns kClamped.
 [[nodiscard]] EncodeStatus EncodeDmMit(std::uint32_t can_id, const DmLimits& limits,
                                        const DmMitCommand& command, CanFrame* frame) noexcept;
 /// Register read on 0x7FF: id_lo id_hi 33 RID 00 00 00 00.
@@ -126,7 +129,8 @@ struct DmRegisterReply {
 /// motor near -P_MAX, so callers that know a reply is pending should prefer that knowledge.
 [[nodiscard]] bool LooksLikeDmRegisterReply(const CanFrame& frame, std::uint32_t can_id) noexcept;
 
-/// True (and *code set) for the FF x 7 + code special frames (enable/disable/zero/clear).
+/// True (and *code set) for exactly the special frames FF x 7 + FB/FC/FD/FE (clear/enable/
+/// disable/zero). FF x 8 and FF x 7 + FF are MIT commands, not special frames.
 [[nodiscard]] bool IsDmSpecial(const CanFrame& frame, DmSpecial* code) noexcept;
 /// Decodes an MIT command frame (what the motor does on receiving it; emulators and tools).
 DecodeStatus DecodeDmMit(const CanFrame& frame, const DmLimits& limits,

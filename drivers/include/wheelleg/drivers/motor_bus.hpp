@@ -16,6 +16,12 @@
 /// motor automatically: Activate() must be called again, and it is refused unless the motor's
 /// feedback is fresh and (DM) its limit registers have been verified.
 ///
+/// Command age: every torque command carries the time it was made (SetTorque() stamps the
+/// transport clock, or the caller passes the controller's own stamp). A kActive motor whose
+/// command is older than its command_timeout_s (can.command_timeout_s) is sent zero torque
+/// (limp: DM MIT kp = kd = t = 0, DJI 0 A, LK iq 0) and reports command_timed_out until a new
+/// command arrives: a stalled controller thread cannot leave the last torque on the joints.
+///
 /// Frames per Cycle(): kActive DM -> MIT torque frame (kp = kd = 0); kActive LK -> 0xA1;
 /// DJI -> one group frame per used group ID, zero current for motors not active;
 /// inactive/error DM -> register traffic of Configure() or a status refresh (0x7FF ... CC);
@@ -23,7 +29,13 @@
 ///
 /// Real-time entry points SetTorque(), Cycle(), state() allocate nothing, take no lock and
 /// throw nothing. Lifecycle calls also allocate nothing but are not meant for every cycle.
-/// Not thread-safe: one thread drives one MotorBus (one thread per bus).
+/// Not thread-safe: one thread drives one MotorBus and its transport (one thread per bus); a
+/// controller on another thread hands torques over through its own lock-free mailbox and
+/// passes its command stamp to SetTorque(i, torque_nm, command_ns).
+///
+/// Register replies (DM, 0x33/0x55 on the MST_ID) are never decoded as motor state, whether a
+/// register operation is pending or not (a late duplicate reply would otherwise read as a
+/// shaft near -P_MAX, reference 1.4).
 
 #include <array>
 #include <cstdint>
@@ -72,7 +84,9 @@ struct MotorState {
   std::uint64_t feedback_frames = 0;
   std::uint64_t bad_frames = 0;  ///< frames on this motor's ID that failed to decode
   DecodeStatus last_bad_frame = DecodeStatus::kOk;
-  std::uint64_t stale_events = 0;  ///< fresh -> stale transitions
+  std::uint64_t stale_events = 0;      ///< fresh -> stale transitions
+  bool command_timed_out = false;      ///< kActive and the torque command is older than its timeout
+  std::uint64_t command_timeouts = 0;  ///< transitions into command_timed_out
 };
 
 enum class [[nodiscard]] CommandStatus{kOk, kClamped, kNonFinite, kNotActive, kNoSuchMotor};
@@ -89,6 +103,7 @@ enum class [[nodiscard]] CycleStatus{
     kSendFailed,  ///< at least one frame was not sent (queue full, error)
     kBusOff,      ///< transport reports bus-off: recover the interface (docs/drivers.md)
     kReceiveError,
+    kLinkDown,  ///< interface down or gone (the transport re-checks / re-opens it)
 };
 
 [[nodiscard]] std::string_view ToString(CycleStatus v) noexcept;
@@ -110,6 +125,8 @@ struct MotorBusStats {
   std::uint64_t bad_frames = 0;
   std::uint64_t send_failures = 0;
   std::uint64_t register_replies = 0;
+  std::uint64_t unsolicited_register_replies = 0;  ///< register replies with nothing pending
+  std::uint64_t command_timeouts = 0;
 };
 
 class MotorBus {
@@ -119,8 +136,9 @@ class MotorBus {
   /// before the enable still say "disabled"); afterwards "disabled" is a fault.
   static constexpr std::int64_t kDmEnableTimeoutNs = 50'000'000;
 
-  /// Motors must all name `bus_name`; throws std::invalid_argument otherwise or if more than
-  /// kMaxMotors. The transport must outlive the MotorBus.
+  /// Motors must all name `bus_name`; throws std::invalid_argument otherwise, if more than
+  /// kMaxMotors, or if a motor's watchdog_s or command_timeout_s is not > 0 (CanConfig always
+  /// sets both). The transport must outlive the MotorBus.
   MotorBus(std::string bus_name, std::vector<MotorConfig> motors, CanTransport* transport);
 
   /// Feedback IDs to filter on (for SocketCanTransport::Open).
@@ -141,9 +159,14 @@ class MotorBus {
 
   // ---- real time ----
   /// Torque at the output shaft, clamped to the motor's torque_limit_nm. Ignored unless active.
+  /// The command is stamped with the transport clock now.
   CommandStatus SetTorque(std::size_t i, double torque_nm) noexcept;
+  /// Same, with the time the controller made the command (transport clock, ns): its age is
+  /// measured from `command_ns`, so a command computed long ago times out even if handed over
+  /// just now.
+  CommandStatus SetTorque(std::size_t i, double torque_nm, std::int64_t command_ns) noexcept;
   /// Sends this cycle's frames, receives until `deadline_ns` (transport clock), decodes, and
-  /// runs the freshness watchdog.
+  /// runs the freshness watchdog. Returns by the deadline even while frames keep arriving.
   CycleReport Cycle(std::int64_t deadline_ns) noexcept;
 
   [[nodiscard]] const MotorState& state(std::size_t i) const noexcept { return motors_[i].state; }
@@ -155,9 +178,11 @@ class MotorBus {
   [[nodiscard]] const MotorBusStats& stats() const noexcept { return stats_; }
   [[nodiscard]] CanTransport& transport() noexcept { return *transport_; }
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
-  /// DM: true once the limit registers matched (always true for DJI/LK).
+  /// DM: true once every limit register read back equal to the configuration; false while
+  /// reads are pending and after a mismatch (always true for DJI/LK once configured).
   [[nodiscard]] bool limits_verified(std::size_t i) const noexcept {
-    return motors_[i].register_count == 0;
+    return motors_[i].state.lifecycle != Lifecycle::kUnconfigured &&
+           motors_[i].register_count == 0 && !motors_[i].limit_mismatch;
   }
 
  private:
@@ -177,10 +202,13 @@ class MotorBus {
     bool enable_confirmed = true;  // DM: "enabled" seen since Activate()
     std::int64_t enable_deadline_ns = 0;
     bool resend_disable = false;
+    bool limit_mismatch = false;
+    std::int64_t command_ns = 0;  // transport clock of the current torque command
   };
   void Enter(Motor& m, Lifecycle next, MotorFault fault) noexcept;
   bool SendOne(const CanFrame& frame, CycleReport* report) noexcept;
   void SendCommands(CycleReport* report) noexcept;
+  [[nodiscard]] double CommandTorque(Motor& m, std::int64_t now_ns) noexcept;
   void HandleFrame(const CanFrame& frame, CycleReport* report) noexcept;
   void HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;
   void HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;

@@ -13,13 +13,30 @@
 /// - ENOBUFS / EAGAIN on write are counted and returned as kQueueFull, never retried in a loop;
 ///   ENETDOWN / ENODEV as kDown.
 ///
-/// Bus-off: the controller stops sending and receiving. The transport reports
-/// BusState::kBusOff (from CAN_ERR_BUSOFF) and Send() returns kBusOff without writing. Recovery
-/// is the interface's job, not the driver's: configure automatic restart with
-/// `ip link set canX type can restart-ms 100`, or restart by hand with
-/// `ip link set canX type can restart`. The kernel then sends CAN_ERR_RESTARTED, which returns
-/// the state to kErrorActive (a received data frame does too, since only a running controller
-/// receives). docs/drivers.md has the full bring-up.
+/// Bus-off and link recovery (docs/drivers.md "Bus-off and recovery"). The transport reports
+/// BusState::kBusOff on CAN_ERR_BUSOFF, but Send() keeps writing: the kernel drops frames while
+/// the controller is off, and a bus of motors that only answer commands would otherwise stay
+/// mute forever. It returns to kErrorActive on every path the kernel offers:
+/// - CAN_ERR_RESTARTED (restart-ms or `ip link set canX type can restart`);
+/// - a controller error frame with CAN_ERR_CRTL_ACTIVE;
+/// - any received data frame (only a running controller receives);
+/// - the interface flags: while bus-off or down, Send()/Receive() read IFF_UP/IFF_RUNNING
+///   (SIOCGIFFLAGS, at most every kLinkCheckPeriodNs); after the link was seen down or not
+///   running (ENETDOWN from the socket, `ip link set canX down`), UP and RUNNING again means
+///   the controller was re-opened, which puts it in error-active (`ip link down/up` sends no
+///   error frame).
+/// Interface deleted and re-created (USB adapter re-plug): the socket reports ENODEV / ENXIO;
+/// the transport closes it (state kDown) and re-opens the same interface name with the same
+/// options at most every kLinkCheckPeriodNs, from inside Send()/Receive(), until it exists
+/// again (counted in reopen_events). Reopen() does the same on demand.
+///
+/// Thread rules: a SocketCanTransport has no internal locking. One thread owns it: Send(),
+/// Receive(), Reopen(), stats(), bus_state() and fd() must all be called from that thread (or
+/// be externally serialised, e.g. a mutex the caller holds); the owner is usually the bus's
+/// real-time thread, which also owns the MotorBus on top. Open() and the destructor must not
+/// overlap any other call. Separate transports (even on the same interface) are independent
+/// sockets and may be used from separate threads. stats() returns a reference to live
+/// counters: copy it on the owning thread before handing it to another.
 
 #include <cstdint>
 #include <memory>
@@ -44,7 +61,8 @@ class SocketCanError : public std::runtime_error {
 };
 
 struct SocketCanOptions {
-  std::vector<std::uint32_t> filter_ids;  ///< exact standard IDs; empty = receive everything
+  /// Exact standard IDs (at most SocketCanTransport::kMaxFilters); empty = receive everything.
+  std::vector<std::uint32_t> filter_ids;
   std::uint32_t error_mask = can_error::kSubscribedMask;
   bool receive_own_frames = false;  ///< CAN_RAW_RECV_OWN_MSGS (tests)
   int receive_buffer_bytes = 0;     ///< SO_RCVBUF if > 0
@@ -52,6 +70,11 @@ struct SocketCanOptions {
 
 class SocketCanTransport final : public CanTransport {
  public:
+  static constexpr std::size_t kMaxFilters = 64;
+  /// While bus-off or down, the interface flags are read (and a gone interface re-opened) at
+  /// most this often.
+  static constexpr std::int64_t kLinkCheckPeriodNs = 10'000'000;
+
   /// Opens and binds; throws SocketCanError naming the interface and the failing call.
   static std::unique_ptr<SocketCanTransport> Open(const std::string& interface,
                                                   const SocketCanOptions& options = {});
@@ -63,18 +86,31 @@ class SocketCanTransport final : public CanTransport {
   [[nodiscard]] const TransportStats& stats() const noexcept override { return stats_; }
   [[nodiscard]] BusState bus_state() const noexcept override { return state_; }
   [[nodiscard]] std::string_view name() const noexcept override { return interface_; }
+  /// The socket (-1 while the interface is gone and not yet re-opened).
   [[nodiscard]] int fd() const noexcept { return fd_; }
+  /// Closes the socket and opens a new one on the same interface name with the same options
+  /// (filters, error mask, timestamps). No allocation, no exception; false (socket closed,
+  /// state kDown) if the interface does not exist. The kernel's drop counter restarts.
+  bool Reopen() noexcept;
 
   /// Quick check whether this kernel can open a CAN socket at all ("" if yes, else the reason).
   [[nodiscard]] static std::string ProbeSupport();
 
  private:
-  SocketCanTransport(int fd, std::string interface);
+  SocketCanTransport(int fd, std::string interface, SocketCanOptions options);
+  void NoteLinkLost(bool gone) noexcept;
+  void CheckLink(std::int64_t now_ns) noexcept;
+  void MaybeCheckLink() noexcept;
+  void Recover() noexcept;
+
   int fd_;
   std::string interface_;
+  SocketCanOptions options_;
   TransportStats stats_;
   BusState state_ = BusState::kErrorActive;
   std::uint32_t last_drop_count_ = 0;
+  bool link_lost_seen_ = false;  // ENETDOWN / !IFF_UP / !IFF_RUNNING seen since the last recovery
+  std::int64_t next_link_check_ns_ = 0;
 };
 
 }  // namespace wheelleg::drivers
