@@ -2,7 +2,13 @@
 //   wheelleg can budget --robot R [--json]
 //   wheelleg can decode FILE --robot R [--json]
 //   wheelleg can enable|disable|zero|read-limits --bus can0 --motor dm:1 [--robot R]
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
@@ -102,6 +108,93 @@ int RunBudget(Args args, std::ostream& out, std::ostream& err) {
   return 0;
 }
 
+// `can decode` input limits: a candump line is < 80 bytes; a longer one is reported and
+// skipped; a file with no line break in kMaxSkipBytes is not a candump log (stops /dev/zero).
+constexpr std::size_t kMaxLineBytes = 256;
+constexpr std::size_t kMaxSkipBytes = 1 << 20;
+constexpr std::size_t kMaxMessages = 20;  // malformed-line messages printed; the rest counted
+constexpr std::size_t kMaxEchoBytes = 80;
+
+/// The text as printable ASCII: other bytes as \xNN, cut after `max_bytes` input bytes.
+std::string Escaped(std::string_view line, std::size_t max_bytes = kMaxEchoBytes) {
+  std::string out;
+  for (std::size_t i = 0; i < line.size() && i < max_bytes; ++i) {
+    const auto c = static_cast<unsigned char>(line[i]);
+    if (c >= 0x20 && c < 0x7F && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", c);
+      out += buf;
+    }
+  }
+  if (line.size() > max_bytes) out += "...";
+  return out;
+}
+
+/// Reads a file line by line with read(2): errors are errors (not end of file), lines are
+/// bounded. Not real-time code.
+class LineReader {
+ public:
+  explicit LineReader(const std::string& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
+    if (fd_ < 0) error_ = std::strerror(errno);
+  }
+  ~LineReader() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  LineReader(const LineReader&) = delete;
+  LineReader& operator=(const LineReader&) = delete;
+  enum class Result { kLine, kTooLong, kEnd, kError };
+  /// kLine: *line holds it (no '\n'); kTooLong: a line over kMaxLineBytes was skipped (its
+  /// first bytes in *line); kError: error() says why (read failure, or no line break).
+  Result Next(std::string* line) {
+    line->clear();
+    bool too_long = false;
+    std::size_t skipped = 0;
+    while (true) {
+      if (pos_ == len_) {
+        if (eof_) break;
+        const ssize_t n = ::read(fd_, buf_, sizeof buf_);
+        if (n < 0) {
+          if (errno == EINTR) continue;
+          error_ = std::string("read error: ") + std::strerror(errno);
+          return Result::kError;
+        }
+        if (n == 0) {
+          eof_ = true;
+          break;
+        }
+        pos_ = 0;
+        len_ = static_cast<std::size_t>(n);
+      }
+      const char c = buf_[pos_++];
+      if (c == '\n') return too_long ? Result::kTooLong : Result::kLine;
+      if (line->size() < kMaxLineBytes) {
+        *line += c;
+      } else {
+        too_long = true;
+        if (++skipped > kMaxSkipBytes) {
+          error_ =
+              "no line break in " + std::to_string(kMaxSkipBytes) + " bytes: not a candump log";
+          return Result::kError;
+        }
+      }
+    }
+    if (too_long) return Result::kTooLong;
+    return line->empty() ? Result::kEnd : Result::kLine;  // a last line without '\n'
+  }
+  [[nodiscard]] bool ok() const { return fd_ >= 0; }
+  [[nodiscard]] const std::string& error() const { return error_; }
+
+ private:
+  int fd_;
+  char buf_[65536];
+  std::size_t pos_ = 0;
+  std::size_t len_ = 0;
+  bool eof_ = false;
+  std::string error_;
+};
+
 int RunDecode(Args args, std::ostream& out, std::ostream& err) {
   std::vector<std::string> rest(args.begin(), args.end());
   std::string file;
@@ -113,31 +206,53 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
                  "Decodes every frame of a candump log ('(1700000000.000000) can0 "
                  "201#1FFF03E8...') for the motors configured in ROBOT, one line per frame. "
                  "--json: one JSON object per line with keys t, bus, id, motor, kind and the "
-                 "decoded fields in SI units. Malformed lines are reported on stderr with their "
-                 "line number (exit 1); frames with unknown IDs are decoded as kind unknown_id.",
+                 "decoded fields in SI units. Malformed lines (also lines over 256 bytes) are "
+                 "reported on stderr with their line number, non-printable bytes as \\xNN, the "
+                 "first 20 only (exit 1); frames with unknown IDs are decoded as kind "
+                 "unknown_id. An unreadable file (or one with no line break in 1 MiB) is an "
+                 "error (exit 1).",
                  {{"robot", "FILE", "robot YAML with a can: section", "", true},
                   {"json", "", "one JSON object per frame", "", false}});
   if (!cl.Parse(rest, out)) return 0;
   if (file.empty())
     throw UsageError("missing the candump log FILE (wheelleg can decode FILE --robot R)");
-  std::ifstream in(file);
-  if (!in) {
-    err << "wheelleg can decode: cannot open '" << file << "'\n";
+  drivers::FrameDecoder decoder(CanConfig::FromConfig(LoadCanSection(cl.Get("robot"))));
+  LineReader in(file);
+  if (!in.ok()) {
+    err << "wheelleg can decode: cannot open '" << Escaped(file) << "': " << in.error() << "\n";
     return 1;
   }
-  drivers::FrameDecoder decoder(CanConfig::FromConfig(LoadCanSection(cl.Get("robot"))));
   const bool json = cl.Has("json");
   std::string line;
   std::size_t line_no = 0, frames = 0, malformed = 0;
-  while (std::getline(in, line)) {
+  auto report = [&](const std::string& problem, const std::string& text) {
+    if (++malformed <= kMaxMessages) {
+      // The parser quotes pieces of the line in its message: escaped too.
+      err << Escaped(file) << ":" << line_no << ": " << Escaped(problem, 2 * kMaxEchoBytes) << ": '"
+          << Escaped(text) << "'\n";
+    } else if (malformed == kMaxMessages + 1) {
+      err << Escaped(file) << ": more malformed lines: counted, not shown\n";
+    }
+  };
+  while (true) {
+    const LineReader::Result r = in.Next(&line);
+    if (r == LineReader::Result::kEnd) break;
+    if (r == LineReader::Result::kError) {
+      err << "wheelleg can decode: '" << Escaped(file) << "' after line " << line_no << ": "
+          << in.error() << "\n";
+      return 1;
+    }
     ++line_no;
+    if (r == LineReader::Result::kTooLong) {
+      report("line longer than " + std::to_string(kMaxLineBytes) + " bytes", line);
+      continue;
+    }
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     std::string problem;
     const auto parsed = drivers::ParseCandumpLine(line, &problem);
     if (!parsed) {
-      ++malformed;
-      err << file << ":" << line_no << ": " << problem << ": '" << line << "'\n";
+      report(problem, line);
       continue;
     }
     ++frames;
@@ -155,19 +270,21 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
       for (const auto& [k, v] : d.fields) j[k] = v;
       for (const auto& [k, v] : d.labels) j[k] = v;
       if (!d.problem.empty()) j["problem"] = d.problem;
-      out << j.dump() << "\n";
+      out << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     } else {
-      out << std::fixed << std::setprecision(6) << parsed->time_s << " " << d.bus << " " << id.str()
-          << " " << (d.motor.empty() ? "-" : d.motor) << " " << d.kind;
+      out << std::fixed << std::setprecision(6) << parsed->time_s << " " << Escaped(d.bus) << " "
+          << id.str() << " " << (d.motor.empty() ? "-" : d.motor) << " " << d.kind;
       out << std::defaultfloat << std::setprecision(6);
       for (const auto& [k, v] : d.labels) out << " " << k << "=" << v;
       for (const auto& [k, v] : d.fields) out << " " << k << "=" << v;
-      if (!d.problem.empty()) out << " (" << d.problem << ")";
+      if (!d.problem.empty()) out << " (" << Escaped(d.problem) << ")";
       out << "\n";
     }
   }
   err << "wheelleg can decode: " << frames << " frames, " << decoder.bad_frames()
-      << " unknown or invalid, " << malformed << " malformed lines\n";
+      << " unknown or invalid, " << malformed << " malformed lines";
+  if (malformed > kMaxMessages) err << " (first " << kMaxMessages << " shown)";
+  err << "\n";
   return malformed == 0 ? 0 : 1;
 }
 

@@ -61,8 +61,21 @@ std::optional<LogFrame> ParseCandumpLine(const std::string& line, std::string* e
   pos = sp + 1;
   while (pos < line.size() && line[pos] == ' ') ++pos;
   std::string frame_text = line.substr(pos);
-  const std::size_t tail = frame_text.find_first_of(" \t\r");  // candump -L may append " R"/" T"
-  if (tail != std::string::npos) frame_text = frame_text.substr(0, tail);
+  const std::size_t tail = frame_text.find_first_of(" \t\r");
+  if (tail != std::string::npos) {
+    // candump -L -x appends one direction flag (" R" / " T"); anything else is not candump's.
+    std::string rest = frame_text.substr(tail);
+    frame_text = frame_text.substr(0, tail);
+    const std::size_t a = rest.find_first_not_of(" \t\r");
+    const std::size_t b = rest.find_last_not_of(" \t\r");
+    if (a != std::string::npos) {
+      const std::string extra = rest.substr(a, b - a + 1);
+      if (extra != "R" && extra != "T") {
+        return fail("unexpected text '" + extra +
+                    "' after the frame (only an R/T flag may follow)");
+      }
+    }
+  }
   const std::size_t hash = frame_text.find('#');
   if (hash == std::string::npos) return fail("frame '" + frame_text + "' has no '#'");
   const std::string id_text = frame_text.substr(0, hash);
@@ -116,13 +129,41 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
     return d;
   };
   if (frame.error) {
+    // Every class bit is listed (one label, comma-separated, so a JSON object keeps them all).
     d.kind = "error_frame";
     d.fields.push_back({"error_class", static_cast<double>(frame.id)});
-    if (frame.id & can_error::kBusOff) d.labels.push_back({"error", "bus_off"});
-    if (frame.id & can_error::kAck) d.labels.push_back({"error", "ack"});
-    if (frame.id & can_error::kController) d.labels.push_back({"error", "controller"});
-    if (frame.id & can_error::kTxTimeout) d.labels.push_back({"error", "tx_timeout"});
-    if (frame.id & can_error::kRestarted) d.labels.push_back({"error", "restarted"});
+    auto join = [](const std::vector<std::pair<std::uint32_t, const char*>>& names,
+                   std::uint32_t bits) {
+      std::string out;
+      for (const auto& [bit, name] : names) {
+        if ((bits & bit) == 0) continue;
+        if (!out.empty()) out += ',';
+        out += name;
+      }
+      return out;
+    };
+    const std::string classes = join({{can_error::kTxTimeout, "tx_timeout"},
+                                      {can_error::kLostArbitration, "lost_arbitration"},
+                                      {can_error::kController, "controller"},
+                                      {can_error::kProtocol, "protocol"},
+                                      {can_error::kTransceiver, "transceiver"},
+                                      {can_error::kAck, "ack"},
+                                      {can_error::kBusOff, "bus_off"},
+                                      {can_error::kBusError, "bus_error"},
+                                      {can_error::kRestarted, "restarted"}},
+                                     frame.id);
+    d.labels.push_back({"error", classes.empty() ? "none" : classes});
+    if ((frame.id & can_error::kController) && frame.dlc > 1) {
+      const std::string detail = join({{can_error::kCtrlRxOverflow, "rx_overflow"},
+                                       {can_error::kCtrlTxOverflow, "tx_overflow"},
+                                       {can_error::kCtrlRxWarning, "rx_warning"},
+                                       {can_error::kCtrlTxWarning, "tx_warning"},
+                                       {can_error::kCtrlRxPassive, "rx_passive"},
+                                       {can_error::kCtrlTxPassive, "tx_passive"},
+                                       {can_error::kCtrlActive, "active"}},
+                                      frame.data[1]);
+      if (!detail.empty()) d.labels.push_back({"controller", detail});
+    }
     return d;
   }
   if (bus == nullptr) {

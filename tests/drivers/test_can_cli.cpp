@@ -137,6 +137,78 @@ TEST(CanCli, DecodeReportsMalformedLinesWithLineNumbers) {
   EXPECT_NE(r.out.find("dji_feedback"), std::string::npos) << "good lines are still decoded";
 }
 
+TEST(CanCli, DecodeTakesFfx8ForAnMitCommand) {
+  // FF x 8 is the MIT command with p, v, kp, kd, t at their maxima (EncodeDmMit produces it);
+  // it once indexed the special-frame name table past its end (SIGSEGV).
+  const std::string path = WriteTemp("ff.log",
+                                     "(1.0) can0 001#FFFFFFFFFFFFFFFF\n"
+                                     "(1.1) can0 001#FFFFFFFFFFFFFFFB\n");
+  const Result r = RunCli("can decode " + path + " --robot config/dm_balance.yaml --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  ASSERT_TRUE(std::getline(lines, line));
+  const auto mit = nlohmann::json::parse(line);
+  EXPECT_EQ(mit["kind"], "dm_mit_command");
+  EXPECT_DOUBLE_EQ(mit["torque_nm"].get<double>(), 10.0);  // code 4095 of 4095 = +T_MAX
+  EXPECT_DOUBLE_EQ(mit["kp_nm_per_rad"].get<double>(), 500.0);
+  ASSERT_TRUE(std::getline(lines, line));
+  EXPECT_EQ(nlohmann::json::parse(line)["kind"], "dm_clear_error");
+}
+
+TEST(CanCli, DecodeJsonErrorFrameKeepsEveryClass) {
+  // CAN_ERR_FLAG | CRTL | BUSOFF (0x20000044), data[1] = TX_PASSIVE.
+  const std::string path = WriteTemp("err.log", "(1.0) can0 20000044#0020000000000000\n");
+  const Result r = RunCli("can decode " + path + " --robot config/dm_balance.yaml --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["kind"], "error_frame");
+  EXPECT_EQ(j["error"], "controller,bus_off");
+  EXPECT_EQ(j["controller"], "tx_passive");
+}
+
+TEST(CanCli, DecodeUnreadableInputIsAnError) {
+  const Result dir =
+      RunCli("can decode " + ::testing::TempDir() + " --robot config/dm_balance.yaml");
+  EXPECT_EQ(dir.rc, 1) << dir.err;
+  EXPECT_NE(dir.err.find("read error: Is a directory"), std::string::npos) << dir.err;
+  EXPECT_TRUE(dir.out.empty());
+  const Result missing = RunCli("can decode /nonexistent.log --robot config/dm_balance.yaml");
+  EXPECT_EQ(missing.rc, 1);
+  EXPECT_NE(missing.err.find("cannot open '/nonexistent.log': No such file"), std::string::npos)
+      << missing.err;
+  // /dev/zero: endless bytes without a line break. Memory stays bounded (256-byte lines) and
+  // it stops after 1 MiB without a line break.
+  const Result zero = RunCli("can decode /dev/zero --robot config/dm_balance.yaml");
+  EXPECT_EQ(zero.rc, 1);
+  EXPECT_NE(zero.err.find("no line break in 1048576 bytes: not a candump log"), std::string::npos)
+      << zero.err.substr(0, 2000);
+  EXPECT_LT(zero.err.size(), 2000u);
+}
+
+TEST(CanCli, DecodeErrorOutputIsBoundedAndEscaped) {
+  // 1000 malformed lines with control bytes (ESC, BEL, 0xFF) and one overlong line.
+  std::string text;
+  for (int i = 0; i < 1000; ++i) text += "(1.0) can0 2\x1b[2J\x07\xff#00\n";
+  text += std::string(5000, 'A') + "\n";
+  text += "(2.0) can0 201#1FFF01F4FC182800\n";
+  const std::string path = WriteTemp("noise.log", text);
+  const Result r = RunCli("can decode " + path + " --robot config/rm_infantry.yaml");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "raw bytes echoed to the terminal";
+  EXPECT_EQ(r.err.find('\x07'), std::string::npos);
+  EXPECT_NE(r.err.find("\\x1B[2J\\x07\\xFF"), std::string::npos) << r.err.substr(0, 500);
+  EXPECT_NE(r.err.find("1001 malformed lines (first 20 shown)"), std::string::npos) << r.err;
+  EXPECT_LT(r.err.size(), 20u * 300u) << "20 messages of < 300 bytes and a summary";
+  EXPECT_NE(r.out.find("dji_feedback"), std::string::npos) << "good lines are still decoded";
+  // The overlong line alone, reported as such (not parsed).
+  const std::string longer = WriteTemp("long.log", std::string(5000, 'A') + "\n");
+  const Result l = RunCli("can decode " + longer + " --robot config/rm_infantry.yaml");
+  EXPECT_EQ(l.rc, 1);
+  EXPECT_NE(l.err.find(":1: line longer than 256 bytes: 'AAAA"), std::string::npos) << l.err;
+  EXPECT_LT(l.err.size(), 400u);
+}
+
 TEST(CanCli, UsageErrorsNameTheProblem) {
   const std::pair<const char*, const char*> cases[] = {
       {"can", "usage: wheelleg can"},

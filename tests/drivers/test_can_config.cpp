@@ -128,6 +128,29 @@ TEST(CanConfig, BadValuesNameKeyAndProblem) {
   ExpectRejected("can_id: 1,", "can_id: 2047,", {"can.motors.m1.can_id"});
 }
 
+TEST(CanConfig, TimeoutsMustSpanTwoLoopPeriods) {
+  // 500 Hz: one period 2 ms, two 4 ms. A 3 ms watchdog would trip after a single late reply;
+  // the 1 ms of the review would never see a motor fresh.
+  ExpectRejected("watchdog_s: 0.01,", "watchdog_s: 0.001,",
+                 {"can.motors.m1.watchdog_s", "0.001", "2 periods of loop_rate_hz", "0.004 s"});
+  ExpectRejected("watchdog_s: 0.01,", "watchdog_s: 0.003,", {"can.motors.m1.watchdog_s"});
+  ExpectRejected("comm_timeout_s: 0.1,", "comm_timeout_s: 0.001,",
+                 {"can.motors.m1.comm_timeout_s", "0.004 s"});
+  ExpectRejected("loop_rate_hz: 500.000000", "loop_rate_hz: 500\n  command_timeout_s: 0.002",
+                 {"can.command_timeout_s", "0.002", "0.004 s"});
+  std::string y = FourDmOneBus(500);
+  EXPECT_NO_THROW((void)CanConfigFromYaml(y));
+  y.replace(y.find("comm_timeout_s: 0.1,"), 20, "comm_timeout_s: 0,");  // 0 = motor watchdog off
+  EXPECT_NO_THROW((void)CanConfigFromYaml(y));
+  const std::string rate = "loop_rate_hz: 500.000000";  // FourDmOneBus uses std::to_string
+  y.replace(y.find(rate), rate.size(), "loop_rate_hz: 500\n  command_timeout_s: 0.05");
+  const CanConfig c = CanConfigFromYaml(y);
+  EXPECT_DOUBLE_EQ(c.command_timeout_s, 0.05);
+  for (const auto& m : c.motors) EXPECT_DOUBLE_EQ(m.command_timeout_s, 0.05) << m.name;
+  // Default: 4 loop periods.
+  EXPECT_DOUBLE_EQ(CanConfigFromYaml(FourDmOneBus(500)).motors[0].command_timeout_s, 0.008);
+}
+
 TEST(CanConfig, DjiEscIdsMustBeUniquePerBus) {
   const std::string y = R"(
 can:

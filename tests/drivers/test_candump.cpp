@@ -53,12 +53,31 @@ TEST(CandumpLog, MalformedLinesSayWhatIsWrong) {
       {"(1.0) can0 201#zz", "not hex"},
       {"(1.0) can0 201##0112233", "CAN FD"},
       {"(1.0)", "missing interface"},
+      // Text after the frame was once ignored (anything after the first blank).
+      {"(1.0) can0 201#00 garbage", "unexpected text 'garbage'"},
+      {"(1.0) can0 201#00 R T", "unexpected text 'R T'"},
   };
   for (const auto& [line, needle] : cases) {
     std::string err;
     EXPECT_FALSE(ParseCandumpLine(line, &err)) << line;
     EXPECT_NE(err.find(needle), std::string::npos) << line << " -> " << err;
   }
+}
+
+TEST(FrameDecoder, ErrorFrameKeepsEveryClass) {
+  // Bus-off + controller (tx passive): both must survive (a JSON object keeps one value per key).
+  FrameDecoder decoder(test::LoadCanConfig("config/dm_balance.yaml"));
+  CanFrame f;
+  f.error = true;
+  f.id = can_error::kBusOff | can_error::kController | can_error::kRestarted;
+  f.dlc = 8;
+  f.data[1] = can_error::kCtrlTxPassive;
+  const DecodedFrame d = decoder.Decode("can0", f);
+  EXPECT_EQ(d.kind, "error_frame");
+  ASSERT_EQ(d.labels.size(), 2u);
+  EXPECT_EQ(d.labels[0],
+            (std::pair<std::string, std::string>{"error", "controller,bus_off,restarted"}));
+  EXPECT_EQ(d.labels[1], (std::pair<std::string, std::string>{"controller", "tx_passive"}));
 }
 
 TEST(FrameDecoder, DecodesConfiguredMotorsInSiUnits) {

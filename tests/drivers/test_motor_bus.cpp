@@ -509,6 +509,26 @@ TEST(MotorBus, CycleEndsAtItsDeadlineUnderAFlood) {
   EXPECT_LE(flood.now_ns_, 1'010'000);
 }
 
+TEST(MotorBus, EmulatorTakesFfx8ForAnMitCommand) {
+  // FF x 8 = p, v, kp, kd, t at their maxima (a legal MIT command); it is not FF x 7 + code.
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  auto& dm = static_cast<DmMotorEmulator&>(rig.Emulator("left_hip_front"));
+  ASSERT_EQ(dm.status(), DmStatus::kEnabled);
+  CanFrame f;
+  f.id = 0x01;
+  f.dlc = 8;
+  f.data.fill(0xFF);
+  VirtualBus* left = rig.network.Find("left");
+  ASSERT_EQ(left->Transmit(f, nullptr), SendStatus::kOk);
+  left->AdvanceTo(left->now_ns() + 1'000'000);
+  EXPECT_EQ(dm.status(), DmStatus::kEnabled);
+  // Code 4095 of 4095 decodes to exactly the maximum (DmUintToFloat: 4095 * 20 / 4095 - 10).
+  EXPECT_DOUBLE_EQ(dm.last_command().torque_nm, 10.0);
+  EXPECT_DOUBLE_EQ(dm.last_command().kp_nm_per_rad, kDmKpMax);
+  EXPECT_DOUBLE_EQ(dm.last_command().position_rad, 12.5);
+}
+
 TEST(MotorBus, RejectsMotorOfAnotherBus) {
   const CanConfig c = LoadCanConfig("config/dm_balance.yaml");
   VirtualBus bus("left", 1e6);
