@@ -183,9 +183,15 @@ ImuPollStatus WitImu::Poll(std::int64_t deadline_ns) noexcept {
   while (true) {
     const ssize_t n = ::read(port_->fd(), buf, sizeof buf);
     if (n > 0) {
-      if (parser_.Feed(buf, static_cast<std::size_t>(n), MonotonicNowNs()) > 0) {
+      const std::int64_t now = MonotonicNowNs();
+      if (parser_.Feed(buf, static_cast<std::size_t>(n), now) > 0) {
         sample_ = parser_.sample();
         got = true;
+      }
+      // Checked after every read: a device that never stops sending cannot hold the caller.
+      if (now >= deadline_ns) {
+        if (got) return ImuPollStatus::kNewSample;
+        break;
       }
       continue;
     }

@@ -1,7 +1,9 @@
 // WIT-motion IMU: the parser on byte streams, and the real serial path through a
 // pseudo-terminal pair (openpty), including checksum errors, partial frames, a silent sensor.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <pty.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -171,6 +173,37 @@ TEST(SerialPort, BadDeviceAndBaudAreClearErrors) {
   } catch (const SerialError& e) {
     EXPECT_NE(std::string(e.what()).find("12345"), std::string::npos);
   }
+}
+
+}  // namespace
+}  // namespace wheelleg::drivers
+
+namespace wheelleg::drivers {
+namespace {
+
+TEST_F(PtyImu, PollStopsAtItsDeadlineWhileBytesKeepComing) {
+  // A device that sends faster than it is read: the pty holds far more than one poll may
+  // take once the deadline has passed (one 256-byte read).
+  WitImu imu(SerialPort::Open(slave_name_, 115200), 0.05);
+  ASSERT_EQ(::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK), 0);
+  const auto sample = SampleBytes(2048, 0, 8192);
+  std::size_t written = 0;
+  while (written < 1'000'000) {
+    const ssize_t n = ::write(master_, sample.data(), sample.size());
+    if (n <= 0) break;
+    written += static_cast<std::size_t>(n);
+  }
+  int pending_before = 0;
+  ASSERT_EQ(::ioctl(slave_, FIONREAD, &pending_before), 0);
+  ASSERT_GT(pending_before, 1024) << "the pty must hold a backlog for this test";
+  testing::AllocationScope scope;
+  const ImuPollStatus s = imu.Poll(MonotonicNowNs() - 1);  // deadline already passed
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(s, ImuPollStatus::kNewSample) << "256 bytes hold 7 frames = 2 complete samples";
+  int pending_after = 0;
+  ASSERT_EQ(::ioctl(slave_, FIONREAD, &pending_after), 0);
+  EXPECT_GE(pending_after, pending_before - 256) << "read on past the deadline";
+  EXPECT_LE(imu.stats().frames_ok, 256u / 11u);
 }
 
 }  // namespace

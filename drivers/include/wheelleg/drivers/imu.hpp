@@ -52,7 +52,8 @@ class Imu {
  public:
   virtual ~Imu() = default;
   /// Reads what the device has, waiting at most until `deadline_ns` (CLOCK_MONOTONIC) for a
-  /// new sample. No allocation, no exceptions.
+  /// new sample; once the deadline has passed it stops reading even if bytes keep coming (at
+  /// least one read per call). No allocation, no exceptions.
   virtual ImuPollStatus Poll(std::int64_t deadline_ns) noexcept = 0;
   [[nodiscard]] virtual const ImuSample& sample() const noexcept = 0;
   [[nodiscard]] virtual const ImuStats& stats() const noexcept = 0;
