@@ -14,5 +14,12 @@ target_compile_definitions(bench_lqr PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOUR
 wheelleg_add_bench(kinematics_bench SOURCES kinematics_bench.cpp DEPS wheelleg::kinematics)
 wheelleg_add_bench(drivers_bench SOURCES drivers_bench.cpp DEPS wheelleg::drivers)
 target_include_directories(drivers_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)  # test rig
+target_compile_definitions(drivers_bench PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(WHEELLEG_BUILD_TESTS)  # it must run from any working directory (once aborted outside the source root)
+  add_test(NAME drivers_bench_runs_outside_source_root
+    COMMAND drivers_bench --benchmark_filter=SixMotor --benchmark_min_time=0.01
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(drivers_bench_runs_outside_source_root PROPERTIES LABELS "no_sanitizer")
+endif()
 wheelleg_add_bench(bench_mpc SOURCES mpc_bench.cpp DEPS wheelleg::mpc wheelleg::robot)
 target_compile_definitions(bench_mpc PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -117,11 +117,13 @@ void SixMotorCycle(benchmark::State& state, const char* robot) {
       state.SkipWithError("motor left active state");
   }
 }
+// The presets are found through the source path compiled in (bench/CMakeLists.txt), so the
+// program runs from any working directory.
 void BM_SixMotorCycleDmBalance(benchmark::State& state) {
-  SixMotorCycle(state, "config/dm_balance.yaml");
+  SixMotorCycle(state, WHEELLEG_SOURCE_DIR "/config/dm_balance.yaml");
 }
 void BM_SixMotorCycleRmInfantry(benchmark::State& state) {
-  SixMotorCycle(state, "config/rm_infantry.yaml");
+  SixMotorCycle(state, WHEELLEG_SOURCE_DIR "/config/rm_infantry.yaml");
 }
 BENCHMARK(BM_SixMotorCycleDmBalance);
 BENCHMARK(BM_SixMotorCycleRmInfantry);

@@ -93,6 +93,26 @@ int OpenSocket(const std::string& interface, const SocketCanOptions& options,
 
 bool IsGoneErrno(int err) noexcept { return err == ENODEV || err == ENXIO; }
 
+// The interface's carrier from sysfs (what a CAN controller turns off in bus-off and on again
+// when it restarts or is re-opened): 1 on, 0 off, -1 unknown (no sysfs). SIOCGIFFLAGS's
+// IFF_RUNNING follows the operstate, which the kernel updates later (linkwatch), and
+// IFF_LOWER_UP does not fit in ifr_flags. No allocation: the path is built on the stack.
+int ReadCarrier(const std::string& interface) noexcept {
+  char path[64] = "/sys/class/net/";
+  std::size_t len = std::strlen(path);
+  if (len + interface.size() + sizeof "/carrier" > sizeof path) return -1;
+  std::memcpy(path + len, interface.data(), interface.size());
+  len += interface.size();
+  std::memcpy(path + len, "/carrier", sizeof "/carrier");
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  char c = 0;
+  const ssize_t n = ::read(fd, &c, 1);  // EINVAL while the interface is down
+  ::close(fd);
+  if (n != 1) return 0;
+  return c == '1' ? 1 : 0;
+}
+
 }  // namespace
 
 std::unique_ptr<SocketCanTransport> SocketCanTransport::Open(const std::string& interface,
@@ -167,7 +187,8 @@ void SocketCanTransport::CheckLink(std::int64_t now_ns) noexcept {
     return;
   }
   const bool up = (ifr.ifr_flags & IFF_UP) != 0;
-  const bool running = (ifr.ifr_flags & IFF_RUNNING) != 0;
+  const int carrier = up ? ReadCarrier(interface_) : 0;
+  const bool running = carrier < 0 ? (ifr.ifr_flags & IFF_RUNNING) != 0 : carrier == 1;
   if (!up) {
     NoteLinkLost(false);
   } else if (!running) {

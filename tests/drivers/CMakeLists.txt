@@ -20,3 +20,7 @@ set_tests_properties(drivers_socketcan_vm PROPERTIES
 wheelleg_add_test(test_drivers_cli SOURCES test_can_cli.cpp DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(test_drivers_cli PRIVATE WHEELLEG_CLI_PATH="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_drivers_cli wheelleg)
+
+# run_vm_tests.sh itself: a VM that cannot run skips outside CI and fails with CI=true.
+add_test(NAME drivers_run_vm_tests_ci COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_run_vm_tests.sh)
+set_tests_properties(drivers_run_vm_tests_ci PROPERTIES LABELS "no_sanitizer")

@@ -1,14 +1,26 @@
 #!/usr/bin/env bash
 # Runs the SocketCAN gtest binary inside the can-vm.sh VM (Debian kernel with vcan, qemu TCG).
-# Exit 77 (CTest SKIP_RETURN_CODE) with the reason when the VM cannot be had: script, qemu,
-# busybox or the cached kernel missing, or a VM infrastructure failure (can-vm.sh exit 125).
+# Outside CI: exit 77 (CTest SKIP_RETURN_CODE) with the reason when the VM cannot be had:
+# script, qemu, busybox or the cached kernel missing, or a VM infrastructure failure (can-vm.sh
+# exit 125: setup error, VM crash, no result). In CI (CI=true, or WHEELLEG_REQUIRE_VM=1) each
+# of those fails the test instead (exit 1): the SocketCAN suite must have run.
 # A failing test inside the VM fails this test; so does a VM timeout (124).
 set -u
+REQUIRE_VM=0
+case "${CI:-}" in true | TRUE | True | 1 | yes) REQUIRE_VM=1 ;; esac
+[ "${WHEELLEG_REQUIRE_VM:-0}" = 1 ] && REQUIRE_VM=1
 BIN=${1:?usage: run_vm_tests.sh TEST_BINARY [WHEELLEG_CLI]}
 CLI=${2:-}
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 VM=${WHEELLEG_CAN_VM:-$ROOT/../shared/tools/can-vm.sh}
-skip() { echo "SKIPPED: $*"; exit 77; }
+skip() {
+  if [ "$REQUIRE_VM" = 1 ]; then
+    echo "FAIL (CI: the VM must run, not skip): $*"
+    exit 1
+  fi
+  echo "SKIPPED: $*"
+  exit 77
+}
 [ -f "$VM" ] || skip "can-vm.sh not found at $VM (shared/ beside the repository)"
 command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not installed (scripts/wheelleg setup installs qemu-system-x86)"
 [ -x "$BIN" ] || { echo "FAIL: test binary $BIN missing"; exit 1; }

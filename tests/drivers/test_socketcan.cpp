@@ -11,7 +11,9 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -19,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "alloc_counter.hpp"
 #include "drivers_test_rig.hpp"
 #include "wheelleg/drivers/candump_log.hpp"
 #include "wheelleg/drivers/socketcan.hpp"
@@ -124,12 +127,14 @@ TEST_F(SocketCan, ExactFiltersPassOnlyConfiguredIds) {
   EXPECT_EQ(got, (std::vector<std::uint32_t>{0x11, 0x201}));
 }
 
-void WriteErrorFrame(std::uint32_t cls) {
-  // What a controller driver (or can-utils canerrsim) emits: CAN_ERR_FLAG | class.
+void WriteErrorFrame(std::uint32_t cls, std::uint8_t controller_detail = 0,
+                     const char* interface = "vcan0") {
+  // What a controller driver (or can-utils canerrsim) emits: CAN_ERR_FLAG | class. vcan
+  // passes raw error frames on to every socket that subscribed to the class.
   const int fd = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
   ASSERT_GE(fd, 0);
   ifreq ifr{};
-  std::strcpy(ifr.ifr_name, "vcan0");
+  std::strcpy(ifr.ifr_name, interface);
   ASSERT_EQ(::ioctl(fd, SIOCGIFINDEX, &ifr), 0);
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
@@ -138,6 +143,7 @@ void WriteErrorFrame(std::uint32_t cls) {
   can_frame f{};
   f.can_id = CAN_ERR_FLAG | cls;
   f.len = CAN_ERR_DLC;
+  f.data[1] = controller_detail;
   ASSERT_EQ(::write(fd, &f, sizeof f), static_cast<ssize_t>(sizeof f));
   ::close(fd);
 }
@@ -150,7 +156,9 @@ TEST_F(SocketCan, ErrorFramesSubscribedBusOffDetectedAndRestartRecovers) {
   EXPECT_EQ(watcher->Receive(MonotonicNowNs() + 300'000'000, &f), ReceiveStatus::kTimeout);
   EXPECT_EQ(watcher->bus_state(), BusState::kBusOff);
   EXPECT_EQ(watcher->stats().bus_off_events, 1u);
-  EXPECT_EQ(watcher->Send(Data(0x1)), SendStatus::kBusOff) << "no writes while bus-off";
+  // Written anyway: a real controller in bus-off drops it in the kernel; refusing here locked
+  // the bus out for good when the restart frame never came.
+  EXPECT_EQ(watcher->Send(Data(0x1)), SendStatus::kOk);
   EXPECT_EQ(deaf->Receive(MonotonicNowNs() + 100'000'000, &f), ReceiveStatus::kTimeout);
   EXPECT_EQ(deaf->stats().error_frames, 0u) << "error frames only when subscribed";
   WriteErrorFrame(CAN_ERR_ACK | CAN_ERR_TX_TIMEOUT);
@@ -162,6 +170,154 @@ TEST_F(SocketCan, ErrorFramesSubscribedBusOffDetectedAndRestartRecovers) {
   EXPECT_EQ(watcher->stats().tx_timeouts, 1u);
   EXPECT_EQ(watcher->stats().error_frames, 3u);
   EXPECT_EQ(watcher->Send(Data(0x1)), SendStatus::kOk);
+}
+
+// `ip ...` inside the VM; the result is checked by the caller.
+int Ip(const std::string& args) { return std::system(("ip " + args + " 2>&1").c_str()); }
+
+TEST_F(SocketCan, BusOffWithoutRestartFrameRecoversWhenAMotorReplies) {
+  // Motors that only answer commands: after a bus-off nothing arrives unless the host sends.
+  auto host = Open({.filter_ids = {0x11}});
+  auto motor = Open({.filter_ids = {0x01}});
+  WriteErrorFrame(CAN_ERR_BUSOFF);
+  CanFrame f;
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 200'000'000, &f), ReceiveStatus::kTimeout);
+  ASSERT_EQ(host->bus_state(), BusState::kBusOff);
+  // The controller came back (restart-ms) but its CAN_ERR_RESTARTED frame was lost.
+  testing::AllocationScope scope;
+  const SendStatus sent = host->Send(Data(0x01));
+  ASSERT_EQ(sent, SendStatus::kOk);
+  ASSERT_EQ(motor->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  ASSERT_EQ(motor->Send(Data(0x11, 0x01)), SendStatus::kOk);
+  ASSERT_EQ(host->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(host->bus_state(), BusState::kErrorActive);
+  EXPECT_EQ(host->stats().recoveries, 1u);
+  EXPECT_EQ(host->stats().restarted_events, 0u);
+}
+
+TEST_F(SocketCan, ErrorPassiveReturnsToActiveOnCrtlActive) {
+  auto t = Open({.filter_ids = {0x11}});
+  CanFrame f;
+  WriteErrorFrame(CAN_ERR_CRTL, CAN_ERR_CRTL_RX_PASSIVE);
+  EXPECT_EQ(t->Receive(MonotonicNowNs() + 200'000'000, &f), ReceiveStatus::kTimeout);
+  ASSERT_EQ(t->bus_state(), BusState::kErrorPassive);
+  WriteErrorFrame(CAN_ERR_CRTL, can_error::kCtrlActive);  // CAN_ERR_CRTL_ACTIVE (0x40)
+  EXPECT_EQ(t->Receive(MonotonicNowNs() + 200'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(t->bus_state(), BusState::kErrorActive);
+  EXPECT_EQ(t->stats().controller_errors, 2u);
+}
+
+TEST_F(SocketCan, LinkDownUpRecoversWithoutAnErrorFrame) {
+  auto host = Open({.filter_ids = {0x11}});
+  WriteErrorFrame(CAN_ERR_BUSOFF);
+  CanFrame f;
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 200'000'000, &f), ReceiveStatus::kTimeout);
+  ASSERT_EQ(host->bus_state(), BusState::kBusOff);
+  // Recovery by hand: `ip link set can0 down; ip link set can0 up` (no error frame at all).
+  ASSERT_EQ(Ip("link set vcan0 down"), 0);
+  testing::AllocationScope scope;
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 50'000'000, &f), ReceiveStatus::kTimeout);
+  const BusState while_down = host->bus_state();
+  const SendStatus send_down = host->Send(Data(0x01));
+  const std::size_t allocations_down = scope.count();
+  ASSERT_EQ(Ip("link set vcan0 up"), 0);
+  const std::size_t allocations_ip = scope.count();
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 50'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(scope.count(), allocations_ip);  // std::system allocates; the transport does not
+  EXPECT_EQ(allocations_down, 0u);
+  EXPECT_EQ(while_down, BusState::kDown);
+  EXPECT_EQ(send_down, SendStatus::kDown);
+  EXPECT_EQ(host->bus_state(), BusState::kErrorActive);
+  EXPECT_EQ(host->stats().link_down_events, 1u);
+  EXPECT_EQ(host->stats().recoveries, 1u);
+  auto peer = Open();
+  ASSERT_EQ(host->Send(Data(0x22)), SendStatus::kOk);
+  ASSERT_EQ(peer->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  EXPECT_EQ(f.id, 0x22u);
+}
+
+TEST_F(SocketCan, DeletedAndRecreatedInterfaceIsReopened) {
+  // A USB adapter re-plugged: the interface disappears and comes back under the same name.
+  auto host = SocketCanTransport::Open("vcan1", {.filter_ids = {0x11}});
+  ASSERT_EQ(Ip("link del vcan1"), 0);
+  CanFrame f;
+  testing::AllocationScope scope;
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 50'000'000, &f), ReceiveStatus::kTimeout);
+  const BusState gone = host->bus_state();
+  const int gone_fd = host->fd();
+  const SendStatus send_gone = host->Send(Data(0x01));
+  EXPECT_EQ(scope.count(), 0u);
+  const int recreated = Ip("link add dev vcan1 type vcan") + Ip("link set vcan1 up");
+  ASSERT_EQ(recreated, 0) << "vcan1 could not be re-created: later tests may fail";
+  const std::size_t before_reopen = scope.count();
+  EXPECT_EQ(host->Receive(MonotonicNowNs() + 50'000'000, &f), ReceiveStatus::kTimeout);
+  EXPECT_EQ(scope.count(), before_reopen) << "re-open allocates nothing";
+  EXPECT_EQ(gone, BusState::kDown);
+  EXPECT_EQ(gone_fd, -1);
+  EXPECT_EQ(send_gone, SendStatus::kDown);
+  EXPECT_EQ(host->stats().reopen_events, 1u);
+  EXPECT_EQ(host->bus_state(), BusState::kErrorActive);
+  EXPECT_GE(host->fd(), 0);
+  // The filters came back with the new socket: 0x12 is filtered out, 0x11 arrives.
+  auto peer = SocketCanTransport::Open("vcan1");
+  ASSERT_EQ(peer->Send(Data(0x12)), SendStatus::kOk);
+  ASSERT_EQ(peer->Send(Data(0x11, 0x5A)), SendStatus::kOk);
+  ASSERT_EQ(host->Receive(MonotonicNowNs() + 2'000'000'000, &f), ReceiveStatus::kFrame);
+  EXPECT_EQ(f.id, 0x11u);
+  EXPECT_EQ(f.data[0], 0x5A);
+  ASSERT_EQ(host->Send(Data(0x01)), SendStatus::kOk);
+}
+
+TEST_F(SocketCan, ReceiveStopsAtTheDeadlineWithFramesQueued) {
+  auto a = Open();
+  auto b = Open();
+  for (int i = 0; i < 50; ++i) ASSERT_EQ(a->Send(Data(0x100)), SendStatus::kOk);
+  usleep(100'000);  // all 50 are in b's socket queue
+  CanFrame f;
+  EXPECT_EQ(b->Receive(MonotonicNowNs() - 1, &f), ReceiveStatus::kTimeout)
+      << "the deadline has passed: no reading on";
+  EXPECT_EQ(b->stats().rx_frames, 0u);
+  int got = 0;
+  while (b->Receive(MonotonicNowNs() + 200'000'000, &f) == ReceiveStatus::kFrame) ++got;
+  EXPECT_EQ(got, 50);
+}
+
+TEST_F(SocketCan, CycleUnderAFeedbackFloodEndsNearItsDeadline) {
+  // Measurement, not a timer: a flooding node sends frames on a feedback ID as fast as vcan
+  // takes them while the host runs Cycle(now + 1 ms); the overrun past the deadline is printed
+  // (before the fix the review measured 28-34 ms). What is asserted: the flood reached the
+  // bus and every cycle returned.
+  const CanConfig config = test::LoadCanConfig(SourcePath("config/dm_balance.yaml"));
+  const auto motors = config.MotorsOnBus("left");
+  auto socket = Open({.filter_ids = MotorBus::FeedbackIds(motors)});
+  MotorBus bus("left", motors, socket.get());
+  bus.ConfigureAll();
+  std::atomic<bool> stop{false};
+  std::thread flooder([&] {
+    auto tx = Open();
+    CanFrame junk = Data(0x11, 0x71);  // status nibble 7: a bad frame on left_hip_front's MST_ID
+    while (!stop) {
+      if (tx->Send(junk) != SendStatus::kOk) std::this_thread::yield();
+    }
+  });
+  usleep(50'000);
+  std::int64_t worst_ns = 0;
+  std::int64_t frames = 0;
+  const int cycles = 50;
+  for (int k = 0; k < cycles; ++k) {
+    const std::int64_t deadline = MonotonicNowNs() + 1'000'000;
+    const CycleReport r = bus.Cycle(deadline);
+    worst_ns = std::max(worst_ns, MonotonicNowNs() - deadline);
+    frames += r.frames_received;
+  }
+  stop = true;
+  flooder.join();
+  std::printf(
+      "flood: %d cycles of Cycle(now + 1 ms), %.0f frames per cycle, worst overrun %.3f ms\n",
+      cycles, static_cast<double>(frames) / cycles, static_cast<double>(worst_ns) / 1e6);
+  RecordProperty("flood_worst_overrun_us", static_cast<int>(worst_ns / 1000));
+  EXPECT_GT(frames, cycles) << "no flood reached the host";
 }
 
 TEST_F(SocketCan, RxOverflowIsCountedNotHidden) {
@@ -256,9 +412,11 @@ TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
   auto socket = Open({.filter_ids = MotorBus::FeedbackIds(motors)});
   MotorBus bus("left", motors, socket.get());
   bus.ConfigureAll();
+  std::vector<std::pair<std::size_t, double>> torques;  // re-sent every cycle, as a controller
   auto run_cycles = [&](int n) {
     std::int64_t next = MonotonicNowNs();
     for (int k = 0; k < n; ++k) {
+      for (const auto& [i, t] : torques) (void)bus.SetTorque(i, t);
       next += 2'000'000;
       (void)bus.Cycle(next - 400'000);
       timespec ts{static_cast<time_t>(next / 1'000'000'000),
@@ -280,7 +438,9 @@ TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
   const auto wheel = *bus.Find("left_wheel");
   EXPECT_EQ(bus.SetTorque(hip, 12.0), CommandStatus::kOk);
   EXPECT_EQ(bus.SetTorque(wheel, 3.0), CommandStatus::kOk);
+  torques = {{hip, 12.0}, {wheel, 3.0}};
   run_cycles(50);
+  EXPECT_FALSE(bus.state(hip).command_timed_out);
   EXPECT_EQ(bus.state(hip).lifecycle, Lifecycle::kActive);
   EXPECT_EQ(bus.state(wheel).lifecycle, Lifecycle::kActive);
   bridge.Stop();

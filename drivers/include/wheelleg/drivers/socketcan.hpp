@@ -20,11 +20,12 @@
 /// - CAN_ERR_RESTARTED (restart-ms or `ip link set canX type can restart`);
 /// - a controller error frame with CAN_ERR_CRTL_ACTIVE;
 /// - any received data frame (only a running controller receives);
-/// - the interface flags: while bus-off or down, Send()/Receive() read IFF_UP/IFF_RUNNING
-///   (SIOCGIFFLAGS, at most every kLinkCheckPeriodNs); after the link was seen down or not
-///   running (ENETDOWN from the socket, `ip link set canX down`), UP and RUNNING again means
-///   the controller was re-opened, which puts it in error-active (`ip link down/up` sends no
-///   error frame).
+/// - the interface state: while bus-off or down, Send()/Receive() read IFF_UP (SIOCGIFFLAGS)
+///   and the carrier (/sys/class/net/IF/carrier; IFF_RUNNING without sysfs), at most every
+///   kLinkCheckPeriodNs; after the link was seen down or without carrier (ENETDOWN from the
+///   socket, `ip link set canX down`, a controller in bus-off), up with carrier again means
+///   the controller was restarted or re-opened, which puts it in error-active (`ip link
+///   down/up` sends no error frame).
 /// Interface deleted and re-created (USB adapter re-plug): the socket reports ENODEV / ENXIO;
 /// the transport closes it (state kDown) and re-opens the same interface name with the same
 /// options at most every kLinkCheckPeriodNs, from inside Send()/Receive(), until it exists
