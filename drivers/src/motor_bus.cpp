@@ -573,6 +573,7 @@ CycleReport MotorBus::Cycle(std::int64_t deadline_ns) noexcept {
   CanFrame frame;
   // The deadline is also checked here, so a transport that keeps returning frames cannot hold
   // the cycle.
+  const bool late = transport_->NowNs() >= deadline_ns;
   while (transport_->NowNs() < deadline_ns) {
     const ReceiveStatus r = transport_->Receive(deadline_ns, &frame);
     if (r == ReceiveStatus::kTimeout) break;
@@ -581,6 +582,21 @@ CycleReport MotorBus::Cycle(std::int64_t deadline_ns) noexcept {
       break;
     }
     HandleFrame(frame, &report);
+  }
+  if (late) {
+    // Called after its deadline (the loop overran): still take what has already arrived, at
+    // most one period's worth per motor and a few more, so the state does not go stale for
+    // want of reading and the RX queue does not overflow; bounded, so a flood cannot hold it.
+    const std::size_t budget = 4 * motors_.size() + 8;
+    for (std::size_t k = 0; k < budget; ++k) {
+      const ReceiveStatus r = transport_->TryReceive(&frame);
+      if (r == ReceiveStatus::kTimeout) break;
+      if (r == ReceiveStatus::kError) {
+        report.status = CycleStatus::kReceiveError;
+        break;
+      }
+      HandleFrame(frame, &report);
+    }
   }
   Watchdog(transport_->NowNs());
   if (transport_->bus_state() == BusState::kDown) {

@@ -145,7 +145,7 @@ bool SocketCanTransport::Reopen() noexcept {
   const char* failed = "";
   fd_ = OpenSocket(interface_, options_, &failed);
   last_drop_count_ = 0;
-  next_link_check_ns_ = MonotonicNowNs() + kLinkCheckPeriodNs;
+  next_link_check_ns_ = MonotonicNowNs() + kLinkCheckPeriodNs;  // next attempt, not before
   if (fd_ < 0) {
     NoteLinkLost(true);
     return false;
@@ -161,7 +161,6 @@ void SocketCanTransport::NoteLinkLost(bool gone) noexcept {
   if (state_ != BusState::kDown) ++stats_.link_down_events;
   state_ = BusState::kDown;
   link_lost_seen_ = true;
-  next_link_check_ns_ = 0;  // look at the flags at the next opportunity
   if (gone && fd_ >= 0) {
     ::close(fd_);  // unbound by the kernel: useless until re-opened
     fd_ = -1;
@@ -232,9 +231,87 @@ SendStatus SocketCanTransport::Send(const CanFrame& frame) noexcept {
   ++stats_.tx_errors;
   if (n < 0 && (err == ENETDOWN || IsGoneErrno(err))) {
     NoteLinkLost(IsGoneErrno(err));
+    next_link_check_ns_ = 0;  // look at the interface at the next call
     return SendStatus::kDown;
   }
   return SendStatus::kError;
+}
+
+ReceiveStatus SocketCanTransport::ReadOne(CanFrame* frame, bool* again) noexcept {
+  *again = false;
+  can_frame raw{};
+  iovec iov{&raw, sizeof raw};
+  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t))];
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  msg.msg_control = control;
+  msg.msg_controllen = sizeof control;
+  const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+  if (n < 0) {
+    const int err = errno;
+    if (err == EAGAIN || err == EWOULDBLOCK) return ReceiveStatus::kTimeout;
+    *again = true;
+    if (err == EINTR) return ReceiveStatus::kTimeout;
+    if (err == ENETDOWN || IsGoneErrno(err)) {  // the kernel's notice of ip link down / delete
+      NoteLinkLost(IsGoneErrno(err));
+      next_link_check_ns_ = 0;  // look at the interface right away (then every period)
+      return ReceiveStatus::kTimeout;
+    }
+    *again = false;
+    ++stats_.rx_errors;
+    return ReceiveStatus::kError;
+  }
+  *again = true;
+  if (n != static_cast<ssize_t>(sizeof raw) || raw.len > 8) {
+    ++stats_.rx_invalid;  // e.g. a CAN FD frame on an FD-capable interface
+    return ReceiveStatus::kTimeout;
+  }
+  CanFrame out;
+  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    if (c->cmsg_type == SCM_TIMESTAMPNS) {
+      timespec ts{};
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      out.timestamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    } else if (c->cmsg_type == SO_RXQ_OVFL) {
+      std::uint32_t drops = 0;
+      std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
+      stats_.rx_overflow_drops += drops - last_drop_count_;  // kernel counter is cumulative
+      last_drop_count_ = drops;
+    }
+  }
+  out.extended = (raw.can_id & CAN_EFF_FLAG) != 0;
+  out.remote = (raw.can_id & CAN_RTR_FLAG) != 0;
+  out.error = (raw.can_id & CAN_ERR_FLAG) != 0;
+  out.id = raw.can_id & (out.error ? CAN_ERR_MASK : (out.extended ? CAN_EFF_MASK : CAN_SFF_MASK));
+  out.dlc = raw.len;
+  std::memcpy(out.data.data(), raw.data, 8);
+  if (out.error) {
+    const BusState before = state_;
+    ApplyErrorFrame(out, &stats_, &state_);
+    if (state_ == BusState::kBusOff && before != BusState::kBusOff) {
+      link_lost_seen_ = false;  // only a carrier loss seen from now on counts for recovery
+      next_link_check_ns_ = 0;
+    }
+    return ReceiveStatus::kTimeout;
+  }
+  if (state_ == BusState::kBusOff || state_ == BusState::kDown) Recover();  // it receives again
+  ++stats_.rx_frames;
+  *frame = out;
+  *again = false;
+  return ReceiveStatus::kFrame;
+}
+
+ReceiveStatus SocketCanTransport::TryReceive(CanFrame* frame) noexcept {
+  MaybeCheckLink();
+  // Error and invalid frames are consumed on the way, at most 16 per call (they may flood).
+  for (int i = 0; i < 16 && fd_ >= 0; ++i) {
+    bool again = false;
+    const ReceiveStatus r = ReadOne(frame, &again);
+    if (!again) return r;
+  }
+  return ReceiveStatus::kTimeout;
 }
 
 ReceiveStatus SocketCanTransport::Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept {
@@ -246,81 +323,23 @@ ReceiveStatus SocketCanTransport::Receive(std::int64_t deadline_ns, CanFrame* fr
     const bool checking = state_ == BusState::kBusOff || state_ == BusState::kDown;
     const std::int64_t wake =
         checking ? std::min(deadline_ns, std::max(now, next_link_check_ns_)) : deadline_ns;
+    const std::int64_t wait = wake - now;
+    timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
     if (fd_ < 0) {  // interface gone: sleep to the next re-open attempt or the deadline
-      const std::int64_t wait = wake - now;
-      timespec ts{static_cast<time_t>(wait / 1'000'000'000),
-                  static_cast<long>(wait % 1'000'000'000)};
       (void)::ppoll(nullptr, 0, &ts, nullptr);
       continue;
     }
-    can_frame raw{};
-    iovec iov{&raw, sizeof raw};
-    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t))];
-    msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = control;
-    msg.msg_controllen = sizeof control;
-    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
-    if (n < 0) {
-      const int err = errno;
-      if (err == EINTR) continue;
-      if (err == ENETDOWN || IsGoneErrno(err)) {  // the kernel's notice of ip link down / delete
-        NoteLinkLost(IsGoneErrno(err));
-        continue;
-      }
-      if (err != EAGAIN && err != EWOULDBLOCK) {
-        ++stats_.rx_errors;
-        return ReceiveStatus::kError;
-      }
-      const std::int64_t wait = wake - now;
-      timespec ts{static_cast<time_t>(wait / 1'000'000'000),
-                  static_cast<long>(wait % 1'000'000'000)};
-      pollfd pfd{fd_, POLLIN, 0};
-      const int p = ::ppoll(&pfd, 1, &ts, nullptr);
-      if (p < 0 && errno != EINTR) {
-        ++stats_.rx_errors;
-        return ReceiveStatus::kError;
-      }
-      continue;  // the deadline is checked at the top
-    }
-    if (n != static_cast<ssize_t>(sizeof raw) || raw.len > 8) {
-      ++stats_.rx_invalid;  // e.g. a CAN FD frame on an FD-capable interface
+    bool again = false;
+    const ReceiveStatus r = ReadOne(frame, &again);
+    if (r != ReceiveStatus::kTimeout || again) {
+      if (r != ReceiveStatus::kTimeout) return r;
       continue;
     }
-    CanFrame out;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SCM_TIMESTAMPNS) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-        out.timestamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-      } else if (c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t drops = 0;
-        std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
-        stats_.rx_overflow_drops += drops - last_drop_count_;  // kernel counter is cumulative
-        last_drop_count_ = drops;
-      }
+    pollfd pfd{fd_, POLLIN, 0};  // nothing queued: wait for a frame, the deadline or a check
+    if (::ppoll(&pfd, 1, &ts, nullptr) < 0 && errno != EINTR) {
+      ++stats_.rx_errors;
+      return ReceiveStatus::kError;
     }
-    out.extended = (raw.can_id & CAN_EFF_FLAG) != 0;
-    out.remote = (raw.can_id & CAN_RTR_FLAG) != 0;
-    out.error = (raw.can_id & CAN_ERR_FLAG) != 0;
-    out.id = raw.can_id & (out.error ? CAN_ERR_MASK : (out.extended ? CAN_EFF_MASK : CAN_SFF_MASK));
-    out.dlc = raw.len;
-    std::memcpy(out.data.data(), raw.data, 8);
-    if (out.error) {
-      const BusState before = state_;
-      ApplyErrorFrame(out, &stats_, &state_);
-      if (state_ == BusState::kBusOff && before != BusState::kBusOff) {
-        link_lost_seen_ = false;  // only a carrier loss seen from now on counts for recovery
-        next_link_check_ns_ = 0;
-      }
-      continue;
-    }
-    if (state_ == BusState::kBusOff || state_ == BusState::kDown) Recover();  // it receives again
-    ++stats_.rx_frames;
-    *frame = out;
-    return ReceiveStatus::kFrame;
   }
 }
 

@@ -75,6 +75,16 @@ ReceiveStatus VirtualCanPort::Receive(std::int64_t deadline_ns, CanFrame* frame)
   return ReceiveStatus::kFrame;
 }
 
+ReceiveStatus VirtualCanPort::TryReceive(CanFrame* frame) noexcept {
+  bus_->AdvanceTo(bus_->now_ns());  // deliver what is due now; time does not move
+  if (rx_count_ == 0) return ReceiveStatus::kTimeout;
+  *frame = rx_[rx_head_];
+  rx_head_ = (rx_head_ + 1) % kRxCapacity;
+  --rx_count_;
+  ++stats_.rx_frames;
+  return ReceiveStatus::kFrame;
+}
+
 std::int64_t VirtualCanPort::NowNs() const noexcept { return bus_->now_ns(); }
 
 // ------------------------------------------------------------------------------- bus --

@@ -24,6 +24,10 @@ skip() {
 [ -f "$VM" ] || skip "can-vm.sh not found at $VM (shared/ beside the repository)"
 command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not installed (scripts/wheelleg setup installs qemu-system-x86)"
 [ -x "$BIN" ] || { echo "FAIL: test binary $BIN missing"; exit 1; }
+# TCG unless the caller chooses: on this project's build hosts KVM stops the guest with "KVM
+# internal error. Suberror: 1 ... emulation failure" during boot (the VM then hangs until the
+# timeout); TCG boots in ~9 s. CANVM_ACCEL=kvm brings KVM back where it works.
+export CANVM_ACCEL=${CANVM_ACCEL:-tcg}
 log=$(mktemp)
 # The config files are read relative to the working directory: run the binary from the
 # source root inside the VM too (copied in with --extra).

@@ -193,8 +193,12 @@ TEST_F(PtyImu, PollStopsAtItsDeadlineWhileBytesKeepComing) {
     if (n <= 0) break;
     written += static_cast<std::size_t>(n);
   }
+  // The tty layer moves the bytes to the slave side asynchronously: wait (bounded) for them.
   int pending_before = 0;
-  ASSERT_EQ(::ioctl(slave_, FIONREAD, &pending_before), 0);
+  for (int i = 0; i < 200 && pending_before <= 1024; ++i) {
+    usleep(5'000);
+    ASSERT_EQ(::ioctl(slave_, FIONREAD, &pending_before), 0);
+  }
   ASSERT_GT(pending_before, 1024) << "the pty must hold a backlog for this test";
   testing::AllocationScope scope;
   const ImuPollStatus s = imu.Poll(MonotonicNowNs() - 1);  // deadline already passed

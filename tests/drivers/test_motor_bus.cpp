@@ -479,6 +479,9 @@ class FloodTransport final : public CanTransport {
  public:
   SendStatus Send(const CanFrame&) noexcept override { return SendStatus::kOk; }
   ReceiveStatus Receive(std::int64_t, CanFrame* frame) noexcept override {
+    return TryReceive(frame);
+  }
+  ReceiveStatus TryReceive(CanFrame* frame) noexcept override {
     now_ns_ += 10'000;
     if (++calls_ > 100'000) return ReceiveStatus::kTimeout;  // a bound for the failing case
     *frame = CanFrame{};
@@ -507,6 +510,25 @@ TEST(MotorBus, CycleEndsAtItsDeadlineUnderAFlood) {
   EXPECT_LE(r.frames_received, 100);
   EXPECT_GE(r.frames_received, 99);
   EXPECT_LE(flood.now_ns_, 1'010'000);
+  // Called late (deadline already passed): a bounded drain, 4 per motor + 8 = 20 frames.
+  const CycleReport late = bus.Cycle(0);
+  EXPECT_EQ(late.frames_received, 20);
+}
+
+TEST(MotorBus, LateCycleStillDecodesWhatHasArrived) {
+  // An overrun loop calls Cycle() with a deadline already passed: the replies queued since the
+  // last cycle are decoded (bounded), instead of being left to go stale and overflow the queue.
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  const std::uint64_t before = rig.State("left_hip_front").feedback_frames;
+  VirtualBus* left = rig.network.Find("left");
+  (void)rig.buses[0]->Cycle(left->now_ns());    // sends, receives nothing yet: deadline = now
+  left->AdvanceTo(left->now_ns() + 1'000'000);  // the three replies arrive and are queued
+  ASSERT_EQ(rig.ports[0]->rx_pending(), 3u);
+  const CycleReport r = rig.buses[0]->Cycle(left->now_ns() - 1);
+  EXPECT_EQ(r.frames_received, 3);
+  EXPECT_EQ(rig.State("left_hip_front").feedback_frames, before + 1);
+  EXPECT_EQ(rig.State("left_hip_front").freshness, Freshness::kFresh);
 }
 
 TEST(MotorBus, EmulatorTakesFfx8ForAnMitCommand) {

@@ -125,6 +125,10 @@ class CanTransport {
   /// at or after the deadline it returns kTimeout without reading.
   /// Error frames met on the way are applied to stats()/bus_state() and skipped.
   virtual ReceiveStatus Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept = 0;
+  /// One frame that has already arrived, without waiting and whatever the time: kTimeout if
+  /// none is queued. Error frames met on the way are applied and skipped (at most a bounded
+  /// number per call). For a caller that is late and drains a bounded amount (MotorBus).
+  virtual ReceiveStatus TryReceive(CanFrame* frame) noexcept = 0;
   /// This transport's clock (CLOCK_MONOTONIC for SocketCAN, bus time for the virtual bus).
   [[nodiscard]] virtual std::int64_t NowNs() const noexcept = 0;
   [[nodiscard]] virtual const TransportStats& stats() const noexcept = 0;

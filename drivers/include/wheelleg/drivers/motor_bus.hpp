@@ -167,6 +167,8 @@ class MotorBus {
   CommandStatus SetTorque(std::size_t i, double torque_nm, std::int64_t command_ns) noexcept;
   /// Sends this cycle's frames, receives until `deadline_ns` (transport clock), decodes, and
   /// runs the freshness watchdog. Returns by the deadline even while frames keep arriving.
+  /// Called after its deadline (an overrun loop), it still decodes the frames already queued,
+  /// at most 4 per motor + 8, without waiting.
   CycleReport Cycle(std::int64_t deadline_ns) noexcept;
 
   [[nodiscard]] const MotorState& state(std::size_t i) const noexcept { return motors_[i].state; }

@@ -83,6 +83,7 @@ class SocketCanTransport final : public CanTransport {
 
   SendStatus Send(const CanFrame& frame) noexcept override;
   ReceiveStatus Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept override;
+  ReceiveStatus TryReceive(CanFrame* frame) noexcept override;
   [[nodiscard]] std::int64_t NowNs() const noexcept override { return MonotonicNowNs(); }
   [[nodiscard]] const TransportStats& stats() const noexcept override { return stats_; }
   [[nodiscard]] BusState bus_state() const noexcept override { return state_; }
@@ -103,6 +104,9 @@ class SocketCanTransport final : public CanTransport {
   void CheckLink(std::int64_t now_ns) noexcept;
   void MaybeCheckLink() noexcept;
   void Recover() noexcept;
+  /// One recvmsg (MSG_DONTWAIT): kFrame, kTimeout (EAGAIN or a consumed error/invalid frame:
+  /// *again = true) or kError; link errors are noted.
+  ReceiveStatus ReadOne(CanFrame* frame, bool* again) noexcept;
 
   int fd_;
   std::string interface_;

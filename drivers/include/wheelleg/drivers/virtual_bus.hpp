@@ -69,6 +69,7 @@ class VirtualCanPort final : public CanTransport, public VirtualBusNode {
 
   SendStatus Send(const CanFrame& frame) noexcept override;
   ReceiveStatus Receive(std::int64_t deadline_ns, CanFrame* frame) noexcept override;
+  ReceiveStatus TryReceive(CanFrame* frame) noexcept override;
   [[nodiscard]] std::int64_t NowNs() const noexcept override;
   [[nodiscard]] const TransportStats& stats() const noexcept override { return stats_; }
   [[nodiscard]] BusState bus_state() const noexcept override { return state_; }
