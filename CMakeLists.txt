@@ -33,6 +33,7 @@ add_subdirectory(kinematics)
 add_subdirectory(lqr)
 add_subdirectory(robot)
 add_subdirectory(mpc)
+add_subdirectory(estimation)
 add_subdirectory(apps)
 
 if(WHEELLEG_BUILD_TESTS)
