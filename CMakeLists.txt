@@ -34,6 +34,7 @@ add_subdirectory(lqr)
 add_subdirectory(robot)
 add_subdirectory(mpc)
 add_subdirectory(estimation)
+add_subdirectory(runtime)
 add_subdirectory(apps)
 
 if(WHEELLEG_BUILD_TESTS)
