@@ -21,5 +21,6 @@ int RunLeg(Args args, std::ostream& out, std::ostream& err);
 int RunCan(Args args, std::ostream& out, std::ostream& err);
 /// wheelleg mpc step|sim|roa (apps/cmd_mpc.cpp).
 int RunMpc(Args args, std::ostream& out, std::ostream& err);
+int RunLog(Args args, std::ostream& out, std::ostream& err);  // wheelleg log csv|plot (cmd_log.cpp)
 
 }  // namespace wheelleg::apps

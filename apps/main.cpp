@@ -17,6 +17,7 @@ std::vector<Subcommand> AllSubcommands() {
       {"leg", "five-bar leg: fk, ik, vmc, workspace (bring-up)", RunLeg},
       {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
       {"mpc", "nonlinear MPC: one solve, a closed loop, MPC vs LQR region of attraction", RunMpc},
+      {"log", "binary cycle log of the controller to CSV or PNG plots", RunLog},
   };
 }
 

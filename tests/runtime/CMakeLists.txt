@@ -2,3 +2,9 @@ wheelleg_add_test(test_runtime
   SOURCES test_spsc_queue.cpp test_mode_machine.cpp test_operator_command.cpp test_gamepad.cpp
     test_cycle_log.cpp
   DEPS wheelleg::runtime)
+
+# `wheelleg log csv|plot` run as a process.
+wheelleg_add_test(test_log_cli SOURCES test_log_cli.cpp DEPS wheelleg::runtime)
+target_include_directories(test_log_cli PRIVATE ${PROJECT_SOURCE_DIR}/tests/apps)
+target_compile_definitions(test_log_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
+add_dependencies(test_log_cli wheelleg)
