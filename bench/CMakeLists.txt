@@ -16,3 +16,4 @@ wheelleg_add_bench(drivers_bench SOURCES drivers_bench.cpp DEPS wheelleg::driver
 target_include_directories(drivers_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)  # test rig
 wheelleg_add_bench(bench_mpc SOURCES mpc_bench.cpp DEPS wheelleg::mpc wheelleg::robot)
 target_compile_definitions(bench_mpc PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+wheelleg_add_bench(runtime_bench SOURCES runtime_bench.cpp DEPS wheelleg::estimation wheelleg::runtime)

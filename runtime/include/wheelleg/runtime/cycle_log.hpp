@@ -170,6 +170,8 @@ class LogWriter {
 
   [[nodiscard]] std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::uint64_t written() const { return written_.load(std::memory_order_relaxed); }
+  /// Records waiting for the writer thread (approximate).
+  [[nodiscard]] std::size_t queued() const { return queue_->SizeApprox(); }
   /// True once a write to the file failed (the writer keeps draining and counting).
   [[nodiscard]] bool write_failed() const { return write_failed_.load(std::memory_order_relaxed); }
 
