@@ -9,6 +9,7 @@
 
 #include "alloc_counter.hpp"
 #include "estimation_test_util.hpp"
+#include "wheelleg/estimation/body_velocity_filter.hpp"
 #include "wheelleg/estimation/leg_estimate.hpp"
 
 namespace wheelleg::estimation {
@@ -105,6 +106,13 @@ TEST(LegEstimate, WheelOdometryAndHipSpeedMatchTheWorldGeometry) {
       EXPECT_NEAR(e.axle_speed_mps, axle_speed, 1e-6) << "t = " << t;
       EXPECT_NEAR(e.hip_speed_mps, hip_speed, 1e-6) << "t = " << t;
       EXPECT_NEAR(e.state.theta_rad, kinematics::ThetaFromPhi0(e.pose.phi0_rad, a.phi_rad), 0.0);
+      // AxleFromHip inverts E3.2 (speed) and x_hip = x + L0 sin(theta) (position).
+      const double hip_x = HipX(e.pose, l5, m.phi(t), m.x(t));
+      const AxleMotion axle =
+          AxleFromHip(hip_x, e.hip_speed_mps, e.state.leg_length_m, e.state.leg_length_rate_mps,
+                      e.state.theta_rad, e.state.theta_rate_radps);
+      EXPECT_NEAR(axle.speed_mps, axle_speed, 1e-6) << "t = " << t;
+      EXPECT_NEAR(axle.position_m, m.x(t), 1e-12) << "t = " << t;
     }
   }
 }
