@@ -61,7 +61,7 @@ EstimationStatus BodyVelocityFilter::Step(double dt_s, double forward_accel_mps2
   p_ = f * p_ * f.transpose() + q;
   if (!has_wheel_speed) return EstimationStatus::kPredictOnly;
 
-  // Gated update (E5.3, E5.4).
+  // Gated update (E5.3) behind the slip gate.
   const double r = config_.wheel_speed_sigma_mps * config_.wheel_speed_sigma_mps;
   const double y = wheel_speed_mps - s_[1];
   const double s = p_(1, 1) + r;

@@ -12,7 +12,8 @@ enum class [[nodiscard]] EstimationStatus {
   kPredictOnly,      ///< velocity filter: no wheel measurement this step (both legs off ground)
   kWheelRejected,    ///< velocity filter: wheel speed inconsistent with the IMU (slip), not used
   kWheelReset,       ///< velocity filter: rejected too long; velocity re-initialised on the wheels
-  kSingular,         ///< leg/support force: the five-bar cannot feel force here (output untouched)
+  kSingular,         ///< leg: no pose (links cannot close); support force: J^-T not safely
+                     ///< invertible. Output untouched.
   kInvalidDt,        ///< dt not in (0, max_dt_s]; state untouched
   kInvalidInput,     ///< a non-finite input (or a null output); state untouched
 };
