@@ -6,9 +6,13 @@
 
 namespace wheelleg::estimation::test {
 
+/// Loaded once per test binary (the tests run from the source directory).
 inline kinematics::FiveBarParams DmLegParams() {
-  const auto file = common::ConfigSection::LoadFile("config/dm_balance.yaml");
-  return kinematics::FiveBarConfig::FromConfig(file.Section("five_bar")).params;
+  static const kinematics::FiveBarParams params = [] {
+    const auto file = common::ConfigSection::LoadFile("config/dm_balance.yaml");
+    return kinematics::FiveBarConfig::FromConfig(file.Section("five_bar")).params;
+  }();
+  return params;
 }
 
 }  // namespace wheelleg::estimation::test
