@@ -1,7 +1,8 @@
 # wheelleg::sim: the MuJoCo plant (issue 10), built only when MuJoCo was found (top level).
 wheelleg_add_module(sim
-  SOURCES src/mjcf_model.cpp src/mujoco_plant.cpp
-  PUBLIC_DEPS wheelleg::robot wheelleg::kinematics wheelleg::dynamics MuJoCo::MuJoCo Eigen3::Eigen)
+  SOURCES src/mjcf_model.cpp src/mujoco_plant.cpp src/sim_imu.cpp src/sil_bridge.cpp
+  PUBLIC_DEPS wheelleg::robot wheelleg::kinematics wheelleg::dynamics wheelleg::drivers
+              MuJoCo::MuJoCo Eigen3::Eigen)
 
 # Headless rendering (EGL surfaceless on Mesa llvmpipe) and the PNG writer: optional.
 find_package(PkgConfig)

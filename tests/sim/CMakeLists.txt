@@ -5,6 +5,11 @@ wheelleg_add_test(test_sim
   SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp
   DEPS wheelleg::sim wheelleg::lqr
   LABELS "sim")
+# The SIL bridge (MotorBus over emulated CAN + SimImu on the plant).
+wheelleg_add_test(test_sim_bridge
+  SOURCES test_bridge.cpp test_bridge_imu.cpp
+  DEPS wheelleg::sim wheelleg::lqr wheelleg::drivers
+  LABELS "sim")
 if(TARGET wheelleg::sim_render)
   find_package(PNG REQUIRED)                   # libpng-dev: the independent decoder of the test
   # One ctest entry for the whole binary (gtest_discover_tests cannot carry two labels).

@@ -93,28 +93,37 @@ class BalanceController {
   bool Update(MujocoPlant* plant, dynamics::WheelLegInput* u_out = nullptr) {
     plant->ReadSensors(&sensors_);
     plant->GetGroundTruth(&truth_);
-    const SensedState st = SenseState(*plant, sensors_, truth_);
+    JointTorques t{};
+    if (!Compute(*plant, sensors_, truth_, &t, u_out)) return false;
+    return plant->SetJointTorques(t) == SimStatus::kOk;
+  }
+
+  /// The control law on given readings (the SIL test feeds it MotorBus + SimImu values; only
+  /// x and dx are taken from `truth`). Returns false if the state could not be sensed.
+  bool Compute(const MujocoPlant& plant, const SensorReadings& sensors, const GroundTruth& truth,
+               JointTorques* torques, dynamics::WheelLegInput* u_out = nullptr) const {
+    const SensedState st = SenseState(plant, sensors, truth);
     if (!st.ok) return false;
     dynamics::WheelLegInput u = dynamics::WheelLegInput::Zero();
     if (lqr_on_) u = -gain_ * st.x;
     if (u_out != nullptr) *u_out = u;
-    JointTorques t{};
+    JointTorques& t = *torques;
     const double split = -split_kp_ * (st.legs[0].theta_rad - st.legs[1].theta_rad) -
                          split_kd_ * (st.legs[0].theta_rate_radps - st.legs[1].theta_rate_radps);
-    const double yaw_rate = sensors_.imu_gyro_radps_I.z();  // > 0 turning left
+    const double yaw_rate = sensors.imu_gyro_radps_I.z();  // > 0 turning left
     for (int i = 0; i < 2; ++i) {
       const double sign = i == 0 ? 1.0 : -1.0;  // left +, right -
       const double f = gravity_force_n_ + kp_ * (leg_length_m_ - st.legs[i].leg_length_m) -
                        kd_ * st.legs[i].leg_length_rate_mps;
       Eigen::Vector2d joint = Eigen::Vector2d::Zero();
       const kinematics::FiveBarStatus vs =
-          plant->five_bar().VirtualToJoint(st.poses[i], f, 0.5 * u[1] + sign * split, &joint);
+          plant.five_bar().VirtualToJoint(st.poses[i], f, 0.5 * u[1] + sign * split, &joint);
       if (!kinematics::HasResult(vs)) return false;
       t[i].hip_rear_nm = joint[0];
       t[i].hip_front_nm = joint[1];
       t[i].wheel_nm = 0.5 * u[0] + sign * yaw_kd_ * yaw_rate;  // left forward stops a left turn
     }
-    return plant->SetJointTorques(t) == SimStatus::kOk;
+    return true;
   }
 
   [[nodiscard]] const SensorReadings& sensors() const { return sensors_; }
