@@ -33,9 +33,11 @@ struct MotorRef {
 };
 
 struct SilRig {
-  explicit SilRig(const std::string& preset, const SilBridgeOptions& options = {})
+  /// `loop_rate_hz` > 0 replaces the robot file's can.loop_rate_hz.
+  explicit SilRig(const std::string& preset, const SilBridgeOptions& options = {},
+                  double loop_rate_hz = 0.0)
       : robot(robot::LoadRobotConfig(preset)),
-        can(Tweak(LoadCanSection(preset))),
+        can(WithRate(LoadCanSection(preset), loop_rate_hz)),
         plant(MujocoPlant::Generated(robot)),
         bridge(&plant, can, PresetMotorJointMap(), options) {
     for (const auto& b : can.buses) {
@@ -50,8 +52,8 @@ struct SilRig {
     }
   }
 
-  static drivers::CanConfig Tweak(drivers::CanConfig c) {
-    if (const char* r = std::getenv("SIL_RATE")) c.loop_rate_hz = std::atof(r);
+  static drivers::CanConfig WithRate(drivers::CanConfig c, double loop_rate_hz) {
+    if (loop_rate_hz > 0.0) c.loop_rate_hz = loop_rate_hz;
     return c;
   }
   MotorRef Ref(const std::string& name) const {

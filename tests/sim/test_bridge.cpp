@@ -267,70 +267,112 @@ bool ReadingsFromInterfaces(SilRig* rig, drivers::Imu* imu, SensorReadings* out)
   return true;
 }
 
-// (d) The lumped LQR balance controller of the plant tests, now reading MotorBus + SimImu and
-// commanding through MotorBus (emulated CAN at the robot file's 500 Hz), balances 3 s.
-TEST(SilBridge, LqrBalancesThroughEmulatedCanAndSimImuOnBothPresets) {
-  for (const char* preset : kPresets) {
-    SCOPED_TRACE(preset);
-    SilBridgeOptions options;
-    options.imu.gyro_noise_std_radps = 0.005;
-    options.imu.attitude_noise_std_rad = 0.001;
-    options.imu.accel_noise_std_mps2 = 0.05;
-    options.imu.gyro_bias_radps = {0.002, -0.002, 0.001};
-    options.imu.delay_steps = 1;
-    if (std::getenv("SIL_CLEAN") != nullptr) options.imu = {};
-    auto rig = std::make_unique<SilRig>(preset, options);
-    const double l0 = testing::StandingLegLength(rig->robot);
-    ASSERT_EQ(rig->plant.Reset(InitialPose{l0, 0.0, 0.03}), SimStatus::kOk);  // 0.03 rad nose up
-    ASSERT_TRUE(rig->BringUp());
-    const testing::BalanceController c(rig->plant, testing::LqrGain(rig->robot, l0), l0, true);
-    double max_pitch = 0.0, max_theta = 0.0;
-    bool sensed = true;
-    GroundTruth truth;
-    SensorReadings readings;
-    const int steps = static_cast<int>(std::lround(3.0 / rig->plant.timestep_s()));
-    for (int k = 0; k < steps; ++k) {
-      ASSERT_TRUE(rig->Step([&] {
-        rig->plant.GetGroundTruth(&truth);  // x, dx only (no odometry in the test controller)
-        JointTorques t{};
-        sensed = ReadingsFromInterfaces(rig.get(), &rig->bridge.imu(), &readings) &&
-                 c.Compute(rig->plant, readings, truth, &t);
-        for (int side = 0; side < 2; ++side) {
-          for (int slot = 0; slot < 3; ++slot) {
-            const testing::MotorRef r = rig->refs[side][slot];
-            (void)rig->Bus(r).SetTorque(r.motor, sensed ? JointTorque(t, side, slot) : 0.0);
-          }
+struct BalanceRun {
+  bool ok = true;
+  double max_pitch_rad = 0.0;       ///< max |phi| over the run
+  double max_theta_late_rad = 0.0;  ///< max |theta| after the first second
+  double max_dx_late_mps = 0.0;     ///< max |dx| after the first second
+  double wheel_saturated = 0.0;     ///< fraction of late steps with a wheel at its torque limit
+  bool all_active = true;
+};
+
+/// The lumped LQR balance controller of the plant tests, reading MotorBus + SimImu and commanding
+/// through MotorBus, 3 s from a 0.03 rad nose-up start. `loop_rate_hz` 0: the robot file's.
+BalanceRun RunBalance(const char* preset, double loop_rate_hz) {
+  SilBridgeOptions options;
+  options.imu.gyro_noise_std_radps = 0.005;
+  options.imu.attitude_noise_std_rad = 0.001;
+  options.imu.accel_noise_std_mps2 = 0.05;
+  options.imu.gyro_bias_radps = {0.002, -0.002, 0.001};
+  options.imu.delay_steps = 1;
+  auto rig = std::make_unique<SilRig>(preset, options, loop_rate_hz);
+  BalanceRun run;
+  const double l0 = testing::StandingLegLength(rig->robot);
+  if (rig->plant.Reset(InitialPose{l0, 0.0, 0.03}) != SimStatus::kOk || !rig->BringUp()) {
+    run.ok = false;
+    return run;
+  }
+  const testing::BalanceController c(rig->plant, testing::LqrGain(rig->robot, l0), l0, true);
+  const double wheel_limit = rig->Config(kLeft, 2).torque_limit_nm;
+  GroundTruth truth;
+  SensorReadings readings;
+  bool sensed = true;
+  int late = 0, saturated = 0;
+  const int steps = static_cast<int>(std::lround(3.0 / rig->plant.timestep_s()));
+  for (int k = 0; k < steps && run.ok; ++k) {
+    run.ok = rig->Step([&] {
+      rig->plant.GetGroundTruth(&truth);  // x, dx only (no odometry in the test controller)
+      JointTorques t{};
+      sensed = ReadingsFromInterfaces(rig.get(), &rig->bridge.imu(), &readings) &&
+               c.Compute(rig->plant, readings, truth, &t);
+      for (int side = 0; side < 2; ++side) {
+        for (int slot = 0; slot < 3; ++slot) {
+          const testing::MotorRef r = rig->refs[side][slot];
+          (void)rig->Bus(r).SetTorque(r.motor, sensed ? JointTorque(t, side, slot) : 0.0);
         }
-      })) << "t = "
-          << k * 1e-3;
-      ASSERT_TRUE(sensed) << "k = " << k;
-      rig->plant.GetGroundTruth(&truth);
-      if (std::getenv("SIL_TRACE") != nullptr && k % 100 < 12 && k > 2000) {
-        std::printf("t %.2f phi %.4f theta %.4f x %.4f dx %.4f\n", k * 1e-3, truth.state[4],
-                    truth.state[0], truth.state[2], truth.state[3]);
       }
-      max_pitch = std::max(max_pitch, std::abs(truth.state[dynamics::WheelLegIndex::kPhi]));
-      if (k > 1000) {
-        max_theta = std::max(max_theta, std::abs(truth.state[dynamics::WheelLegIndex::kTheta]));
-      }
-    }
+    });
+    run.ok = run.ok && sensed;
     rig->plant.GetGroundTruth(&truth);
-    std::printf(
-        "%s: max |pitch| %.4f rad over 3 s, max |theta| after 1 s %.4f rad, final phi "
-        "%.5f theta %.5f dx %.4f\n",
-        preset, max_pitch, max_theta, truth.state[dynamics::WheelLegIndex::kPhi],
-        truth.state[dynamics::WheelLegIndex::kTheta], truth.state[dynamics::WheelLegIndex::kXDot]);
-    EXPECT_LT(max_pitch, 0.1);
-    EXPECT_LT(max_theta, 0.05);
-    EXPECT_LT(std::abs(truth.state[dynamics::WheelLegIndex::kPhi]), 0.02);
-    EXPECT_LT(std::abs(truth.state[dynamics::WheelLegIndex::kXDot]), 0.1);
-    // Every motor still active and fresh after 1500 cycles.
-    for (auto& b : rig->buses) {
-      for (std::size_t i = 0; i < b->size(); ++i) {
-        EXPECT_EQ(b->state(i).lifecycle, drivers::Lifecycle::kActive) << b->config(i).name;
+    using I = dynamics::WheelLegIndex;
+    run.max_pitch_rad = std::max(run.max_pitch_rad, std::abs(truth.state[I::kPhi]));
+    if (k >= 1000) {
+      ++late;
+      run.max_theta_late_rad = std::max(run.max_theta_late_rad, std::abs(truth.state[I::kTheta]));
+      run.max_dx_late_mps = std::max(run.max_dx_late_mps, std::abs(truth.state[I::kXDot]));
+      const JointTorques& a = rig->bridge.applied_torques();
+      if (std::max(std::abs(a[0].wheel_nm), std::abs(a[1].wheel_nm)) > 0.99 * wheel_limit) {
+        ++saturated;
       }
     }
   }
+  run.wheel_saturated = late > 0 ? static_cast<double>(saturated) / late : 0.0;
+  for (auto& b : rig->buses) {
+    for (std::size_t i = 0; i < b->size(); ++i) {
+      run.all_active = run.all_active && b->state(i).lifecycle == drivers::Lifecycle::kActive;
+    }
+  }
+  std::printf(
+      "%s at %.0f Hz CAN: max |pitch| %.4f rad, after 1 s: max |theta| %.4f rad, max |dx| "
+      "%.3f m/s, wheel torque at its limit %.0f %% of the steps\n",
+      preset, rig->can.loop_rate_hz, run.max_pitch_rad, run.max_theta_late_rad, run.max_dx_late_mps,
+      100.0 * run.wheel_saturated);
+  return run;
+}
+
+// (d) The lumped LQR balance controller of the plant tests, now reading MotorBus + SimImu (noise,
+// bias, 1 step delay) and commanding through MotorBus over emulated CAN at the robot file's
+// 500 Hz, balances 3 s on both presets.
+TEST(SilBridge, LqrBalancesThroughEmulatedCanAndSimImuOnBothPresets) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const BalanceRun run = RunBalance(preset, 0.0);
+    ASSERT_TRUE(run.ok);
+    EXPECT_LT(run.max_pitch_rad, 0.05);  // starts at 0.03
+    EXPECT_LT(run.max_theta_late_rad, 0.02);
+    EXPECT_TRUE(run.all_active);
+    if (std::string(preset).find("dm_balance") != std::string::npos) {
+      EXPECT_LT(run.max_dx_late_mps, 0.05);
+      EXPECT_EQ(run.wheel_saturated, 0.0);
+    }
+  }
+}
+
+// A finding, pinned down: rm_infantry's lumped LQR (robot file weights) does not tolerate the
+// 500 Hz CAN timing (2 ms old joint states, 2 ms hold): it stays upright but its wheels chatter
+// between the +-5 N*m limits at ~100 Hz (dx +-0.3 m/s). The same bridge and controller at 1 kHz
+// CAN is clean, so the chatter is the loop's delay margin, not the bridge. For issue 9: a
+// slower LQR (heavier R) or a 1 kHz loop for this robot.
+TEST(SilBridge, RmInfantryLqrChattersAt500HzCanButNotAt1kHz) {
+  const BalanceRun slow = RunBalance(kPresets[1], 0.0);
+  const BalanceRun fast = RunBalance(kPresets[1], 1000.0);
+  ASSERT_TRUE(slow.ok);
+  ASSERT_TRUE(fast.ok);
+  EXPECT_GT(slow.wheel_saturated, 0.2);
+  EXPECT_GT(slow.max_dx_late_mps, 0.1);
+  EXPECT_EQ(fast.wheel_saturated, 0.0);
+  EXPECT_LT(fast.max_dx_late_mps, 0.05);
+  EXPECT_LT(fast.max_theta_late_rad, 0.005);
 }
 
 // (e) The per-step functions allocate nothing (bridge, emulators, virtual bus, MotorBus, SimImu).
