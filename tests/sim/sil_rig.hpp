@@ -36,8 +36,12 @@ struct SilRig {
   /// `loop_rate_hz` > 0 replaces the robot file's can.loop_rate_hz.
   explicit SilRig(const std::string& preset, const SilBridgeOptions& options = {},
                   double loop_rate_hz = 0.0)
+      : SilRig(preset, WithRate(LoadCanSection(preset), loop_rate_hz), options) {}
+  /// The preset's plant with another `can:` section.
+  SilRig(const std::string& preset, drivers::CanConfig can_config,
+         const SilBridgeOptions& options = {})
       : robot(robot::LoadRobotConfig(preset)),
-        can(WithRate(LoadCanSection(preset), loop_rate_hz)),
+        can(std::move(can_config)),
         plant(MujocoPlant::Generated(robot)),
         bridge(&plant, can, PresetMotorJointMap(), options) {
     for (const auto& b : can.buses) {

@@ -38,12 +38,17 @@ struct Resolution {
 
 Resolution FeedbackResolution(const drivers::MotorConfig& m) {
   Resolution r;
-  if (m.protocol == drivers::Protocol::kDmMit) {
+  const double two_pi = 2.0 * std::numbers::pi;
+  if (m.protocol == drivers::Protocol::kLkTech) {
+    // 65536 counts per output turn, 1 deg/s, both rounded.
+    r.position_rad = two_pi / 65536.0 * 1.01;
+    r.velocity_radps = 0.5 * std::numbers::pi / 180.0 * 1.01;
+    r.position_period_rad = two_pi;
+  } else if (m.protocol == drivers::Protocol::kDmMit) {
     r.position_rad = 2.0 * m.dm_limits.position_max_rad / 65535.0 * 1.01;
     r.velocity_radps = 2.0 * m.dm_limits.velocity_max_radps / 4095.0 * 1.01;
     r.velocity_range_radps = m.dm_limits.velocity_max_radps;
   } else {
-    const double two_pi = 2.0 * std::numbers::pi;
     r.position_rad = two_pi / 8192.0 / m.gear_ratio * 1.01;
     r.velocity_radps = 0.5 * two_pi / 60.0 / m.gear_ratio * 1.01;
     r.position_period_rad = two_pi / m.gear_ratio;
@@ -51,10 +56,18 @@ Resolution FeedbackResolution(const drivers::MotorConfig& m) {
   return r;
 }
 
-/// Resolution of a torque command: DM 12 bits over +-TMAX (truncated); C620 20 A / 16384 raw.
+/// Resolution of a torque command: DM 12 bits over +-TMAX (truncated); C620 20 A / 16384 raw;
+/// LK one iq LSB.
 double TorqueLsb(const drivers::MotorConfig& m) {
-  return m.protocol == drivers::Protocol::kDmMit ? 2.0 * m.dm_limits.torque_max_nm / 4095.0
-                                                 : 20.0 / 16384.0 * m.torque_constant_nm_per_a;
+  switch (m.protocol) {
+    case drivers::Protocol::kDmMit:
+      return 2.0 * m.dm_limits.torque_max_nm / 4095.0;
+    case drivers::Protocol::kDjiC620:
+      return 20.0 / 16384.0 * m.torque_constant_nm_per_a;
+    case drivers::Protocol::kLkTech:
+      break;
+  }
+  return m.amps_per_lsb * m.torque_constant_nm_per_a;
 }
 
 /// Position error, modulo the period where the protocol only knows the angle within one turn.
@@ -64,72 +77,74 @@ double PositionError(double measured, double truth, double period) {
   return e;
 }
 
-// (a) Joint values through emulator -> CAN -> MotorBus equal the plant's, every motor and side.
+/// (a) Joint values through emulator -> CAN -> MotorBus equal the plant's, every motor and side:
+/// motors at zero torque, the robot pushed so that it falls, rolls and folds its legs.
+void CheckRoundTrip(SilRig* rig, const std::string& label) {
+  ASSERT_TRUE(rig->BringUp());
+  const double mass = rig->robot.dynamics.body_mass_kg + rig->robot.dynamics.leg_mass_kg +
+                      rig->robot.dynamics.wheel_mass_kg;
+  ASSERT_EQ(rig->plant.ApplyImpulse(Eigen::Vector3d(0.3 * mass, 0.0, 0.0), 0.1), SimStatus::kOk);
+  std::array<std::array<double, 3>, 2> max_pos_err{}, max_vel_err{}, max_rate{};
+  int checks = 0, clamped = 0;
+  for (int k = 0; k < 150; ++k) {
+    ASSERT_TRUE(rig->Step());
+    if (k % rig->bridge.steps_per_cycle() != 0) continue;
+    // The cycle ran in this step: the feedback is the state of this step (timing model).
+    const SensorReadings& truth = rig->bridge.sensors();
+    for (int side = 0; side < 2; ++side) {
+      for (int slot = 0; slot < 3; ++slot) {
+        const drivers::MotorState& st = rig->State(side, slot);
+        ASSERT_EQ(st.freshness, drivers::Freshness::kFresh);
+        const Resolution res = FeedbackResolution(rig->Config(side, slot));
+        const double pe = PositionError(st.position_rad, JointPosition(truth, side, slot),
+                                        res.position_period_rad);
+        const double rate = JointRate(truth, side, slot);
+        const double ve = st.velocity_radps - rate;
+        max_pos_err[side][slot] =
+            std::max(max_pos_err[side][slot], std::abs(pe) / res.position_rad);
+        // DM velocities beyond VMAX are clamped by the protocol (checked separately).
+        if (std::abs(rate) < res.velocity_range_radps) {
+          max_vel_err[side][slot] =
+              std::max(max_vel_err[side][slot], std::abs(ve) / res.velocity_radps);
+          max_rate[side][slot] = std::max(max_rate[side][slot], std::abs(rate));
+        } else {
+          ++clamped;
+          EXPECT_NEAR(st.velocity_radps, std::copysign(res.velocity_range_radps, rate),
+                      res.velocity_radps);
+        }
+      }
+    }
+    ++checks;
+  }
+  EXPECT_GT(checks, 60);
+  std::printf("%s: %d cycles x 6 motors compared, %d velocities beyond VMAX (clamped)\n",
+              label.c_str(), checks, clamped);
+  EXPECT_LT(clamped, checks);
+  for (int side = 0; side < 2; ++side) {
+    for (int slot = 0; slot < 3; ++slot) {
+      SCOPED_TRACE(std::string(kSideNames[side]) + " " + kSlotNames[slot]);
+      // In units of the protocol's resolution: <= 1 means equal up to quantization.
+      EXPECT_LE(max_pos_err[side][slot], 1.0);
+      EXPECT_LE(max_vel_err[side][slot], 1.0);
+      // The motion was large enough for a sign error to show (>> the resolution).
+      EXPECT_GT(max_rate[side][slot],
+                50.0 * FeedbackResolution(rig->Config(side, slot)).velocity_radps);
+    }
+  }
+}
+
 TEST(SilBridge, MotorBusReadsThePlantsJointValuesOnEveryMotorAndSide) {
   for (const char* preset : kPresets) {
     SCOPED_TRACE(preset);
     auto rig = std::make_unique<SilRig>(preset);
-    ASSERT_TRUE(rig->BringUp());
-    // Motors at zero torque; push the robot so that it falls, rolls and folds its legs.
-    const double mass = rig->robot.dynamics.body_mass_kg + rig->robot.dynamics.leg_mass_kg +
-                        rig->robot.dynamics.wheel_mass_kg;
-    ASSERT_EQ(rig->plant.ApplyImpulse(Eigen::Vector3d(0.3 * mass, 0.0, 0.0), 0.1), SimStatus::kOk);
-    std::array<std::array<double, 3>, 2> max_pos_err{}, max_vel_err{}, max_rate{};
-    int checks = 0, clamped = 0;
-    for (int k = 0; k < 150; ++k) {
-      ASSERT_TRUE(rig->Step());
-      if (k % rig->bridge.steps_per_cycle() != 0) continue;
-      // The cycle ran in this step: the feedback is the state of this step (timing model).
-      const SensorReadings& truth = rig->bridge.sensors();
-      for (int side = 0; side < 2; ++side) {
-        for (int slot = 0; slot < 3; ++slot) {
-          const drivers::MotorState& st = rig->State(side, slot);
-          ASSERT_EQ(st.freshness, drivers::Freshness::kFresh);
-          const Resolution res = FeedbackResolution(rig->Config(side, slot));
-          const double pe = PositionError(st.position_rad, JointPosition(truth, side, slot),
-                                          res.position_period_rad);
-          const double rate = JointRate(truth, side, slot);
-          const double ve = st.velocity_radps - rate;
-          max_pos_err[side][slot] =
-              std::max(max_pos_err[side][slot], std::abs(pe) / res.position_rad);
-          // DM velocities beyond VMAX are clamped by the protocol (checked separately).
-          if (std::abs(rate) < res.velocity_range_radps) {
-            max_vel_err[side][slot] =
-                std::max(max_vel_err[side][slot], std::abs(ve) / res.velocity_radps);
-            max_rate[side][slot] = std::max(max_rate[side][slot], std::abs(rate));
-          } else {
-            ++clamped;
-            EXPECT_NEAR(st.velocity_radps, std::copysign(res.velocity_range_radps, rate),
-                        res.velocity_radps);
-          }
-        }
-      }
-      ++checks;
-    }
-    EXPECT_GT(checks, 60);
-    std::printf("%s: %d cycles x 6 motors compared, %d velocities beyond VMAX (clamped)\n", preset,
-                checks, clamped);
-    EXPECT_LT(clamped, checks);
-    for (int side = 0; side < 2; ++side) {
-      for (int slot = 0; slot < 3; ++slot) {
-        SCOPED_TRACE(std::string(kSideNames[side]) + " " + kSlotNames[slot]);
-        // In units of the protocol's resolution: <= 1 means equal up to quantization.
-        EXPECT_LE(max_pos_err[side][slot], 1.0);
-        EXPECT_LE(max_vel_err[side][slot], 1.0);
-        // The motion was large enough for a sign error to show (>> the resolution).
-        EXPECT_GT(max_rate[side][slot],
-                  50.0 * FeedbackResolution(rig->Config(side, slot)).velocity_radps);
-      }
-    }
+    CheckRoundTrip(rig.get(), preset);
   }
 }
 
 // (a) A torque commanded on one MotorBus motor reaches exactly that plant actuator, in joint
 // sense, with its value; the motor-side value has the sign of the robot file's direction.
-TEST(SilBridge, TorqueOnOneMotorReachesItsJointWithTheRightSignAndValue) {
-  for (const char* preset : kPresets) {
-    SCOPED_TRACE(preset);
-    auto rig = std::make_unique<SilRig>(preset);
+void CheckTorqueRouting(SilRig* rig) {
+  {
     ASSERT_TRUE(rig->BringUp());
     for (int side = 0; side < 2; ++side) {
       for (int slot = 0; slot < 3; ++slot) {
@@ -166,8 +181,6 @@ TEST(SilBridge, TorqueOnOneMotorReachesItsJointWithTheRightSignAndValue) {
                             : slot == 1 ? leg.hip_front_torque_nm
                                         : leg.wheel_torque_nm;
         EXPECT_NEAR(read, cmd, 1.01 * lsb);
-        // Motor sense = direction * joint (hand: the presets' right side has direction -1).
-        EXPECT_EQ(m.direction, side == kLeft ? 1.0 : -1.0);
         drivers::MotorEmulator* e = rig->bridge.emulator(m.name);
         ASSERT_NE(e, nullptr);
         EXPECT_NEAR(e->applied_torque_nm(), m.direction * cmd, 1.01 * lsb);
@@ -176,6 +189,12 @@ TEST(SilBridge, TorqueOnOneMotorReachesItsJointWithTheRightSignAndValue) {
           const auto* c620 = static_cast<drivers::C620Emulator*>(e);
           EXPECT_EQ(c620->current_raw(),
                     std::lround(m.direction * cmd / m.torque_constant_nm_per_a * 16384.0 / 20.0));
+        } else if (m.protocol == drivers::Protocol::kLkTech) {
+          // Hand: iq = round(direction * T / (Kt * A per LSB)), torque = iq * A per LSB * Kt.
+          const long iq =
+              std::lround(m.direction * cmd / (m.torque_constant_nm_per_a * m.amps_per_lsb));
+          EXPECT_NEAR(e->applied_torque_nm(),
+                      static_cast<double>(iq) * m.amps_per_lsb * m.torque_constant_nm_per_a, 1e-12);
         } else {
           const auto* dm = static_cast<drivers::DmMotorEmulator*>(e);
           EXPECT_NEAR(dm->last_command().torque_nm, m.direction * cmd, 1.01 * lsb);
@@ -183,6 +202,67 @@ TEST(SilBridge, TorqueOnOneMotorReachesItsJointWithTheRightSignAndValue) {
         }
       }
     }
+  }
+}
+
+TEST(SilBridge, TorqueOnOneMotorReachesItsJointWithTheRightSignAndValue) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    auto rig = std::make_unique<SilRig>(preset);
+    // Motor sense = direction * joint; the presets' right side has direction -1 (hand: the yaml).
+    for (int side = 0; side < 2; ++side) {
+      for (int slot = 0; slot < 3; ++slot) {
+        EXPECT_EQ(rig->Config(side, slot).direction, side == kLeft ? 1.0 : -1.0);
+      }
+    }
+    CheckTorqueRouting(rig.get());
+  }
+}
+
+// The same round trips with LK wheels and non-zero zero offsets on the hips (no preset has them):
+// the rm_infantry plant with a hand-written can: section.
+TEST(SilBridge, LkWheelsAndZeroOffsetsRoundTrip) {
+  const char* yaml = R"(
+can:
+  loop_rate_hz: 500
+  buses:
+    left: {interface: can0, bitrate_bps: 1000000}
+    right: {interface: can1, bitrate_bps: 1000000}
+  motors:
+    left_hip_front: {protocol: dm_mit, model: DM-J8009-2EC, bus: left, can_id: 0x01, master_id: 0x11,
+                     direction: 1, zero_offset_rad: 0.7, torque_limit_nm: 20.0, watchdog_s: 0.01,
+                     comm_timeout_s: 0.1, position_max_rad: 12.5, velocity_max_radps: 45,
+                     torque_max_nm: 54}
+    left_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: left, can_id: 0x02, master_id: 0x12,
+                    direction: -1, zero_offset_rad: 2.1, torque_limit_nm: 20.0, watchdog_s: 0.01,
+                    comm_timeout_s: 0.1, position_max_rad: 12.5, velocity_max_radps: 45,
+                    torque_max_nm: 54}
+    left_wheel: {protocol: lk_tech, model: MF9025, bus: left, motor_id: 1, direction: 1,
+                 torque_constant_nm_per_a: 0.32, amps_per_lsb: 0.008056640625, iq_limit_raw: 2000,
+                 torque_limit_nm: 5, watchdog_s: 0.01}
+    right_hip_front: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x03, master_id: 0x13,
+                      direction: -1, zero_offset_rad: -0.4, torque_limit_nm: 20.0, watchdog_s: 0.01,
+                      comm_timeout_s: 0.1, position_max_rad: 12.5, velocity_max_radps: 45,
+                      torque_max_nm: 54}
+    right_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x04, master_id: 0x14,
+                     direction: 1, zero_offset_rad: -1.3, torque_limit_nm: 20.0, watchdog_s: 0.01,
+                     comm_timeout_s: 0.1, position_max_rad: 12.5, velocity_max_radps: 45,
+                     torque_max_nm: 54}
+    right_wheel: {protocol: lk_tech, model: MF9025, bus: right, motor_id: 2, direction: -1,
+                  torque_constant_nm_per_a: 0.32, amps_per_lsb: 0.008056640625, iq_limit_raw: 2000,
+                  torque_limit_nm: 5, watchdog_s: 0.01}
+)";
+  auto can = [&] {
+    return drivers::CanConfig::FromConfig(
+        common::ConfigSection::FromString(yaml, "lk_offsets.yaml").Section("can"));
+  };
+  {
+    auto rig = std::make_unique<SilRig>(kPresets[1], can());
+    CheckRoundTrip(rig.get(), "rm_infantry plant, LK wheels, hip zero offsets");
+  }
+  {
+    auto rig = std::make_unique<SilRig>(kPresets[1], can());
+    CheckTorqueRouting(rig.get());
   }
 }
 
