@@ -99,7 +99,8 @@ class BalanceController {
   }
 
   /// The control law on given readings (the SIL test feeds it MotorBus + SimImu values; only
-  /// x and dx are taken from `truth`). Returns false if the state could not be sensed.
+  /// x and dx are taken from `truth`: the ground truth, or odometry). Returns false if the state
+  /// could not be sensed.
   bool Compute(const MujocoPlant& plant, const SensorReadings& sensors, const GroundTruth& truth,
                JointTorques* torques, dynamics::WheelLegInput* u_out = nullptr) const {
     const SensedState st = SenseState(plant, sensors, truth);

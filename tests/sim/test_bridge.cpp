@@ -347,12 +347,33 @@ bool ReadingsFromInterfaces(SilRig* rig, drivers::Imu* imu, SensorReadings* out)
   return true;
 }
 
+/// Wheel odometry from the interfaces only: the axle speed is R times the wheel's rate about +y in
+/// the world = wheel rate relative to the rear shank + shank rate relative to the body (five-bar
+/// link BC: differentiating B + l2 u2 = D + l3 u3 and projecting on u3 gives
+/// dphi2 = (l4 dphi4 sin(phi3 - phi4) - l1 dphi1 sin(phi3 - phi1)) / (l2 sin(phi3 - phi2)))
+/// + body rate about +y (gyro y). All five-bar angles turn about +y (docs/sim.md). Mean of sides.
+double OdometrySpeed(const MujocoPlant& plant, const SensorReadings& r) {
+  const kinematics::FiveBarGeometry& g = plant.five_bar().params().geometry;
+  double v = 0.0;
+  for (const LegJointReadings& l : r.legs) {
+    kinematics::FiveBarPose pose;
+    (void)plant.five_bar().Forward(kinematics::JointVector(l.phi1_rad, l.phi4_rad), &pose);
+    const double dphi2 = (g.l4_m * l.phi4_rate_radps * std::sin(pose.phi3_rad - pose.phi4_rad) -
+                          g.l1_m * l.phi1_rate_radps * std::sin(pose.phi3_rad - pose.phi1_rad)) /
+                         (g.l2_m * std::sin(pose.phi3_rad - pose.phi2_rad));
+    v += 0.5 * plant.robot().dynamics.wheel_radius_m *
+         (l.wheel_rate_radps + dphi2 + r.imu_gyro_radps_I.y());
+  }
+  return v;
+}
+
 struct BalanceRun {
   bool ok = true;
-  double max_pitch_rad = 0.0;       ///< max |phi| over the run
-  double max_theta_late_rad = 0.0;  ///< max |theta| after the first second
-  double max_dx_late_mps = 0.0;     ///< max |dx| after the first second
-  double wheel_saturated = 0.0;     ///< fraction of late steps with a wheel at its torque limit
+  double max_pitch_rad = 0.0;           ///< max |phi| over the run
+  double max_theta_late_rad = 0.0;      ///< max |theta| after the first second
+  double max_dx_late_mps = 0.0;         ///< max |dx| after the first second
+  double wheel_saturated = 0.0;         ///< fraction of late steps with a wheel at its torque limit
+  double max_odometry_error_mps = 0.0;  ///< |odometry dx - true dx| at the control steps
   bool all_active = true;
 };
 
@@ -374,17 +395,24 @@ BalanceRun RunBalance(const char* preset, double loop_rate_hz) {
   }
   const testing::BalanceController c(rig->plant, testing::LqrGain(rig->robot, l0), l0, true);
   const double wheel_limit = rig->Config(kLeft, 2).torque_limit_nm;
-  GroundTruth truth;
+  GroundTruth truth, odometry;
   SensorReadings readings;
   bool sensed = true;
+  const double cycle_s = rig->bridge.steps_per_cycle() * rig->plant.timestep_s();
   int late = 0, saturated = 0;
   const int steps = static_cast<int>(std::lround(3.0 / rig->plant.timestep_s()));
   for (int k = 0; k < steps && run.ok; ++k) {
     run.ok = rig->Step([&] {
-      rig->plant.GetGroundTruth(&truth);  // x, dx only (no odometry in the test controller)
       JointTorques t{};
-      sensed = ReadingsFromInterfaces(rig.get(), &rig->bridge.imu(), &readings) &&
-               c.Compute(rig->plant, readings, truth, &t);
+      sensed = ReadingsFromInterfaces(rig.get(), &rig->bridge.imu(), &readings);
+      // x and dx from wheel odometry (the controller reads them from this GroundTruth only).
+      const double dx = sensed ? OdometrySpeed(rig->plant, readings) : 0.0;
+      odometry.state[dynamics::WheelLegIndex::kXDot] = dx;
+      odometry.state[dynamics::WheelLegIndex::kX] += dx * cycle_s;
+      rig->plant.GetGroundTruth(&truth);
+      run.max_odometry_error_mps = std::max(
+          run.max_odometry_error_mps, std::abs(dx - truth.state[dynamics::WheelLegIndex::kXDot]));
+      sensed = sensed && c.Compute(rig->plant, readings, odometry, &t);
       for (int side = 0; side < 2; ++side) {
         for (int slot = 0; slot < 3; ++slot) {
           const testing::MotorRef r = rig->refs[side][slot];
@@ -414,45 +442,27 @@ BalanceRun RunBalance(const char* preset, double loop_rate_hz) {
   }
   std::printf(
       "%s at %.0f Hz CAN: max |pitch| %.4f rad, after 1 s: max |theta| %.4f rad, max |dx| "
-      "%.3f m/s, wheel torque at its limit %.0f %% of the steps\n",
+      "%.3f m/s, wheel torque at its limit %.0f %% of the steps; odometry dx error max %.4f m/s\n",
       preset, rig->can.loop_rate_hz, run.max_pitch_rad, run.max_theta_late_rad, run.max_dx_late_mps,
-      100.0 * run.wheel_saturated);
+      100.0 * run.wheel_saturated, run.max_odometry_error_mps);
   return run;
 }
 
 // (d) The lumped LQR balance controller of the plant tests, now reading MotorBus + SimImu (noise,
-// bias, 1 step delay) and commanding through MotorBus over emulated CAN at the robot file's
-// 500 Hz, balances 3 s on both presets.
+// bias, 1 step delay) and wheel odometry instead of the ground truth, and commanding through
+// MotorBus over emulated CAN at the robot file's 500 Hz, balances 3 s on both presets.
 TEST(SilBridge, LqrBalancesThroughEmulatedCanAndSimImuOnBothPresets) {
   for (const char* preset : kPresets) {
     SCOPED_TRACE(preset);
     const BalanceRun run = RunBalance(preset, 0.0);
     ASSERT_TRUE(run.ok);
     EXPECT_LT(run.max_pitch_rad, 0.05);  // starts at 0.03
-    EXPECT_LT(run.max_theta_late_rad, 0.02);
+    EXPECT_LT(run.max_theta_late_rad, 0.005);
+    EXPECT_LT(run.max_dx_late_mps, 0.05);
+    EXPECT_EQ(run.wheel_saturated, 0.0);
+    EXPECT_LT(run.max_odometry_error_mps, 0.03);
     EXPECT_TRUE(run.all_active);
-    if (std::string(preset).find("dm_balance") != std::string::npos) {
-      EXPECT_LT(run.max_dx_late_mps, 0.05);
-      EXPECT_EQ(run.wheel_saturated, 0.0);
-    }
   }
-}
-
-// A finding, pinned down: rm_infantry's lumped LQR (robot file weights) does not tolerate the
-// 500 Hz CAN timing (2 ms old joint states, 2 ms hold): it stays upright but its wheels chatter
-// between the +-5 N*m limits at ~100 Hz (dx +-0.3 m/s). The same bridge and controller at 1 kHz
-// CAN is clean, so the chatter is the loop's delay margin, not the bridge. For issue 9: a
-// slower LQR (heavier R) or a 1 kHz loop for this robot.
-TEST(SilBridge, RmInfantryLqrChattersAt500HzCanButNotAt1kHz) {
-  const BalanceRun slow = RunBalance(kPresets[1], 0.0);
-  const BalanceRun fast = RunBalance(kPresets[1], 1000.0);
-  ASSERT_TRUE(slow.ok);
-  ASSERT_TRUE(fast.ok);
-  EXPECT_GT(slow.wheel_saturated, 0.2);
-  EXPECT_GT(slow.max_dx_late_mps, 0.1);
-  EXPECT_EQ(fast.wheel_saturated, 0.0);
-  EXPECT_LT(fast.max_dx_late_mps, 0.05);
-  EXPECT_LT(fast.max_theta_late_rad, 0.005);
 }
 
 // (e) The per-step functions allocate nothing (bridge, emulators, virtual bus, MotorBus, SimImu).
