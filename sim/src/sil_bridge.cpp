@@ -36,7 +36,9 @@ double& TorqueOf(JointTorques& t, int side, JointSlot slot) {
 
 }  // namespace
 
-/// A silent node on one bus: the arrival time of the last frame per command identifier.
+/// A silent node on one bus: the arrival time of the last frame per command identifier. An LK
+/// motor replies on its command identifier too; a reply only re-reads an output that is already
+/// current, so it changes nothing.
 class SilBridge::CommandTap final : public drivers::VirtualBusNode {
  public:
   explicit CommandTap(drivers::VirtualBus* bus) : bus_(bus) { bus_->Attach(this); }
