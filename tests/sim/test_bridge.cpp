@@ -528,6 +528,25 @@ TEST(SilBridge, FaultHooksReachTheDriverAsOnHardware) {
   EXPECT_FALSE(rig->bridge.SilenceMotor("nope", true));
   EXPECT_EQ(rig->bridge.bus("nope"), nullptr);
   ASSERT_NE(rig->bridge.bus("left"), nullptr);
+  // IMU faults through the bridge's drivers::Imu: NaN samples, then a freeze that goes stale
+  // after stale_after_s (default 0.05 s), then recovery.
+  drivers::Imu& imu = rig->bridge.imu();
+  rig->bridge.sim_imu().SetFault(SimImuFault::kNaN);
+  ASSERT_TRUE(rig->Step(control));
+  EXPECT_EQ(imu.Poll(0), drivers::ImuPollStatus::kNewSample);
+  EXPECT_TRUE(std::isnan(imu.sample().attitude_rad[1]));
+  rig->bridge.sim_imu().SetFault(SimImuFault::kFreeze);
+  int stale_at = -1;
+  for (int k = 0; k < 80 && stale_at < 0; ++k) {
+    ASSERT_TRUE(rig->Step(control));
+    if (imu.Poll(0) == drivers::ImuPollStatus::kStale) stale_at = k;
+  }
+  EXPECT_EQ(stale_at, 50);  // hand: the first push more than 50 ms after the last sample
+  EXPECT_EQ(imu.sample().status, drivers::ImuStatus::kStale);
+  rig->bridge.sim_imu().SetFault(SimImuFault::kNone);
+  ASSERT_TRUE(rig->Step(control));
+  EXPECT_EQ(imu.Poll(0), drivers::ImuPollStatus::kNewSample);
+  EXPECT_TRUE(std::isfinite(imu.sample().attitude_rad[1]));
   // A bus-off on one bus reaches its MotorBus.
   rig->bridge.bus("left")->SetBusOff(true);
   ASSERT_TRUE(rig->Step(control));
