@@ -80,7 +80,7 @@ int RunStep(Args args, std::ostream& out) {
     j["scheme"] = mpc::ToString(controller.options().transcription.scheme);
     j["u0"] = {s.u0(0), s.u0(1)};
     j["fallback"] = s.fallback;
-    j["u_lqr"] = {controller.LqrInput(x)(0), controller.LqrInput(x)(1)};
+    j["u_lqr"] = {controller.LqrInput(x, {})(0), controller.LqrInput(x, {})(1)};
     j["status"] = mpc::ToString(s.status);
     j["iterations"] = s.iterations;
     j["solve_time_s"] = s.solve_time_s;

@@ -94,7 +94,7 @@ BENCHMARK(BM_MpcSolve)
     ->Iterations(150)
     ->Unit(benchmark::kMillisecond);
 
-// The LQR step beside it for scale: u = -sat(K x).
+// The LQR law beside it for scale: u = sat(-K (x - x_ref)).
 void BM_LqrStep(benchmark::State& st) {
   const dynamics::WheelLegModel model(Config().dynamics);
   mpc::MpcOptions o;
@@ -103,7 +103,7 @@ void BM_LqrStep(benchmark::State& st) {
   mpc::State x = Trajectory()[3];
   for (auto _ : st) {
     benchmark::DoNotOptimize(x);
-    mpc::Input u = controller.LqrInput(x);
+    mpc::Input u = controller.LqrInput(x, {});
     benchmark::DoNotOptimize(u);
   }
 }

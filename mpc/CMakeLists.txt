@@ -8,7 +8,7 @@ find_library(SUITESPARSE_AMD_LIBRARY amd REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
 
 wheelleg_add_module(mpc
-  SOURCES src/transcription.cpp src/mpc_controller.cpp src/closed_loop.cpp
+  SOURCES src/transcription.cpp src/feedback_law.cpp src/mpc_controller.cpp src/closed_loop.cpp
   PUBLIC_DEPS wheelleg::dynamics wheelleg::lqr Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::IPOPT ${UMFPACK_LIBRARY} ${SUITESPARSE_AMD_LIBRARY}
     ${SUITESPARSE_CONFIG_LIBRARY})

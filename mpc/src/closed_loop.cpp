@@ -32,15 +32,15 @@ SolveTimeStats SolveTimeStats::From(std::vector<double> times_s) {
   std::sort(times_s.begin(), times_s.end());
   const std::size_t n = times_s.size();
   s.median_s = n % 2 ? times_s[n / 2] : 0.5 * (times_s[n / 2 - 1] + times_s[n / 2]);
-  s.p99_s = times_s[std::min(n - 1, static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(n))) - 1)];
+  s.p99_s = times_s[std::min(
+      n - 1, static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(n))) - 1)];
   s.max_s = times_s.back();
   return s;
 }
 
 ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
-                               const dynamics::WheelLegLimits& limits,
-                               const lqr::LqrDesign& design, const State& x0,
-                               const ClosedLoopOptions& options) {
+                               const dynamics::WheelLegLimits& limits, const lqr::LqrDesign& design,
+                               const State& x0, const ClosedLoopOptions& options) {
   const dynamics::WheelLegParams& p = model.params();
   const double l_start = std::isnan(options.leg_length_m)
                              ? 0.5 * (p.leg_length_min_m + p.leg_length_max_m)
@@ -48,10 +48,9 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
   const double l_end = std::isnan(options.leg_length_end_m) ? l_start : options.leg_length_end_m;
   for (double l : {l_start, l_end}) {
     if (!(l >= p.leg_length_min_m && l <= p.leg_length_max_m)) {
-      throw std::invalid_argument("closed loop: leg length " + std::to_string(l) +
-                                  " m outside the model range [" +
-                                  std::to_string(p.leg_length_min_m) + ", " +
-                                  std::to_string(p.leg_length_max_m) + "]");
+      throw std::invalid_argument(
+          "closed loop: leg length " + std::to_string(l) + " m outside the model range [" +
+          std::to_string(p.leg_length_min_m) + ", " + std::to_string(p.leg_length_max_m) + "]");
     }
   }
   if (!(options.plant_step_s > 0.0 && options.duration_s > 0.0 && options.delay_s >= 0.0 &&
@@ -101,9 +100,7 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
   for (int i = 0; i <= steps; ++i) {
     const double t = i * dt;
     const double leg = l_start + (l_end - l_start) * (t / options.duration_s);
-    State x_ref = State::Zero();
-    x_ref(2) = options.reference.position_m + options.reference.speed_mps * t;
-    x_ref(3) = options.reference.speed_mps;
+    const State x_ref = ReferenceState(options.reference, t);
     // Bookkeeping on the state at t.
     result.max_abs_theta_rad = std::max(result.max_abs_theta_rad, std::abs(x(0)));
     result.max_abs_pitch_rad = std::max(result.max_abs_pitch_rad, std::abs(x(4)));
@@ -126,7 +123,7 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
     if (mpc) {
       if (i % solve_every == 0) {
         MpcReference ref = options.reference;
-        ref.position_m = x_ref(2);
+        ref.position_m = x_ref(dynamics::WheelLegIndex::kX);
         const MpcSolution& s = mpc->Solve(x, ref, leg);
         result.solve_times_s.push_back(s.solve_time_s);
         result.iterations.push_back(s.iterations);
@@ -135,17 +132,15 @@ ClosedLoopResult RunClosedLoop(const dynamics::WheelLegModel& model,
         u0 = s.u0;
         x_solve = x;
         k_mpc = s.has_sensitivity && options.sensitivity_feedback ? s.k_mpc : Gain::Zero();
-        u = u0;
+        u = u0;  // the LQR law with the reference on a fallback (MpcController::Finish)
       } else if (use_lqr_now) {
-        u = mpc->LqrInput(x - x_ref);
+        u = LqrLawInput(mpc->lqr_gain(), x, x_ref, limits);
       } else {
-        u = u0 + k_mpc * (x - x_solve);
+        u = SensitivityLawInput(u0, k_mpc, x, x_solve, limits);
       }
     } else {
-      u = -(lqr_gain(leg) * (x - x_ref));
+      u = LqrLawInput(lqr_gain(leg), x, x_ref, limits);
     }
-    if (!u.allFinite()) u.setZero();
-    u = SaturateInput(u, limits);
     pipeline.push_back(u);
     const Input applied = pipeline.front();
     pipeline.pop_front();

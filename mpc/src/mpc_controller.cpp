@@ -1,10 +1,9 @@
 #include "wheelleg/mpc/mpc_controller.hpp"
 
-#include <IpIpoptApplication.hpp>
-#include <IpTNLP.hpp>
-
 #include <Eigen/Sparse>
 #include <Eigen/UmfPackSupport>
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -28,9 +27,17 @@ class CollocationTnlp final : public Ipopt::TNLP {
                   std::vector<double>* z_upper)
       : t_(transcription), primal_(primal), lambda_(lambda), z_lower_(z_lower), z_upper_(z_upper) {}
 
-  void Arm(Clock::time_point deadline, bool warm) {
+  /// deadline: Ipopt is stopped when the next iteration is predicted to end after it (the last
+  /// iteration's duration), unless the current iterate already meets the tolerances (then Ipopt
+  /// terminates on its own at this iteration). now: the clock.
+  void Arm(Clock::time_point deadline, bool warm, Clock::time_point (*now)(), double tol,
+           double constr_viol_tol) {
     deadline_ = deadline;
     warm_ = warm;
+    now_ = now;
+    tol_ = tol;
+    constr_viol_tol_ = constr_viol_tol;
+    have_last_iteration_ = false;
     deadline_hit_ = false;
     have_solution_ = false;
     iterations_ = 0;
@@ -58,8 +65,8 @@ class CollocationTnlp final : public Ipopt::TNLP {
     return true;
   }
   bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
-                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m,
-                          bool init_lambda, Ipopt::Number* lambda) override {
+                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m, bool init_lambda,
+                          Ipopt::Number* lambda) override {
     if (init_x) std::copy(primal_->begin(), primal_->begin() + n, x);
     if (init_z) {
       std::copy(z_lower_->begin(), z_lower_->begin() + n, z_L);
@@ -121,9 +128,8 @@ class CollocationTnlp final : public Ipopt::TNLP {
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
                          const Ipopt::Number* z_L, const Ipopt::Number* z_U, Ipopt::Index m,
-                         const Ipopt::Number*, const Ipopt::Number* lambda,
-                         Ipopt::Number obj_value, const Ipopt::IpoptData*,
-                         Ipopt::IpoptCalculatedQuantities*) override {
+                         const Ipopt::Number*, const Ipopt::Number* lambda, Ipopt::Number obj_value,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     std::copy(x, x + n, primal_->begin());
     std::copy(z_L, z_L + n, z_lower_->begin());
     std::copy(z_U, z_U + n, z_upper_->begin());
@@ -131,12 +137,18 @@ class CollocationTnlp final : public Ipopt::TNLP {
     objective_ = obj_value;
     have_solution_ = true;
   }
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number /*obj*/,
+                             Ipopt::Number inf_pr, Ipopt::Number inf_du, Ipopt::Number mu,
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
+                             Ipopt::Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = std::max(iterations_, static_cast<int>(iter));
-    if (Clock::now() >= deadline_) {
+    const Clock::time_point now = now_();
+    const Clock::duration last = have_last_iteration_ ? now - last_callback_ : Clock::duration{};
+    last_callback_ = now;
+    have_last_iteration_ = true;
+    const bool converging_here = inf_pr <= constr_viol_tol_ && inf_du <= tol_ && mu <= tol_;
+    if (now >= deadline_ || (!converging_here && now + last > deadline_)) {
       deadline_hit_ = true;
       return false;
     }
@@ -150,6 +162,10 @@ class CollocationTnlp final : public Ipopt::TNLP {
   std::vector<double>* z_lower_;
   std::vector<double>* z_upper_;
   Clock::time_point deadline_{};
+  Clock::time_point (*now_)() = &Clock::now;
+  double tol_ = 0.0, constr_viol_tol_ = 0.0;
+  Clock::time_point last_callback_{};
+  bool have_last_iteration_ = false;
   bool warm_ = false;
   bool deadline_hit_ = false;
   bool have_solution_ = false;
@@ -188,40 +204,56 @@ MpcStatus FromIpopt(Ipopt::ApplicationReturnStatus status, bool deadline_hit) {
   }
 }
 
-State FiniteOrZero(const State& x) {
-  State out = x;
-  for (int i = 0; i < kNx; ++i) {
-    if (!std::isfinite(out(i))) out(i) = 0.0;
-  }
-  return out;
-}
-
 }  // namespace
 
 const char* ToString(MpcStatus status) {
   switch (status) {
-    case MpcStatus::kOptimal: return "optimal";
-    case MpcStatus::kAcceptable: return "acceptable";
-    case MpcStatus::kDeadline: return "deadline";
-    case MpcStatus::kMaxIterations: return "max_iterations";
-    case MpcStatus::kInfeasible: return "infeasible";
-    case MpcStatus::kRestorationFailed: return "restoration_failed";
-    case MpcStatus::kNotConverged: return "not_converged";
-    case MpcStatus::kDefectTooLarge: return "defect_too_large";
-    case MpcStatus::kNonFiniteResult: return "non_finite_result";
-    case MpcStatus::kInvalidState: return "invalid_state";
-    case MpcStatus::kInvalidLegLength: return "invalid_leg_length";
-    case MpcStatus::kSolverBusy: return "solver_busy";
-    case MpcStatus::kSolverError: return "solver_error";
+    case MpcStatus::kOptimal:
+      return "optimal";
+    case MpcStatus::kAcceptable:
+      return "acceptable";
+    case MpcStatus::kDeadline:
+      return "deadline";
+    case MpcStatus::kMaxIterations:
+      return "max_iterations";
+    case MpcStatus::kInfeasible:
+      return "infeasible";
+    case MpcStatus::kRestorationFailed:
+      return "restoration_failed";
+    case MpcStatus::kNotConverged:
+      return "not_converged";
+    case MpcStatus::kDefectTooLarge:
+      return "defect_too_large";
+    case MpcStatus::kNonFiniteResult:
+      return "non_finite_result";
+    case MpcStatus::kInvalidState:
+      return "invalid_state";
+    case MpcStatus::kInvalidLegLength:
+      return "invalid_leg_length";
+    case MpcStatus::kSolverBusy:
+      return "solver_busy";
+    case MpcStatus::kSolverError:
+      return "solver_error";
+    case MpcStatus::kStateOutsideBounds:
+      return "state_outside_bounds";
   }
   return "unknown";
 }
 
-Input SaturateInput(const Input& u, const dynamics::WheelLegLimits& limits) {
-  Input out = u;
-  out(0) = std::clamp(out(0), -limits.wheel_torque_max_nm, limits.wheel_torque_max_nm);
-  out(1) = std::clamp(out(1), -limits.hip_torque_max_nm, limits.hip_torque_max_nm);
-  return out;
+const char* ToString(KktStatus status) {
+  switch (status) {
+    case KktStatus::kNotRun:
+      return "not_run";
+    case KktStatus::kVerified:
+      return "verified";
+    case KktStatus::kSkippedDeadline:
+      return "skipped_deadline";
+    case KktStatus::kUnverified:
+      return "unverified";
+    case KktStatus::kFailed:
+      return "failed";
+  }
+  return "unknown";
 }
 
 IpoptSolveSlot::IpoptSolveSlot() : acquired_(!g_ipopt_busy.exchange(true)) {}
@@ -234,24 +266,30 @@ struct MpcController::IpoptState {
   Ipopt::SmartPtr<CollocationTnlp> nlp;
 };
 
-// The sensitivity KKT system
-//   [H J' E'; J 0 0; E 0 I_inactive] d = [0; 0; e_x0]
-// has one bound row e for EVERY variable that has a finite bound. An active bound (or a fixed
+// The KKT system of the refinement, at a point (w, lambda) with a guessed active set,
+//   [H J' E'; J 0 0; E 0 I_inactive] [dw, dx0-columns; lambda+; nu+] = [-grad f, 0; -c, 0;
+//                                                                       b_E - w_E, e_x0]
+// (H the Lagrangian Hessian, J the defect Jacobian, E the rows of the active bounds, b_E their
+// values): column 0 is the Newton step to the KKT point of that active set with the new
+// multipliers, columns 1..6 the sensitivity d(w, lambda, nu)/dx0. It has one bound row e for
+// EVERY variable that has a finite bound. An active bound (or a fixed
 // x0 entry) gets E(e, var) = 1 and a zero diagonal; an inactive one E = 0 and diagonal 1, which
 // makes its multiplier 0 and removes it. So the sparsity pattern is the same at every solve: it
 // is declared and analysed by UMFPACK once, and each solve only fills values and factorizes.
 struct MpcController::SensitivitySystem {
   int n = 0, m = 0;
   std::vector<int> bounded;  // variables with a finite bound: bound row n + m + e
-  std::vector<double> lo, hi, hess_values, jac_values;
+  std::vector<double> lo, hi, hess_values, jac_values, gradient, defects, lambda;
+  std::vector<int> side;  // per bound row: +1 upper active, -1 lower active, 2 fixed, 0 inactive
   std::vector<int> hess_pos, hess_pos_mirror, jac_pos, jac_pos_mirror;  // into kkt.valuePtr()
   std::vector<int> e_pos, e_pos_mirror, diag_pos;
   Eigen::SparseMatrix<double> kkt;
   Eigen::UmfPackLU<Eigen::SparseMatrix<double>> lu;
-  Eigen::MatrixXd rhs;
+  Eigen::MatrixXd rhs, sol;
   bool analyzed = false;
 
-  explicit SensitivitySystem(const Transcription& t) : n(t.num_variables()), m(t.num_constraints()) {
+  explicit SensitivitySystem(const Transcription& t)
+      : n(t.num_variables()), m(t.num_constraints()) {
     lo.resize(n);
     hi.resize(n);
     t.Bounds(lo.data(), hi.data());
@@ -282,7 +320,9 @@ struct MpcController::SensitivitySystem {
     kkt.resize(n + m + nb, n + m + nb);
     kkt.setFromTriplets(pattern.begin(), pattern.end());
     kkt.makeCompressed();
-    auto pos = [this](int r, int c) { return static_cast<int>(&kkt.coeffRef(r, c) - kkt.valuePtr()); };
+    auto pos = [this](int r, int c) {
+      return static_cast<int>(&kkt.coeffRef(r, c) - kkt.valuePtr());
+    };
     for (std::size_t i = 0; i < hr.size(); ++i) {
       hess_pos.push_back(pos(hr[i], hc[i]));
       hess_pos_mirror.push_back(hr[i] == hc[i] ? -1 : pos(hc[i], hr[i]));
@@ -296,13 +336,18 @@ struct MpcController::SensitivitySystem {
       e_pos_mirror.push_back(pos(bounded[e], n + m + e));
       diag_pos.push_back(pos(n + m + e, n + m + e));
     }
-    rhs.resize(n + m + nb, kNx);
+    rhs.resize(n + m + nb, 1 + kNx);
+    sol.resize(n + m + nb, 1 + kNx);
+    gradient.resize(n);
+    defects.resize(m);
+    lambda.resize(m);
+    side.resize(nb);
   }
 };
 
 MpcController::MpcController(const dynamics::WheelLegModel& model,
-                             const dynamics::WheelLegLimits& limits,
-                             const lqr::LqrDesign& design, const MpcOptions& options)
+                             const dynamics::WheelLegLimits& limits, const lqr::LqrDesign& design,
+                             const MpcOptions& options)
     : model_(&model),
       limits_(limits),
       design_(design),
@@ -321,7 +366,8 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   if (!(std::isfinite(options.solve_period_s) && options.solve_period_s >= 0.0)) {
     throw std::invalid_argument("mpc: solve_period_s must be finite and >= 0");
   }
-  const double nominal_m = 0.5 * (model.params().leg_length_min_m + model.params().leg_length_max_m);
+  const double nominal_m =
+      0.5 * (model.params().leg_length_min_m + model.params().leg_length_max_m);
   if (!UpdateLegLength(nominal_m)) {
     throw std::invalid_argument("mpc: the LQR terminal cost cannot be designed at L0 = " +
                                 std::to_string(nominal_m) + " m");
@@ -331,6 +377,7 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   z_lower_.assign(t.num_variables(), 0.0);
   z_upper_.assign(t.num_variables(), 0.0);
   lambda_.assign(t.num_constraints(), 0.0);
+  refined_.assign(t.num_variables(), 0.0);
   for (int j = 0; j < t.num_points(); ++j) point_times_.push_back(t.PointTime(j));
   for (int k = 0; k < options.transcription.horizon_intervals; ++k) {
     interval_times_.push_back(t.PointTime(k * t.stride()) + 0.5 * t.IntervalLength(k));
@@ -381,7 +428,10 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
   o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
   o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
-  if (ipopt_->app->Initialize() != Ipopt::Solve_Succeeded) {
+  // "": no options file. Initialize() would read ./ipopt.opt, which overrides the options above
+  // (a stray one with `linear_solver ma27` made every solve fail, an unknown option made this
+  // constructor throw).
+  if (ipopt_->app->Initialize(std::string()) != Ipopt::Solve_Succeeded) {
     throw std::runtime_error("mpc: Ipopt initialization failed");
   }
 }
@@ -411,8 +461,12 @@ bool MpcController::UpdateLegLength(double leg_length_m) {
   return true;
 }
 
-Input MpcController::LqrInput(const State& x) const {
-  return SaturateInput(-(k_lqr_ * FiniteOrZero(x)), limits_);
+Input MpcController::LqrInput(const State& x, const MpcReference& reference) const {
+  return LqrLawInput(k_lqr_, x, ReferenceState(reference, 0.0), limits_);
+}
+
+MpcController::Clock::time_point MpcController::Now() const {
+  return options_.clock_for_testing ? options_.clock_for_testing() : Clock::now();
 }
 
 void MpcController::ColdStart(const State& x0) {
@@ -423,8 +477,8 @@ void MpcController::ColdStart(const State& x0) {
   State x = x0;
   const double th = limits_.theta_max_rad, ph = limits_.phi_max_rad;
   for (int j = 0; j < t.num_points(); ++j) {
-    const Input u = options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_)
-                                              : Input(-(k_lqr_ * x));
+    const Input u =
+        options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_) : Input(-(k_lqr_ * x));
     Eigen::Map<State>(primal_.data() + Transcription::Offset(j)) = x;
     Eigen::Map<Input>(primal_.data() + Transcription::Offset(j) + kNx) = u;
     // RK4 sub-steps of at most 1 ms (the LQR's fast poles make a coarse step unstable),
@@ -436,8 +490,8 @@ void MpcController::ColdStart(const State& x0) {
     for (int i = 0; i < substeps; ++i) {
       // The feedback is re-evaluated every sub-step: held over a whole interval, the fast LQR
       // poles (|s| > 300 rad/s on dm_balance) make the sampled loop unstable.
-      const Input ui = options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_)
-                                                 : Input(-(k_lqr_ * x));
+      const Input ui =
+          options_.use_input_bounds ? SaturateInput(-(k_lqr_ * x), limits_) : Input(-(k_lqr_ * x));
       const Input& u_hold = ui;
       State k1, k2, k3, k4;
       m.Dynamics(x, u_hold, &k1);
@@ -484,62 +538,129 @@ void MpcController::ShiftWarmStart(double shift_s) {
   shift(&lambda_, t.num_constraints() / num_intervals, interval_times_, shift_s);
 }
 
-bool MpcController::ComputeSensitivity() {
+KktStatus MpcController::RefineWithKkt(Clock::time_point deadline) {
   Transcription& t = *transcription_;
   if (!sensitivity_) sensitivity_ = std::make_unique<SensitivitySystem>(t);
   SensitivitySystem& k = *sensitivity_;
-  const int n = k.n, m = k.m;
+  const int n = k.n, m = k.m, nb = static_cast<int>(k.bounded.size());
+  // Tolerances of the active-set check: a bound is violated beyond 1e-9 (rad, rad/s, m, m/s,
+  // N*m), a multiplier has the wrong sign beyond 1e-10 (cost units per unit of the variable).
+  constexpr double kBoundTol = 1e-9, kMultiplierTol = 1e-10, kStepTol = 1e-10;
   t.Bounds(k.lo.data(), k.hi.data());
-  t.HessianValues(primal_.data(), 1.0, lambda_.data(), k.hess_values.data());
-  t.Prepare(primal_.data());
-  t.JacobianValues(k.jac_values.data());
-  double* v = k.kkt.valuePtr();
-  std::fill(v, v + k.kkt.nonZeros(), 0.0);
-  for (std::size_t i = 0; i < k.hess_values.size(); ++i) {
-    v[k.hess_pos[i]] += k.hess_values[i];
-    if (k.hess_pos_mirror[i] >= 0) v[k.hess_pos_mirror[i]] += k.hess_values[i];
-  }
-  for (std::size_t i = 0; i < k.jac_values.size(); ++i) {
-    v[k.jac_pos[i]] += k.jac_values[i];
-    v[k.jac_pos_mirror[i]] += k.jac_values[i];
-  }
-  k.rhs.setZero();
-  for (std::size_t e = 0; e < k.bounded.size(); ++e) {
+  std::copy(primal_.begin(), primal_.end(), refined_.begin());
+  std::copy(lambda_.begin(), lambda_.end(), k.lambda.begin());
+  // First guess of the active set from Ipopt's multipliers: active if the bound multiplier is
+  // larger than the gap. The rounds below correct it.
+  for (int e = 0; e < nb; ++e) {
     const int i = k.bounded[e];
-    const bool active = k.lo[i] == k.hi[i] ||
-                        (k.lo[i] > -kNoBound && z_lower_[i] > primal_[i] - k.lo[i]) ||
-                        (k.hi[i] < kNoBound && z_upper_[i] > k.hi[i] - primal_[i]);
-    v[k.e_pos[e]] = active ? 1.0 : 0.0;
-    v[k.e_pos_mirror[e]] = active ? 1.0 : 0.0;
-    v[k.diag_pos[e]] = active ? 0.0 : 1.0;
-    // x0 entries are the first 6 variables and always fixed.
-    if (active && i < kNx) k.rhs(n + m + static_cast<int>(e), i) = 1.0;
+    const double w = primal_[i];
+    if (k.lo[i] == k.hi[i]) {
+      k.side[e] = 2;
+    } else if (k.hi[i] < kNoBound && z_upper_[i] > k.hi[i] - w) {
+      k.side[e] = 1;
+    } else if (k.lo[i] > -kNoBound && z_lower_[i] > w - k.lo[i]) {
+      k.side[e] = -1;
+    } else {
+      k.side[e] = 0;
+    }
   }
-  if (!k.analyzed) {
-    k.lu.analyzePattern(k.kkt);
-    k.analyzed = k.lu.info() == Eigen::Success;
-    if (!k.analyzed) return false;
+  const bool linear = options_.model == MpcModelKind::kLinearized;
+  bool verified = false, late = false;
+  int& rounds = solution_.kkt_rounds;
+  rounds = 0;
+  while (rounds < options_.kkt_max_rounds) {
+    const Clock::time_point round_start = Now();
+    if (round_start + std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>(kkt_round_s_.Max())) >
+        deadline) {
+      late = true;
+      break;
+    }
+    ++rounds;
+    t.HessianValues(refined_.data(), 1.0, k.lambda.data(), k.hess_values.data());
+    t.Prepare(refined_.data());
+    t.JacobianValues(k.jac_values.data());
+    t.ObjectiveGradient(refined_.data(), k.gradient.data());
+    t.Constraints(refined_.data(), k.defects.data());
+    double* v = k.kkt.valuePtr();
+    std::fill(v, v + k.kkt.nonZeros(), 0.0);
+    for (std::size_t i = 0; i < k.hess_values.size(); ++i) {
+      v[k.hess_pos[i]] += k.hess_values[i];
+      if (k.hess_pos_mirror[i] >= 0) v[k.hess_pos_mirror[i]] += k.hess_values[i];
+    }
+    for (std::size_t i = 0; i < k.jac_values.size(); ++i) {
+      v[k.jac_pos[i]] += k.jac_values[i];
+      v[k.jac_pos_mirror[i]] += k.jac_values[i];
+    }
+    k.rhs.setZero();
+    for (int i = 0; i < n; ++i) k.rhs(i, 0) = -k.gradient[i];
+    for (int r = 0; r < m; ++r) k.rhs(n + r, 0) = -k.defects[r];
+    for (int e = 0; e < nb; ++e) {
+      const int i = k.bounded[e];
+      const bool active = k.side[e] != 0;
+      v[k.e_pos[e]] = active ? 1.0 : 0.0;
+      v[k.e_pos_mirror[e]] = active ? 1.0 : 0.0;
+      v[k.diag_pos[e]] = active ? 0.0 : 1.0;
+      if (active) k.rhs(n + m + e, 0) = (k.side[e] == 1 ? k.hi[i] : k.lo[i]) - refined_[i];
+      // x0 entries are the first 6 variables and always fixed: d(bound)/dx0 = unit vector.
+      if (k.side[e] == 2 && i < kNx) k.rhs(n + m + e, 1 + i) = 1.0;
+    }
+    if (!k.analyzed) {
+      k.lu.analyzePattern(k.kkt);
+      k.analyzed = k.lu.info() == Eigen::Success;
+      if (!k.analyzed) return KktStatus::kFailed;
+    }
+    k.lu.factorize(k.kkt);
+    if (k.lu.info() != Eigen::Success) return KktStatus::kFailed;
+    k.sol = k.lu.solve(k.rhs);
+    if (k.lu.info() != Eigen::Success || !k.sol.allFinite()) return KktStatus::kFailed;
+    // Primal-dual active-set check of the step's end point: an inactive bound violated becomes
+    // active, an active bound with a multiplier of the wrong sign becomes inactive.
+    bool changed = false;
+    for (int e = 0; e < nb; ++e) {
+      const int i = k.bounded[e];
+      const double w = refined_[i] + k.sol(i, 0), nu = k.sol(n + m + e, 0);
+      int next = k.side[e];
+      if (next == 0 && w > k.hi[i] + kBoundTol) next = 1;
+      if (next == 0 && w < k.lo[i] - kBoundTol) next = -1;
+      if (next == 1 && nu < -kMultiplierTol) next = 0;  // upper: nu = z_U >= 0
+      if (next == -1 && nu > kMultiplierTol) next = 0;  // lower: nu = -z_L <= 0
+      changed = changed || next != k.side[e];
+      k.side[e] = next;
+    }
+    kkt_round_s_.Add(std::chrono::duration<double>(Now() - round_start).count());
+    if (changed) continue;  // same linearization point, corrected active set
+    double step = 0.0;
+    for (int i = 0; i < n; ++i) {
+      step = std::max(step, std::abs(k.sol(i, 0)));
+      refined_[i] = std::clamp(refined_[i] + k.sol(i, 0), k.lo[i], k.hi[i]);
+    }
+    for (int r = 0; r < m; ++r) k.lambda[r] = k.sol(n + r, 0);
+    solution_.k_mpc = k.sol.block<kNu, kNx>(kNx, 1);
+    verified = true;
+    // The QP of the linearized model is solved exactly by one step; the nonlinear one takes
+    // Newton steps until the step is negligible (K_mpc from the last factorization).
+    if (linear || step <= kStepTol) break;
   }
-  k.lu.factorize(k.kkt);
-  if (k.lu.info() != Eigen::Success) return false;
-  const Eigen::MatrixXd d = k.lu.solve(k.rhs);
-  if (k.lu.info() != Eigen::Success || !d.allFinite()) return false;
-  solution_.k_mpc = d.block<kNu, kNx>(kNx, 0);
-  return true;
+  if (!verified) return late ? KktStatus::kSkippedDeadline : KktStatus::kUnverified;
+  return KktStatus::kVerified;
 }
 
-void MpcController::Finish(MpcStatus status, const State& x, Clock::time_point start) {
+void MpcController::Finish(MpcStatus status, const State& x, const MpcReference& reference,
+                           Clock::time_point start) {
   MpcSolution& s = solution_;
   s.status = status;
   s.fallback = !MpcSucceeded(status);
   if (s.fallback) {
-    s.u0 = LqrInput(x);
+    s.u0 = LqrInput(x, reference);
+    s.has_sensitivity = false;
+    s.kkt = KktStatus::kNotRun;
     ++fallback_counts_[static_cast<int>(status)];
     if (solves_since_saved_ >= 0) ++solves_since_saved_;
   } else {
     s.u0 = SaturateInput(s.u0_mpc, limits_);
   }
-  s.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+  s.solve_time_s = std::chrono::duration<double>(Now() - start).count();
 }
 
 void MpcController::WarmUp(double leg_length_m) {
@@ -558,12 +679,15 @@ void MpcController::WarmUp(double leg_length_m) {
 
 const MpcSolution& MpcController::Solve(const State& x, const MpcReference& reference,
                                         double leg_length_m) {
-  const Clock::time_point start = Clock::now();
+  const Clock::time_point start = Now();
   ++solves_;
   MpcSolution& s = solution_;
   s.iterations = 0;
   s.callback_time_s = 0.0;
   s.ipopt_time_s = 0.0;
+  s.kkt_time_s = 0.0;
+  s.kkt_rounds = 0;
+  s.kkt = KktStatus::kNotRun;
   s.has_sensitivity = false;
   s.k_mpc.setZero();
   s.u0_mpc.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -571,16 +695,24 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
   s.max_defect = std::numeric_limits<double>::quiet_NaN();
   if (!x.allFinite() || !std::isfinite(reference.position_m) ||
       !std::isfinite(reference.speed_mps)) {
-    Finish(MpcStatus::kInvalidState, x, start);
+    Finish(MpcStatus::kInvalidState, x, reference, start);
     return s;
   }
   if (!UpdateLegLength(leg_length_m)) {
-    Finish(MpcStatus::kInvalidLegLength, x, start);
+    Finish(MpcStatus::kInvalidLegLength, x, reference, start);
+    return s;
+  }
+  // x_0 is fixed and the next node is bounded: a state outside the bounds makes the NLP
+  // infeasible (a full solve ending "infeasible" or at the deadline). Reported without solving.
+  if (options_.use_state_bounds &&
+      (std::abs(x(dynamics::WheelLegIndex::kTheta)) > limits_.theta_max_rad ||
+       std::abs(x(dynamics::WheelLegIndex::kPhi)) > limits_.phi_max_rad)) {
+    Finish(MpcStatus::kStateOutsideBounds, x, reference, start);
     return s;
   }
   IpoptSolveSlot slot;
   if (!slot.acquired()) {
-    Finish(MpcStatus::kSolverBusy, x, start);
+    Finish(MpcStatus::kSolverBusy, x, reference, start);
     return s;
   }
   MpcStatus status = MpcStatus::kSolverError;
@@ -593,17 +725,13 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
     StateMatrix q = design_.q_diag.asDiagonal();
     t.SetWeights(q, r, p_lqr_);
     t.SetInitialState(x);
-    for (int j = 0; j < t.num_points(); ++j) {
-      State ref = State::Zero();
-      ref(2) = reference.position_m + reference.speed_mps * t.PointTime(j);
-      ref(3) = reference.speed_mps;
-      t.SetReference(j, ref);
-    }
+    for (int j = 0; j < t.num_points(); ++j)
+      t.SetReference(j, ReferenceState(reference, t.PointTime(j)));
     // Warm start: the last successful solution (kept across failed solves), shifted by the time
     // since it, as long as that is less than half the horizon.
     const double since_s = (solves_since_saved_ + 1) * options_.solve_period_s;
-    const bool warm = options_.warm_start && solves_since_saved_ >= 0 &&
-                      since_s < 0.5 * t.horizon_s();
+    const bool warm =
+        options_.warm_start && solves_since_saved_ >= 0 && since_s < 0.5 * t.horizon_s();
     if (warm) {
       primal_ = saved_primal_;
       lambda_ = saved_lambda_;
@@ -617,59 +745,90 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
     Ipopt::OptionsList& o = *ipopt_->app->Options();
     o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
     o.SetNumericValue("mu_init", warm ? 1e-4 : 0.1);
-    const auto deadline =
-        std::isfinite(options_.deadline_s)
-            ? start + std::chrono::duration_cast<Clock::duration>(
-                          std::chrono::duration<double>(options_.deadline_s))
-            : Clock::time_point::max();
-    ipopt_->nlp->Arm(deadline, warm);
-    const Clock::time_point ipopt_start = Clock::now();
+    const auto seconds = [](double v) {
+      return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(v));
+    };
+    const Clock::time_point deadline = std::isfinite(options_.deadline_s)
+                                           ? start + seconds(options_.deadline_s)
+                                           : Clock::time_point::max();
+    // Ipopt must leave time for the checks after it (defects, copies): the longest recent one.
+    const Clock::time_point ipopt_deadline =
+        std::isfinite(options_.deadline_s) ? deadline - seconds(post_ipopt_s_.Max()) : deadline;
+    ipopt_->nlp->Arm(ipopt_deadline, warm,
+                     options_.clock_for_testing ? options_.clock_for_testing : &Clock::now,
+                     options_.tolerance, 0.1 * options_.max_defect);
+    const Clock::time_point ipopt_start = Now();
     const Ipopt::ApplicationReturnStatus ipopt_status =
         ipopt_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(ipopt_->nlp));
+    const Clock::time_point ipopt_end = Now();
     status = FromIpopt(ipopt_status, ipopt_->nlp->deadline_hit());
     s.iterations = ipopt_->nlp->iterations();
     s.callback_time_s = ipopt_->nlp->callback_time_s();
-    s.ipopt_time_s = std::chrono::duration<double>(Clock::now() - ipopt_start).count();
-    if (ipopt_->nlp->have_solution()) {
-      bool finite = true;
-      for (double v : primal_) finite = finite && std::isfinite(v);
-      if (!finite) {
-        status = MpcStatus::kNonFiniteResult;
-      } else {
-        s.objective = ipopt_->nlp->objective();
-        s.max_defect = t.MaxDefect(primal_.data());
-        for (int k = 0; k <= options_.transcription.horizon_intervals; ++k) {
-          const int j = k * t.stride();
-          s.x_pred.col(k) = Eigen::Map<const State>(primal_.data() + Transcription::Offset(j));
-          s.u_pred.col(k) =
-              Eigen::Map<const Input>(primal_.data() + Transcription::Offset(j) + kNx);
-          if (t.stride() == 2 && k < options_.transcription.horizon_intervals) {
-            s.x_mid.col(k) =
-                Eigen::Map<const State>(primal_.data() + Transcription::Offset(j + 1));
-            s.u_mid.col(k) =
-                Eigen::Map<const Input>(primal_.data() + Transcription::Offset(j + 1) + kNx);
-          }
-        }
-        s.u0_mpc = s.u_pred.col(0);
-        if (MpcSucceeded(status) && !(s.max_defect <= options_.max_defect)) {
-          status = MpcStatus::kDefectTooLarge;
-        }
-      }
-    } else if (MpcSucceeded(status)) {
-      status = MpcStatus::kNotConverged;
+    s.ipopt_time_s = std::chrono::duration<double>(ipopt_end - ipopt_start).count();
+    bool finite = ipopt_->nlp->have_solution();
+    for (double v : primal_) finite = finite && std::isfinite(v);
+    if (!ipopt_->nlp->have_solution()) {
+      if (MpcSucceeded(status)) status = MpcStatus::kNotConverged;
+    } else if (!finite) {
+      status = MpcStatus::kNonFiniteResult;
+    } else if (MpcSucceeded(status) && !(t.MaxDefect(primal_.data()) <= options_.max_defect)) {
+      status = MpcStatus::kDefectTooLarge;
     }
+    // Time of the mandatory work after Ipopt (checks, outputs), for the next solves' budgets.
+    double mandatory_s = std::chrono::duration<double>(Now() - ipopt_end).count();
+    Clock::time_point kkt_end = Now();
     if (MpcSucceeded(status)) {
       saved_primal_ = primal_;
       saved_lambda_ = lambda_;
       saved_z_lower_ = z_lower_;
       saved_z_upper_ = z_upper_;
       solves_since_saved_ = 0;
-      if (options_.compute_sensitivity) s.has_sensitivity = ComputeSensitivity();
+      std::copy(primal_.begin(), primal_.end(), refined_.begin());
+      if (options_.compute_sensitivity) {
+        const Clock::time_point kkt_start = Now();
+        s.kkt = RefineWithKkt(std::isfinite(options_.deadline_s)
+                                  ? deadline - seconds(post_ipopt_s_.Max())
+                                  : deadline);
+        if (s.kkt == KktStatus::kVerified) {
+          bool ok = true;
+          for (double v : refined_) ok = ok && std::isfinite(v);
+          // The refined point must keep the defects within max_defect (it does: the Newton
+          // step satisfies the linearized defects); otherwise Ipopt's point stays.
+          ok = ok && t.MaxDefect(refined_.data()) <= options_.max_defect;
+          if (!ok) s.kkt = KktStatus::kFailed;
+        }
+        if (s.kkt != KktStatus::kVerified) {
+          std::copy(primal_.begin(), primal_.end(), refined_.begin());
+          s.k_mpc.setZero();
+        }
+        s.has_sensitivity = s.kkt == KktStatus::kVerified;
+        kkt_end = Now();
+        s.kkt_time_s = std::chrono::duration<double>(kkt_end - kkt_start).count();
+      }
     }
+    // Outputs: the refined solution if the refinement verified it, else Ipopt's (on a fallback
+    // they are informative only, see MpcSolution).
+    const std::vector<double>& w = MpcSucceeded(status) ? refined_ : primal_;
+    if (ipopt_->nlp->have_solution() && finite) {
+      s.objective = MpcSucceeded(status) ? t.Objective(w.data()) : ipopt_->nlp->objective();
+      s.max_defect = t.MaxDefect(w.data());
+      for (int k = 0; k <= options_.transcription.horizon_intervals; ++k) {
+        const int j = k * t.stride();
+        s.x_pred.col(k) = Eigen::Map<const State>(w.data() + Transcription::Offset(j));
+        s.u_pred.col(k) = Eigen::Map<const Input>(w.data() + Transcription::Offset(j) + kNx);
+        if (t.stride() == 2 && k < options_.transcription.horizon_intervals) {
+          s.x_mid.col(k) = Eigen::Map<const State>(w.data() + Transcription::Offset(j + 1));
+          s.u_mid.col(k) = Eigen::Map<const Input>(w.data() + Transcription::Offset(j + 1) + kNx);
+        }
+      }
+      s.u0_mpc = s.u_pred.col(0);
+    }
+    mandatory_s += std::chrono::duration<double>(Now() - kkt_end).count();
+    if (MpcSucceeded(status)) post_ipopt_s_.Add(mandatory_s);
   } catch (...) {
     status = MpcStatus::kSolverError;
   }
-  Finish(status, x, start);
+  Finish(status, x, reference, start);
   return s;
 }
 

@@ -97,14 +97,14 @@ Transcription::Transcription(const TranscriptionOptions& options) : options_(opt
                                 std::to_string(options.horizon_intervals) + ", must be >= 1");
   }
   if (!(std::isfinite(options.interval_s) && options.interval_s > 0.0)) {
-    throw std::invalid_argument("mpc transcription: interval_s = " +
-                                std::to_string(options.interval_s) + ", must be > 0");
+    throw std::invalid_argument(
+        "mpc transcription: interval_s = " + std::to_string(options.interval_s) + ", must be > 0");
   }
   if (!(std::isfinite(options.first_interval_s) && options.first_interval_s >= 0.0 &&
         options.first_interval_s <= options.interval_s)) {
-    throw std::invalid_argument("mpc transcription: first_interval_s = " +
-                                std::to_string(options.first_interval_s) +
-                                ", must be in [0, interval_s]");
+    throw std::invalid_argument(
+        "mpc transcription: first_interval_s = " + std::to_string(options.first_interval_s) +
+        ", must be in [0, interval_s]");
   }
   const int n = options.horizon_intervals;
   intervals_s_.assign(n, options.interval_s);

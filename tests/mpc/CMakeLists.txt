@@ -1,5 +1,6 @@
 wheelleg_add_test(test_mpc
   SOURCES test_transcription.cpp test_mpc_controller.cpp test_closed_loop.cpp
+    test_mpc_accuracy.cpp test_mpc_hardening.cpp
   DEPS wheelleg::mpc wheelleg::robot)
 
 wheelleg_add_test(test_mpc_cli SOURCES test_mpc_cli.cpp DEPS nlohmann_json::nlohmann_json)

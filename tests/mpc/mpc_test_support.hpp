@@ -11,8 +11,13 @@
 namespace wheelleg::testing {
 
 inline robot::RobotConfig DmBalance() { return robot::LoadRobotConfig("config/dm_balance.yaml"); }
-inline robot::RobotConfig RmInfantry() {
-  return robot::LoadRobotConfig("config/rm_infantry.yaml");
+inline robot::RobotConfig RmInfantry() { return robot::LoadRobotConfig("config/rm_infantry.yaml"); }
+
+/// "a, b, c" of a vector, for messages.
+inline std::string Row(const Eigen::VectorXd& v) {
+  std::string s;
+  for (int i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v(i));
+  return s;
 }
 
 /// Dense m x n constraint Jacobian from the transcription's triplets (duplicates summed).
@@ -28,8 +33,8 @@ inline Eigen::MatrixXd DenseJacobian(const mpc::Transcription& t) {
 }
 
 /// Dense symmetric n x n Lagrangian Hessian from the lower-triangle triplets.
-inline Eigen::MatrixXd DenseHessian(mpc::Transcription& t, const Eigen::VectorXd& w,
-                                    double sigma, const Eigen::VectorXd& lambda) {
+inline Eigen::MatrixXd DenseHessian(mpc::Transcription& t, const Eigen::VectorXd& w, double sigma,
+                                    const Eigen::VectorXd& lambda) {
   const int nnz = t.hessian_nonzeros();
   std::vector<int> r(nnz), c(nnz);
   std::vector<double> v(nnz);

@@ -32,8 +32,8 @@ TEST(ClosedLoop, BothControllersRecoverASmallTiltOnBothPresets) {
   for (const auto& robot : {testing::DmBalance(), testing::RmInfantry()}) {
     const dynamics::WheelLegModel model(robot.dynamics);
     for (auto kind : {ControllerKind::kLqr, ControllerKind::kMpc}) {
-      const ClosedLoopResult r = RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1),
-                                               Deterministic(kind, 2.5));
+      const ClosedLoopResult r =
+          RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1), Deterministic(kind, 2.5));
       EXPECT_TRUE(r.recovered) << robot.name << " " << ToString(kind);
       EXPECT_FALSE(r.fell);
       EXPECT_NEAR(r.max_abs_theta_rad, 0.1, 0.02) << robot.name << " " << ToString(kind);
@@ -110,12 +110,10 @@ TEST(ClosedLoop, BadOptionsAreRejected) {
   const dynamics::WheelLegModel model(robot.dynamics);
   ClosedLoopOptions o = Deterministic(ControllerKind::kLqr, 1.0);
   o.leg_length_m = 0.5;  // outside 0.065..0.18
-  EXPECT_THROW(RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1), o),
-               std::invalid_argument);
+  EXPECT_THROW(RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1), o), std::invalid_argument);
   o = Deterministic(ControllerKind::kLqr, 1.0);
   o.plant_step_s = 0.0;
-  EXPECT_THROW(RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1), o),
-               std::invalid_argument);
+  EXPECT_THROW(RunClosedLoop(model, robot.limits, robot.lqr, Tilt(0.1), o), std::invalid_argument);
   o = Deterministic(ControllerKind::kLqr, 1.0);
   EXPECT_THROW(RunClosedLoop(model, robot.limits, robot.lqr, Tilt(std::nan("")), o),
                std::invalid_argument);

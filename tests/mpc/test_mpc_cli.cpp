@@ -14,8 +14,8 @@ TEST(MpcCli, StepPrintsTheDocumentedKeys) {
       "--deadline-ms 0 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"u0", "status", "iterations", "solve_time_s", "objective",
-                          "max_defect", "K_mpc", "x_pred", "u_pred"}) {
+  for (const char* key : {"u0", "status", "iterations", "solve_time_s", "objective", "max_defect",
+                          "K_mpc", "x_pred", "u_pred"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["status"], "optimal");
@@ -26,8 +26,10 @@ TEST(MpcCli, StepPrintsTheDocumentedKeys) {
 
 TEST(MpcCli, SimPrintsTheDocumentedKeysAndWritesTheLog) {
   const std::string log = "/tmp/wheelleg_mpc_cli_log_" + std::to_string(::getpid()) + ".csv";
-  const CliResult r = RunCli("mpc sim --robot config/rm_infantry.yaml --controller lqr "
-                             "--theta0 0.1 --duration 1 --json --log " + log);
+  const CliResult r = RunCli(
+      "mpc sim --robot config/rm_infantry.yaml --controller lqr "
+      "--theta0 0.1 --duration 1 --json --log " +
+      log);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"recovered", "max_abs_theta", "max_abs_pitch", "settle_time_s",
@@ -50,8 +52,7 @@ TEST(MpcCli, BadInputsNameTheFlag) {
   };
   for (const Case& c : std::vector<Case>{
            {"mpc step --robot config/dm_balance.yaml --state 0.1,0,0", "--state"},
-           {"mpc step --robot config/dm_balance.yaml --state 0,0,0,0,0,0 --scheme rk4",
-            "--scheme"},
+           {"mpc step --robot config/dm_balance.yaml --state 0,0,0,0,0,0 --scheme rk4", "--scheme"},
            {"mpc step --robot config/dm_balance.yaml --state 0,0,0,0,0,0 --leg-length 0.5",
             "--leg-length"},
            {"mpc step --state 0,0,0,0,0,0", "--robot"},

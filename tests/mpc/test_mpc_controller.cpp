@@ -38,8 +38,8 @@ State TestState() {
 }
 
 struct Errors {
-  double u0 = 0.0;  ///< |u0 + K x0| / |K x0|
-  double k = 0.0;   ///< |K_mpc + K|_F / |K|_F  (K_mpc = du0/dx0 -> -K)
+  double u0 = 0.0;         ///< |u0 + K x0| / |K x0|
+  double k = 0.0;          ///< |K_mpc + K|_F / |K|_F  (K_mpc = du0/dx0 -> -K)
   double objective = 0.0;  ///< |J - x0' P x0| / x0' P x0  (the LQR's optimal cost)
 };
 
@@ -227,8 +227,7 @@ TEST(MpcNonlinear, EverySolveHasSmallDefectsBoundsAndMatchesRk4) {
     EXPECT_LT(worst_position, rk4_tol) << ToString(scheme);
     EXPECT_LT(worst_rate, 10 * rk4_tol) << ToString(scheme);
     EXPECT_GT(saturated, 0) << "the test should exercise an active torque bound";
-    RecordProperty(std::string(ToString(scheme)) + "_rk4_gap_rad",
-                   std::to_string(worst_position));
+    RecordProperty(std::string(ToString(scheme)) + "_rk4_gap_rad", std::to_string(worst_position));
     RecordProperty(std::string(ToString(scheme)) + "_rk4_gap_radps", std::to_string(worst_rate));
   }
 }
@@ -239,11 +238,11 @@ class MpcFailures : public ::testing::Test {
   robot::RobotConfig robot_;
   dynamics::WheelLegModel model_;
   static void ExpectFallback(const MpcController& mpc, const MpcSolution& s, const State& x,
-                             MpcStatus status) {
+                             MpcStatus status, const MpcReference& reference = {}) {
     EXPECT_EQ(s.status, status) << ToString(s.status);
     EXPECT_TRUE(s.fallback);
     EXPECT_TRUE(s.u0.allFinite());
-    EXPECT_EQ(s.u0, mpc.LqrInput(x));
+    EXPECT_EQ(s.u0, mpc.LqrInput(x, reference));
     EXPECT_GE(mpc.fallback_counts()[static_cast<int>(status)], 1);
   }
 };
@@ -271,28 +270,51 @@ TEST_F(MpcFailures, NanStateGivesAFiniteLqrInput) {
   ExpectFallback(mpc, s, x, MpcStatus::kInvalidState);
   State x_zeroed = x;
   x_zeroed(5) = 0.0;  // the fallback treats non-finite entries as 0
-  EXPECT_EQ(s.u0, mpc.LqrInput(x_zeroed));
+  EXPECT_EQ(s.u0, mpc.LqrInput(x_zeroed, {}));
   x(0) = std::numeric_limits<double>::infinity();
   EXPECT_TRUE(mpc.Solve(x, {}, MidLeg(robot_)).u0.allFinite());
   EXPECT_EQ(mpc.fallback_counts()[static_cast<int>(MpcStatus::kInvalidState)], 2);
 }
 
 TEST_F(MpcFailures, InfeasibleBoundsGiveTheLqrInput) {
-  // The leg falls forward at 5 rad/s from 0.5 rad while the planning bound is |theta| <= 0.05:
-  // the next node (0.5 ms later) cannot be inside the bound.
+  // The leg swings forward at 300 rad/s from 0.04 rad while the planning bound is
+  // |theta| <= 0.05: the next node (0.5 ms later) cannot be inside the bound.
   dynamics::WheelLegLimits limits = robot_.limits;
   limits.theta_max_rad = 0.05;
   MpcOptions o;
   o.deadline_s = std::numeric_limits<double>::infinity();
   MpcController mpc(model_, limits, robot_.lqr, o);
   State x;
-  x << 0.5, 5.0, 0.0, 0.0, 0.0, 0.0;
+  x << 0.04, 300.0, 0.0, 0.0, 0.0, 0.0;
   const MpcSolution& s = mpc.Solve(x, {}, MidLeg(robot_));
   EXPECT_TRUE(s.fallback);
-  EXPECT_TRUE(s.status == MpcStatus::kInfeasible || s.status == MpcStatus::kRestorationFailed)
+  // Ipopt ends infeasible, in a failed restoration, or at the iteration limit (measured:
+  // max_iterations, 30 iterations): any of them is a fallback.
+  EXPECT_TRUE(s.status == MpcStatus::kInfeasible || s.status == MpcStatus::kRestorationFailed ||
+              s.status == MpcStatus::kMaxIterations)
       << ToString(s.status);
-  EXPECT_EQ(s.u0, mpc.LqrInput(x));
+  EXPECT_EQ(s.u0, mpc.LqrInput(x, {}));
   EXPECT_TRUE(s.u0.allFinite());
+}
+
+// A measured state beyond the planning bounds (|theta| <= theta_max, |phi| <= phi_max) is
+// reported as such before any solve (no Ipopt iteration), on both bounds and both signs.
+TEST_F(MpcFailures, StateOutsideTheBoundsIsReportedWithoutSolving) {
+  MpcController mpc(model_, robot_.limits, robot_.lqr, MpcOptions{});
+  const double th = robot_.limits.theta_max_rad, ph = robot_.limits.phi_max_rad;
+  for (const auto& [i, v] : {std::pair{0, th + 0.01}, std::pair{0, -th - 0.01},
+                             std::pair{4, ph + 0.01}, std::pair{4, -ph - 0.01}}) {
+    State x = State::Zero();
+    x(i) = v;
+    const MpcSolution& s = mpc.Solve(x, {0.0, 0.5}, MidLeg(robot_));
+    ExpectFallback(mpc, s, x, MpcStatus::kStateOutsideBounds, {0.0, 0.5});
+    EXPECT_EQ(s.iterations, 0);
+    EXPECT_TRUE(std::isnan(s.objective));
+  }
+  EXPECT_EQ(mpc.fallback_counts()[static_cast<int>(MpcStatus::kStateOutsideBounds)], 4);
+  State inside = State::Zero();
+  inside(0) = th - 0.01;  // just inside: solved
+  EXPECT_NE(mpc.Solve(inside, {}, MidLeg(robot_)).status, MpcStatus::kStateOutsideBounds);
 }
 
 TEST_F(MpcFailures, BusySolverGivesTheLqrInputWithoutWaiting) {

@@ -204,9 +204,9 @@ TEST(Transcription, EvaluationAllocatesNothing) {
   for (auto scheme : {CollocationScheme::kTrapezoidal, CollocationScheme::kHermiteSimpson}) {
     Transcription t({10, 0.02, scheme});
     t.SetModel(&nonlinear);
-    std::vector<double> w(t.num_variables(), 0.01), g(t.num_variables()),
-        c(t.num_constraints()), lambda(t.num_constraints(), 0.1), jv(t.jacobian_nonzeros()),
-        hv(t.hessian_nonzeros()), lo(t.num_variables()), hi(t.num_variables());
+    std::vector<double> w(t.num_variables(), 0.01), g(t.num_variables()), c(t.num_constraints()),
+        lambda(t.num_constraints(), 0.1), jv(t.jacobian_nonzeros()), hv(t.hessian_nonzeros()),
+        lo(t.num_variables()), hi(t.num_variables());
     testing::AllocationScope scope;
     t.Bounds(lo.data(), hi.data());
     t.Prepare(w.data());

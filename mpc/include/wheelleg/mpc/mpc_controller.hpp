@@ -2,26 +2,48 @@
 /// @file mpc_controller.hpp
 /// Receding-horizon nonlinear MPC of the wheel-leg robot: the collocation NLP of
 /// transcription.hpp solved by Ipopt (3.11.9, MUMPS), with the continuous-time LQR at the current
-/// leg length as terminal cost (x_N' P(L0) x_N) and as fallback (u = -K(L0) x, saturated).
+/// leg length as terminal cost (x_N' P(L0) x_N) and as fallback (feedback_law.hpp:
+/// u = sat(-K(L0) (x - x_ref)), the reference included).
 ///
 /// State x, input u, units and signs: dynamics/wheel_leg_model.hpp. Reference: theta, phi and
 /// their rates 0; x_ref(t) = position_m + speed_mps * t, dx_ref = speed_mps (t from the solve).
+///
+/// Sign conventions of the two gains (owner: feedback_law.hpp):
+///   K_lqr  (lqr_gain())              u = sat(-K_lqr (x - x_ref))
+///   K_mpc  (MpcSolution::k_mpc)      u = sat(u0 + K_mpc (x - x0)),  K_mpc = du0/dx0 (~ -K_lqr)
 ///
 /// Threading: Debian's Ipopt 3.11 links MUMPS, which is not thread-safe, and 3.11 has no lock
 /// around it. At most one Ipopt solve runs at a time in the process: Solve() takes the process-wide
 /// IpoptSolveSlot without blocking; if another solve holds it, Solve() returns kSolverBusy with
 /// the LQR input. Run exactly one MPC per process (other Ipopt users in separate processes).
 ///
+/// Ipopt options come only from MpcOptions (this code): no ipopt.opt file is read, whatever the
+/// working directory holds.
+///
 /// Warm start: the last successful primal and dual solution, shifted in time by the solves since
 /// it (solve_period_s each), kept across failed solves; cold start (RK4 rollout of the saturated
 /// LQR) when there is none or it is older than half the horizon.
 ///
+/// After Ipopt (kOptimal / kAcceptable), the KKT refinement: the active bounds are identified
+/// and verified (primal-dual active-set rounds on the KKT system of the solution, UMFPACK); one
+/// Newton step on that system moves the solution to the exact KKT point of the verified active
+/// set (exact for the linearized model, quadratically convergent for the nonlinear one), and the
+/// same factorization gives K_mpc = du0/dx0. Its status is MpcSolution::kkt.
+///
+/// Deadline: deadline_s bounds the whole Solve() call, not only Ipopt. Ipopt is stopped (kDeadline,
+/// LQR fallback) when the next iteration is predicted to end after the deadline minus the time
+/// the mandatory checks after Ipopt take; the KKT refinement runs only if its predicted time
+/// (the longest of the recent rounds) fits before the deadline, otherwise kkt =
+/// kSkippedDeadline: u0 is Ipopt's, K_mpc absent. Predictions come from the previous solves (run
+/// WarmUp() first); preemption of the thread can still make a call late.
+///
 /// Failure handling: every outcome other than kOptimal / kAcceptable (deadline, iteration limit,
 /// infeasible, restoration failure, non-finite result, defect above max_defect, invalid state,
-/// busy solver) applies the saturated LQR input, counts the reason and reports it. Solve() never
-/// throws and never returns a non-finite torque (non-finite state entries are treated as 0 by the
-/// fallback). It does allocate (Ipopt allocates internally): run it in a non-real-time thread and
-/// hand u0 and K_mpc to the fast loop (u = u0 + K_mpc (x - x0)).
+/// state outside the planning bounds, busy solver) applies the LQR law with the reference, counts
+/// the reason and reports it. Solve() never throws and never returns a non-finite torque
+/// (non-finite state entries are treated as 0 by the fallback). It does allocate (Ipopt
+/// allocates internally): run it in a non-real-time thread and hand u0, x0 and K_mpc to the fast
+/// loop (SensitivityLawInput; LqrLawInput when the solve fell back or is stale).
 
 #include <Eigen/Core>
 #include <array>
@@ -31,34 +53,44 @@
 
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
+#include "wheelleg/mpc/feedback_law.hpp"
 #include "wheelleg/mpc/transcription.hpp"
 
 namespace wheelleg::mpc {
 
 enum class MpcStatus {
-  kOptimal,            ///< Ipopt Solve_Succeeded, defects within max_defect
-  kAcceptable,         ///< Ipopt Solved_To_Acceptable_Level, defects within max_defect
-  kDeadline,           ///< the wall-clock deadline stopped Ipopt (intermediate callback)
-  kMaxIterations,      ///< max_iterations reached
-  kInfeasible,         ///< Ipopt detected local infeasibility
-  kRestorationFailed,  ///< Ipopt's restoration phase failed
-  kNotConverged,       ///< any other Ipopt outcome (step failure, search direction too small...)
-  kDefectTooLarge,     ///< converged by Ipopt's tolerances but max defect > max_defect
-  kNonFiniteResult,    ///< NaN / inf in the solution
-  kInvalidState,       ///< the measured state has a non-finite entry
-  kInvalidLegLength,   ///< leg length non-finite or outside the model's range
-  kSolverBusy,         ///< another Ipopt solve is running in this process
-  kSolverError,        ///< Ipopt reported an internal or option error
+  kOptimal,             ///< Ipopt Solve_Succeeded, defects within max_defect
+  kAcceptable,          ///< Ipopt Solved_To_Acceptable_Level, defects within max_defect
+  kDeadline,            ///< the wall-clock deadline stopped Ipopt (intermediate callback)
+  kMaxIterations,       ///< max_iterations reached
+  kInfeasible,          ///< Ipopt detected local infeasibility
+  kRestorationFailed,   ///< Ipopt's restoration phase failed
+  kNotConverged,        ///< any other Ipopt outcome (step failure, search direction too small...)
+  kDefectTooLarge,      ///< converged by Ipopt's tolerances but max defect > max_defect
+  kNonFiniteResult,     ///< NaN / inf in the solution
+  kInvalidState,        ///< the measured state has a non-finite entry
+  kInvalidLegLength,    ///< leg length non-finite or outside the model's range
+  kSolverBusy,          ///< another Ipopt solve is running in this process
+  kSolverError,         ///< Ipopt reported an internal or option error
+  kStateOutsideBounds,  ///< |theta| or |phi| of the measured state beyond the planning bounds
+                        ///< (detected before solving: the NLP would be infeasible)
 };
-inline constexpr int kNumMpcStatus = 13;
+inline constexpr int kNumMpcStatus = 14;
 const char* ToString(MpcStatus status);
 /// True if the MPC's own input was applied (kOptimal, kAcceptable).
 [[nodiscard]] inline bool MpcSucceeded(MpcStatus s) {
   return s == MpcStatus::kOptimal || s == MpcStatus::kAcceptable;
 }
 
-/// Each torque clamped to its limit (|T| <= wheel_torque_max_nm, |Tp| <= hip_torque_max_nm).
-[[nodiscard]] Input SaturateInput(const Input& u, const dynamics::WheelLegLimits& limits);
+/// Outcome of the KKT refinement after a successful Ipopt solve (see the file comment).
+enum class KktStatus {
+  kNotRun,           ///< the solve fell back, or compute_sensitivity is off
+  kVerified,         ///< active set verified: u0 refined to the KKT point, K_mpc valid
+  kSkippedDeadline,  ///< predicted to end after the deadline: Ipopt's u0, no K_mpc
+  kUnverified,       ///< no consistent active set within kkt_max_rounds: Ipopt's u0, no K_mpc
+  kFailed,           ///< factorization failed or non-finite: Ipopt's u0, no K_mpc
+};
+const char* ToString(KktStatus status);
 
 /// Process-wide slot for one Ipopt solve at a time. Acquisition never blocks.
 class IpoptSolveSlot {
@@ -81,43 +113,44 @@ enum class MpcModelKind {
 struct MpcOptions {
   TranscriptionOptions transcription;
   MpcModelKind model = MpcModelKind::kNonlinear;
-  double deadline_s = 0.008;        ///< wall clock per solve (inf: none)
+  double deadline_s = 0.008;  ///< wall clock per solve (inf: none)
   int max_iterations = 30;
-  double tolerance = 1e-6;          ///< Ipopt tol
+  double tolerance = 1e-6;  ///< Ipopt tol
   double acceptable_tolerance = 1e-4;
   double max_defect = 1e-6;         ///< a solution with a larger collocation defect is rejected
   bool warm_start = true;           ///< shifted primal and dual of the previous success
   double solve_period_s = 0.02;     ///< time between solves, for the warm-start shift
-  bool compute_sensitivity = true;  ///< K_mpc = du0/dx0 from the KKT system (UMFPACK)
-  bool use_state_bounds = true;     ///< |theta| <= theta_max, |phi| <= phi_max
-  bool use_input_bounds = true;     ///< |T|, |Tp| <= torque limits
+  bool compute_sensitivity = true;  ///< KKT refinement of u0 and K_mpc = du0/dx0 (UMFPACK)
+  int kkt_max_rounds = 4;           ///< active-set / Newton rounds of the KKT refinement
+  /// Tests only: replaces std::chrono::steady_clock::now for the deadline logic (nullptr: real).
+  std::chrono::steady_clock::time_point (*clock_for_testing)() = nullptr;
+  bool use_state_bounds = true;  ///< |theta| <= theta_max, |phi| <= phi_max
+  bool use_input_bounds = true;  ///< |T|, |Tp| <= torque limits
 };
-
-struct MpcReference {
-  double position_m = 0.0;
-  double speed_mps = 0.0;
-};
-
-using Gain = Eigen::Matrix<double, kNu, kNx>;
 
 /// Result of one Solve. Horizon-sized members are allocated once by the controller.
 struct MpcSolution {
   MpcStatus status = MpcStatus::kNotConverged;
-  bool fallback = true;            ///< u0 is the saturated LQR input
-  Input u0 = Input::Zero();        ///< the input to apply now (N*m)
-  Input u0_mpc = Input::Zero();    ///< the MPC's first input (NaN if no solution)
-  Gain k_mpc = Gain::Zero();       ///< du0/dx0 (valid if has_sensitivity)
-  bool has_sensitivity = false;
+  bool fallback = true;          ///< u0 is the LQR law's input (with the reference)
+  Input u0 = Input::Zero();      ///< the input to apply now (N*m)
+  Input u0_mpc = Input::Zero();  ///< the MPC's first input (NaN if no solution)
+  Gain k_mpc = Gain::Zero();     ///< du0/dx0: u = u0 + K_mpc (x - x0) (valid if has_sensitivity)
+  bool has_sensitivity = false;  ///< kkt == kVerified
+  KktStatus kkt = KktStatus::kNotRun;
+  int kkt_rounds = 0;       ///< KKT factorizations in the refinement
+  double kkt_time_s = 0.0;  ///< wall clock of the KKT refinement
   int iterations = 0;
-  double solve_time_s = 0.0;       ///< wall clock of Solve()
-  double ipopt_time_s = 0.0;       ///< wall clock inside OptimizeTNLP (Ipopt + MUMPS + callbacks)
-  double callback_time_s = 0.0;    ///< wall clock in the TNLP callbacks (model, derivatives)
-  double objective = 0.0;
-  double max_defect = 0.0;         ///< max |c(w)| of the returned trajectory
-  Eigen::MatrixXd x_pred;          ///< 6 x (N + 1), states at the nodes
-  Eigen::MatrixXd u_pred;          ///< 2 x (N + 1), inputs at the nodes
-  Eigen::MatrixXd x_mid;           ///< Hermite-Simpson: 6 x N midpoint states (else empty)
-  Eigen::MatrixXd u_mid;           ///< Hermite-Simpson: 2 x N midpoint inputs
+  double solve_time_s = 0.0;     ///< wall clock of Solve()
+  double ipopt_time_s = 0.0;     ///< wall clock inside OptimizeTNLP (Ipopt + MUMPS + callbacks)
+  double callback_time_s = 0.0;  ///< wall clock in the TNLP callbacks (model, derivatives)
+  double objective = 0.0;        ///< NaN if no solution
+  double max_defect = 0.0;       ///< max |c(w)| of the returned trajectory (NaN if none)
+  /// The trajectory below and objective / max_defect belong to the MPC solution only if
+  /// !fallback; on a fallback they hold whatever Ipopt returned (if anything) and must not be used.
+  Eigen::MatrixXd x_pred;  ///< 6 x (N + 1), states at the nodes
+  Eigen::MatrixXd u_pred;  ///< 2 x (N + 1), inputs at the nodes
+  Eigen::MatrixXd x_mid;   ///< Hermite-Simpson: 6 x N midpoint states (else empty)
+  Eigen::MatrixXd u_mid;   ///< Hermite-Simpson: 2 x N midpoint inputs
 };
 
 class MpcController {
@@ -134,9 +167,9 @@ class MpcController {
   [[nodiscard]] const MpcSolution& Solve(const State& x, const MpcReference& reference,
                                          double leg_length_m);
 
-  /// Saturated LQR input -sat(K(L0) x) with the gain of the last leg length (non-finite state
-  /// entries count as 0).
-  [[nodiscard]] Input LqrInput(const State& x) const;
+  /// The fallback: LqrLawInput(K(L0), x, x_ref(0)) with the gain of the last leg length,
+  /// u = sat(-K (x - x_ref)) (non-finite state entries count as 0).
+  [[nodiscard]] Input LqrInput(const State& x, const MpcReference& reference) const;
   [[nodiscard]] const Gain& lqr_gain() const { return k_lqr_; }
   [[nodiscard]] const StateMatrix& terminal_cost() const { return p_lqr_; }
   [[nodiscard]] const MpcOptions& options() const { return options_; }
@@ -163,9 +196,28 @@ class MpcController {
   bool UpdateLegLength(double leg_length_m);
   void ColdStart(const State& x0);
   void ShiftWarmStart(double shift_s);
-  bool ComputeSensitivity();
+  using Clock = std::chrono::steady_clock;
+  [[nodiscard]] Clock::time_point Now() const;
+  KktStatus RefineWithKkt(Clock::time_point deadline);
   struct SensitivitySystem;  // KKT matrix with a fixed pattern and its UMFPACK factorization
-  void Finish(MpcStatus status, const State& x, std::chrono::steady_clock::time_point start);
+  void Finish(MpcStatus status, const State& x, const MpcReference& reference,
+              Clock::time_point start);
+  /// The longest of the last kTimingWindow measurements (seconds).
+  static constexpr int kTimingWindow = 8;
+  struct RecentMax {
+    std::array<double, kTimingWindow> values{};
+    int next = 0;
+    void Add(double v) {
+      values[next] = v;
+      next = (next + 1) % kTimingWindow;
+    }
+    [[nodiscard]] double Max() const {
+      double m = 0.0;
+      for (double v : values) m = v > m ? v : m;
+      return m;
+    }
+  };
+  RecentMax kkt_round_s_, post_ipopt_s_;
 
   const dynamics::WheelLegModel* model_;
   dynamics::WheelLegLimits limits_;
@@ -185,6 +237,7 @@ class MpcController {
   std::vector<double> primal_, lambda_, z_lower_, z_upper_;
   std::vector<double> saved_primal_, saved_lambda_, saved_z_lower_, saved_z_upper_;
   std::vector<double> point_times_, interval_times_;
+  std::vector<double> refined_;  ///< the KKT-refined solution (outputs), primal_ stays Ipopt's
   std::unique_ptr<IpoptState> ipopt_;
 };
 

@@ -99,10 +99,10 @@ class LinearWheelLeg final : public CollocationModel {
 /// h_k = min(interval_s, first_interval_s * 2^k): short intervals first, where the first input
 /// is decided and the fast closed-loop modes live, long ones later (docs/mpc.md, "grid").
 struct TranscriptionOptions {
-  int horizon_intervals = 20;             ///< N
-  double interval_s = 0.02;               ///< h (the longest interval)
+  int horizon_intervals = 20;  ///< N
+  double interval_s = 0.02;    ///< h (the longest interval)
   CollocationScheme scheme = CollocationScheme::kTrapezoidal;
-  double first_interval_s = 0.0005;       ///< 0: uniform grid
+  double first_interval_s = 0.0005;  ///< 0: uniform grid
 };
 
 /// Box limits used as NLP bounds (non-finite: unbounded).
@@ -125,7 +125,9 @@ class Transcription {
   [[nodiscard]] const TranscriptionOptions& options() const { return options_; }
   [[nodiscard]] int num_points() const { return num_points_; }
   [[nodiscard]] int num_variables() const { return kNz * num_points_; }
-  [[nodiscard]] int num_constraints() const { return rows_per_interval_ * options_.horizon_intervals; }
+  [[nodiscard]] int num_constraints() const {
+    return rows_per_interval_ * options_.horizon_intervals;
+  }
   [[nodiscard]] int jacobian_nonzeros() const { return static_cast<int>(jac_rows_.size()); }
   [[nodiscard]] int hessian_nonzeros() const { return static_cast<int>(hess_rows_.size()); }
   /// Points per interval (1 trapezoidal, 2 Hermite-Simpson): node k is point k * stride.

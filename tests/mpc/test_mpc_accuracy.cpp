@@ -1,0 +1,177 @@
+// Accuracy of the MPC with bounds active, against an exact solution of the same QP
+// (linearized model; exact_qp.hpp, an active-set solver independent of Ipopt and of the
+// controller's KKT code): u0 and K_mpc (the latter against finite differences of exact re-solves).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "exact_qp.hpp"
+#include "mpc_test_support.hpp"
+#include "wheelleg/mpc/mpc_controller.hpp"
+
+namespace wheelleg::mpc {
+namespace {
+
+double MidLeg(const robot::RobotConfig& r) {
+  return 0.5 * (r.dynamics.leg_length_min_m + r.dynamics.leg_length_max_m);
+}
+
+/// The controller's QP built by the test: same grid, weights, terminal cost, bounds, reference.
+class ExactMpcQp {
+ public:
+  ExactMpcQp(const robot::RobotConfig& robot, const MpcOptions& o, double l0)
+      : model_(robot.dynamics),
+        linear_(LinearWheelLeg::Linearized(model_, l0)),
+        t_(o.transcription) {
+    const lqr::RiccatiResult lqr = lqr::DesignWheelLegLqr(model_, l0, robot.lqr);
+    EXPECT_TRUE(lqr.ok());
+    t_.SetModel(&linear_);
+    t_.SetWeights(StateMatrix(robot.lqr.q_diag.asDiagonal()),
+                  Eigen::Matrix2d(robot.lqr.r_diag.asDiagonal()), lqr.P);
+    BoxLimits box;
+    box.wheel_torque_max_nm = robot.limits.wheel_torque_max_nm;
+    box.hip_torque_max_nm = robot.limits.hip_torque_max_nm;
+    box.theta_max_rad = robot.limits.theta_max_rad;
+    box.phi_max_rad = robot.limits.phi_max_rad;
+    t_.SetLimits(box);
+  }
+  testing::ExactQpResult Solve(const State& x0, const MpcReference& ref,
+                               const std::vector<int>* start_side = nullptr) {
+    t_.SetInitialState(x0);
+    for (int j = 0; j < t_.num_points(); ++j) {
+      State r = State::Zero();
+      r(2) = ref.position_m + ref.speed_mps * t_.PointTime(j);
+      r(3) = ref.speed_mps;
+      t_.SetReference(j, r);
+    }
+    return testing::SolveExactQp(t_, start_side);
+  }
+  Input U0(const State& x0, const MpcReference& ref, const std::vector<int>* start_side = nullptr) {
+    const testing::ExactQpResult r = Solve(x0, ref, start_side);
+    EXPECT_TRUE(r.verified);
+    return r.w.segment<kNu>(kNx);
+  }
+
+ private:
+  dynamics::WheelLegModel model_;
+  LinearWheelLeg linear_;
+  Transcription t_;
+};
+
+MpcOptions Linearized() {
+  MpcOptions o;
+  o.model = MpcModelKind::kLinearized;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  return o;
+}
+
+/// States with the torque limits active at the first node (and later in the horizon).
+std::vector<std::pair<State, MpcReference>> BoundCases() {
+  std::vector<std::pair<State, MpcReference>> cases;
+  State x;
+  x << 0.4, 1.0, 0.0, 0.0, 0.0, 0.0;
+  cases.push_back({x, {}});
+  x << 0.25, 0.0, 0.0, 0.0, 0.05, 0.0;
+  cases.push_back({x, {}});
+  x << -0.3, -0.5, 0.1, 0.3, -0.05, 0.2;
+  cases.push_back({x, {}});
+  x << 0.1, 0.0, 0.0, 1.0, 0.0, 0.0;
+  cases.push_back({x, {0.0, 1.0}});
+  x << 0.05, 0.3, 0.02, 0.0, 0.0, 0.0;
+  cases.push_back({x, {0.0, 1.0}});
+  x << 0.6, 2.0, 0.0, 0.0, 0.0, 0.0;
+  cases.push_back({x, {}});
+  x << -0.5, 0.0, 0.0, 0.0, 0.3, 1.0;
+  cases.push_back({x, {}});
+  return cases;
+}
+
+// Stated accuracy (docs/mpc.md section 2): |u0 - u0_exact| <= 1e-6 N*m with bounds active.
+TEST(MpcAccuracy, FirstInputMatchesTheExactQpWithBoundsActive) {
+  for (const auto& robot : {testing::DmBalance(), testing::RmInfantry()}) {
+    const double l0 = MidLeg(robot);
+    const MpcOptions o = Linearized();
+    const dynamics::WheelLegModel model(robot.dynamics);
+    MpcController mpc(model, robot.limits, robot.lqr, o);
+    ExactMpcQp exact(robot, o, l0);
+    double worst = 0.0;
+    int active = 0;
+    for (const auto& [x, ref] : BoundCases()) {
+      const testing::ExactQpResult qp = exact.Solve(x, ref);
+      ASSERT_TRUE(qp.verified) << robot.name;
+      for (int i = kNx; i < static_cast<int>(qp.side.size()); ++i)
+        active += qp.side[i] == 1 || qp.side[i] == -1;
+      const MpcSolution& s = mpc.Solve(x, ref, l0);
+      ASSERT_TRUE(MpcSucceeded(s.status)) << ToString(s.status);
+      const double err = (s.u0_mpc - qp.w.segment<kNu>(kNx)).cwiseAbs().maxCoeff();
+      worst = std::max(worst, err);
+      EXPECT_LT(err, 1e-6) << robot.name << " x0 = " << x.transpose() << " status "
+                           << ToString(s.status) << "\nmpc   " << s.u0_mpc.transpose() << "\nexact "
+                           << qp.w.segment<kNu>(kNx).transpose();
+    }
+    EXPECT_GT(active, 0) << "the cases must exercise active bounds";
+    RecordProperty(robot.name + "_u0_error_nm", std::to_string(worst));
+    std::printf("%s: worst |u0 - u0_exact| = %.3g N*m\n", robot.name.c_str(), worst);
+  }
+}
+
+// K_mpc = du0/dx0 against central differences of exact QP re-solves (step 1e-6: the exact QP is
+// piecewise linear in x0, so the difference quotient is exact away from active-set changes; a
+// case where the active set changes within the step is skipped, its one-sided differences
+// disagree). Includes states whose first torque sits at its limit (sensitivity row 0).
+TEST(MpcAccuracy, SensitivityMatchesDifferencesOfExactQpSolves) {
+  for (const auto& robot : {testing::DmBalance(), testing::RmInfantry()}) {
+    const double l0 = MidLeg(robot);
+    const MpcOptions o = Linearized();
+    const dynamics::WheelLegModel model(robot.dynamics);
+    MpcController mpc(model, robot.limits, robot.lqr, o);
+    ExactMpcQp exact(robot, o, l0);
+    double worst = 0.0;
+    int compared = 0;
+    std::vector<std::pair<State, MpcReference>> cases = BoundCases();
+    // A sweep across the onset of wheel-torque saturation (near-degenerate bounds).
+    for (double th = 0.02; th <= 0.2001; th += 0.03) {
+      State x = State::Zero();
+      x(0) = th;
+      x(1) = 0.5;
+      cases.push_back({x, {}});
+    }
+    for (const auto& [x, ref] : cases) {
+      const double step = 1e-6;
+      Gain fwd, bwd;
+      const testing::ExactQpResult base = exact.Solve(x, ref);
+      ASSERT_TRUE(base.verified);
+      const Input u = base.w.segment<kNu>(kNx);
+      for (int i = 0; i < kNx; ++i) {
+        State xp = x, xm = x;
+        xp(i) += step;
+        xm(i) -= step;
+        fwd.col(i) = (exact.U0(xp, ref, &base.side) - u) / step;
+        bwd.col(i) = (u - exact.U0(xm, ref, &base.side)) / step;
+      }
+      if ((fwd - bwd).norm() > 1e-6 * (1.0 + fwd.norm())) {  // kink within the step
+        std::printf("skipped x0 = %s: |fwd - bwd| = %.3g\n", testing::Row(x).c_str(),
+                    (fwd - bwd).norm());
+        continue;
+      }
+      const MpcSolution& s = mpc.Solve(x, ref, l0);
+      ASSERT_TRUE(MpcSucceeded(s.status)) << ToString(s.status);
+      ASSERT_TRUE(s.has_sensitivity);
+      const Gain fd = 0.5 * (fwd + bwd);
+      const double err = (s.k_mpc - fd).norm() / std::max(1.0, fd.norm());
+      worst = std::max(worst, err);
+      ++compared;
+      EXPECT_LT(err, 1e-5) << "x0 = " << x.transpose() << "\nK_mpc\n"
+                           << s.k_mpc << "\nexact\n"
+                           << fd;
+    }
+    EXPECT_GE(compared, 6);
+    RecordProperty(robot.name + "_k_mpc_error", std::to_string(worst));
+    std::printf("%s: worst |K_mpc - K_exact| / max(1, |K_exact|) = %.3g over %d states\n",
+                robot.name.c_str(), worst, compared);
+  }
+}
+
+}  // namespace
+}  // namespace wheelleg::mpc

@@ -1,0 +1,115 @@
+// Review findings of issue 8 on the controller: the fallback follows the reference (one LQR law
+// everywhere), a stray ipopt.opt in the working directory changes nothing, a measured state
+// outside the planning bounds is reported before solving, the deadline bounds the whole call.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "mpc_test_support.hpp"
+#include "wheelleg/mpc/closed_loop.hpp"
+#include "wheelleg/mpc/mpc_controller.hpp"
+
+namespace wheelleg::mpc {
+namespace {
+
+double MidLeg(const robot::RobotConfig& r) {
+  return 0.5 * (r.dynamics.leg_length_min_m + r.dynamics.leg_length_max_m);
+}
+
+// Driving at 1 m/s exactly on the reference (upright, at the reference position, at the
+// reference speed) with every solve forced to fall back (1 us deadline): the LQR with the
+// reference gives zero torque. -sat(K x) would give a full wheel-torque kick toward x = 0.
+TEST(MpcFallback, FollowsTheReferenceAtSpeed) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  MpcOptions o;
+  o.deadline_s = 1e-6;
+  MpcController mpc(model, robot.limits, robot.lqr, o);
+  const MpcReference ref{0.5, 1.0};
+  State x = State::Zero();
+  x(2) = 0.5;
+  x(3) = 1.0;
+  const MpcSolution& s = mpc.Solve(x, ref, MidLeg(robot));
+  ASSERT_TRUE(s.fallback);
+  EXPECT_LT(s.u0.cwiseAbs().maxCoeff(), 1e-12) << s.u0.transpose();
+  // Off the reference: -sat(K (x - x_ref)), by hand.
+  x(0) = 0.05;
+  x(2) = 0.3;
+  const lqr::RiccatiResult lqr = lqr::DesignWheelLegLqr(model, MidLeg(robot), robot.lqr);
+  State x_ref = State::Zero();
+  x_ref(2) = 0.5;
+  x_ref(3) = 1.0;
+  const Eigen::Vector2d raw = -lqr.K * (x - x_ref);
+  const MpcSolution& s2 = mpc.Solve(x, ref, MidLeg(robot));
+  ASSERT_TRUE(s2.fallback);
+  EXPECT_NEAR(s2.u0(0), std::clamp(raw(0), -2.0, 2.0), 1e-12);  // dm_balance |T| <= 2 N*m
+  EXPECT_NEAR(s2.u0(1), std::clamp(raw(1), -4.0, 4.0), 1e-12);  // |Tp| <= 4 N*m
+}
+
+// The closed loop with every MPC solve falling back is the LQR closed loop, step for step, at
+// 1 m/s: one law (with the reference, saturated) at solve instants and in between.
+TEST(MpcFallback, ClosedLoopWithEveryFallbackIsTheLqrLoop) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  ClosedLoopOptions o;
+  o.duration_s = 0.5;
+  o.keep_log = true;
+  o.reference.speed_mps = 1.0;
+  o.mpc.deadline_s = 1e-6;
+  State x0 = State::Zero();
+  x0(0) = 0.05;
+  x0(3) = 1.0;
+  o.controller = ControllerKind::kLqr;
+  const ClosedLoopResult lqr = RunClosedLoop(model, robot.limits, robot.lqr, x0, o);
+  o.controller = ControllerKind::kMpc;
+  const ClosedLoopResult mpc = RunClosedLoop(model, robot.limits, robot.lqr, x0, o);
+  ASSERT_EQ(mpc.fallbacks, mpc.solves);
+  ASSERT_EQ(lqr.log.size(), mpc.log.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < lqr.log.size(); ++i) {
+    worst = std::max(worst, (lqr.log[i].u - mpc.log[i].u).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-9) << "largest torque difference, N*m";
+}
+
+/// Runs `body` with the working directory set to a fresh directory holding `ipopt.opt`.
+template <typename Body>
+void InDirectoryWithIpoptOpt(const std::string& contents, Body body) {
+  const std::filesystem::path old = std::filesystem::current_path();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("wheelleg_ipopt_opt_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "ipopt.opt") << contents;
+  std::filesystem::current_path(dir);
+  body();
+  std::filesystem::current_path(old);
+  std::filesystem::remove_all(dir);
+}
+
+// A hostile ipopt.opt in the working directory: options come only from the code.
+TEST(MpcIpoptOptions, AStrayIpoptOptFileIsIgnored) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  State x = State::Zero();
+  x(0) = 0.1;
+  for (const std::string contents :
+       {"linear_solver ma27\n", "max_iter 1\n", "this_is_not_an_ipopt_option 3\n"}) {
+    InDirectoryWithIpoptOpt(contents, [&] {
+      std::unique_ptr<MpcController> mpc;
+      ASSERT_NO_THROW(mpc = std::make_unique<MpcController>(model, robot.limits, robot.lqr, o))
+          << contents;
+      const MpcSolution& s = mpc->Solve(x, {}, MidLeg(robot));
+      EXPECT_TRUE(MpcSucceeded(s.status)) << contents << ToString(s.status);
+      EXPECT_GT(s.iterations, 1) << contents;
+    });
+  }
+}
+
+}  // namespace
+}  // namespace wheelleg::mpc
