@@ -1,5 +1,6 @@
 // wheelleg mpc step|sim|roa: one MPC solve, a closed-loop run, or the region of attraction of
 // MPC vs saturated LQR. Model, limits and LQR weights come from --robot (robot::LoadRobotConfig).
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -18,15 +19,20 @@ namespace {
 
 using common::Range;
 
-std::vector<FlagSpec> MpcFlags() {
+// The sign conventions of the two gains, printed in --help, the text output and the JSON
+// (owner: mpc/feedback_law.hpp).
+constexpr const char* kMpcLaw = "u = sat(u0 + K_mpc (x - x0)), K_mpc = du0/dx0 (plus sign)";
+constexpr const char* kLqrLaw = "u = sat(-K_lqr (x - x_ref)) (minus sign)";
+
+std::vector<FlagSpec> MpcFlags(const char* deadline_default_ms = "8") {
   return {
       {"robot", "FILE", "robot description (config/*.yaml)", "", true},
       {"horizon", "N", "number of collocation intervals", "20", false},
       {"dt", "H_S", "longest interval length", "0.02", false},
-      {"first-dt", "H_S", "first interval (intervals double up to --dt); 0: uniform grid",
-       "0.0005", false},
+      {"first-dt", "H_S", "first interval (intervals double up to --dt); 0: uniform grid", "0.0005",
+       false},
       {"scheme", "NAME", "trapezoidal | hermite-simpson", "trapezoidal", false},
-      {"deadline-ms", "MS", "wall-clock limit per solve; 0: none", "8", false},
+      {"deadline-ms", "MS", "wall-clock limit per solve; 0: none", deadline_default_ms, false},
       {"max-iter", "N", "Ipopt iteration limit per solve", "30", false},
       {"json", "", "machine-readable result on stdout", "", false},
   };
@@ -37,17 +43,18 @@ std::vector<FlagSpec> With(std::vector<FlagSpec> base, const std::vector<FlagSpe
   return base;
 }
 
-mpc::MpcOptions ReadMpcOptions(const CommandLine& cl) {
+mpc::MpcOptions ReadMpcOptions(const CommandLine& cl, double deadline_default_ms = 8.0) {
   mpc::MpcOptions o;
   o.transcription.horizon_intervals = static_cast<int>(cl.IntegerOr("horizon", 20, 1, 2000));
   o.transcription.interval_s = cl.NumberOr("dt", 0.02, Range::Positive(1.0));
   o.transcription.first_interval_s =
       cl.NumberOr("first-dt", 0.0005, Range::Closed(0.0, o.transcription.interval_s));
-  o.transcription.scheme = cl.Choice("scheme", {"trapezoidal", "hermite-simpson"},
-                                     "trapezoidal") == "trapezoidal"
-                               ? mpc::CollocationScheme::kTrapezoidal
-                               : mpc::CollocationScheme::kHermiteSimpson;
-  const double deadline_ms = cl.NumberOr("deadline-ms", 8.0, Range::NonNegative(1e6));
+  o.transcription.scheme =
+      cl.Choice("scheme", {"trapezoidal", "hermite-simpson"}, "trapezoidal") == "trapezoidal"
+          ? mpc::CollocationScheme::kTrapezoidal
+          : mpc::CollocationScheme::kHermiteSimpson;
+  const double deadline_ms =
+      cl.NumberOr("deadline-ms", deadline_default_ms, Range::NonNegative(1e6));
   o.deadline_s = deadline_ms > 0 ? 1e-3 * deadline_ms : std::numeric_limits<double>::infinity();
   o.max_iterations = static_cast<int>(cl.IntegerOr("max-iter", 30, 1, 10000));
   return o;
@@ -60,50 +67,71 @@ double LegLength(const CommandLine& cl, const robot::RobotConfig& robot) {
 }
 
 int RunStep(Args args, std::ostream& out) {
-  CommandLine cl("wheelleg mpc step [flags]", "One MPC solve from a measured state.",
-                 With(MpcFlags(), {{"leg-length", "L_M", "virtual leg length", "mid range", false},
-                                   {"state", "LIST", "th,dth,x,dx,phi,dphi (rad, rad/s, m, m/s)",
-                                    "", true}}));
+  CommandLine cl(
+      "wheelleg mpc step [flags]",
+      std::string("One MPC solve from a measured state (no deadline unless --deadline-ms: the\n"
+                  "result and the exit code do not depend on the machine's speed). Exit 0 if\n"
+                  "the MPC solved, 1 if it fell back to the LQR (status says why).\n"
+                  "Gains: K_mpc: ") +
+          kMpcLaw + "\n       K_lqr: " + kLqrLaw +
+          "\nOn a fallback the JSON's x_pred, u_pred, objective, max_defect and K_mpc are null.",
+      With(MpcFlags("0"),
+           {{"leg-length", "L_M", "virtual leg length", "mid range", false},
+            {"state", "LIST", "th,dth,x,dx,phi,dphi (rad, rad/s, m, m/s)", "", true}}));
   if (!cl.Parse(args, out)) return 0;
   const robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
   const double leg = LegLength(cl, robot);
   const std::vector<double> sv = cl.Numbers("state", 6, Range::Finite());
   const mpc::State x = Eigen::Map<const mpc::State>(sv.data());
   const dynamics::WheelLegModel model(robot.dynamics);
-  mpc::MpcController controller(model, robot.limits, robot.lqr, ReadMpcOptions(cl));
+  mpc::MpcController controller(model, robot.limits, robot.lqr, ReadMpcOptions(cl, 0.0));
   controller.WarmUp(leg);
   const mpc::MpcSolution& s = controller.Solve(x, {}, leg);
+  const bool solved = !s.fallback;
+  const mpc::Input u_lqr = controller.LqrInput(x, {});
   if (cl.Has("json")) {
-    nlohmann::ordered_json j;
+    using Json = nlohmann::ordered_json;
+    Json j;
     j["robot"] = robot.name;
     j["leg_length_m"] = leg;
     j["scheme"] = mpc::ToString(controller.options().transcription.scheme);
     j["u0"] = {s.u0(0), s.u0(1)};
     j["fallback"] = s.fallback;
-    j["u_lqr"] = {controller.LqrInput(x, {})(0), controller.LqrInput(x, {})(1)};
+    j["u_lqr"] = {u_lqr(0), u_lqr(1)};
     j["status"] = mpc::ToString(s.status);
+    j["kkt"] = mpc::ToString(s.kkt);
     j["iterations"] = s.iterations;
     j["solve_time_s"] = s.solve_time_s;
-    j["objective"] = s.objective;
-    j["max_defect"] = s.max_defect;
-    j["K_mpc"] = s.has_sensitivity ? ToJson(Eigen::MatrixXd(s.k_mpc)) : nlohmann::ordered_json(nullptr);
+    j["deadline_s"] = std::isfinite(controller.options().deadline_s)
+                          ? Json(controller.options().deadline_s)
+                          : Json(nullptr);
+    // The prediction belongs to the MPC only if it solved: null on a fallback.
+    j["objective"] = solved ? Json(s.objective) : Json(nullptr);
+    j["max_defect"] = solved ? Json(s.max_defect) : Json(nullptr);
+    j["K_mpc"] = s.has_sensitivity ? ToJson(Eigen::MatrixXd(s.k_mpc)) : Json(nullptr);
+    j["K_mpc_law"] = kMpcLaw;
     j["K_lqr"] = ToJson(Eigen::MatrixXd(controller.lqr_gain()));
-    nlohmann::ordered_json times = nlohmann::ordered_json::array();
+    j["K_lqr_law"] = kLqrLaw;
+    Json times = Json::array();
     for (int k = 0; k <= controller.options().transcription.horizon_intervals; ++k) {
-      times.push_back(controller.transcription().PointTime(k * controller.transcription().stride()));
+      times.push_back(
+          controller.transcription().PointTime(k * controller.transcription().stride()));
     }
     j["t_pred_s"] = times;
-    j["x_pred"] = ToJson(Eigen::MatrixXd(s.x_pred.transpose()));
-    j["u_pred"] = ToJson(Eigen::MatrixXd(s.u_pred.transpose()));
+    j["x_pred"] = solved ? ToJson(Eigen::MatrixXd(s.x_pred.transpose())) : Json(nullptr);
+    j["u_pred"] = solved ? ToJson(Eigen::MatrixXd(s.u_pred.transpose())) : Json(nullptr);
     out << j.dump(2) << "\n";
   } else {
     out << robot.name << " L0 = " << leg << " m, "
         << mpc::ToString(controller.options().transcription.scheme) << "\n"
-        << "status " << mpc::ToString(s.status) << (s.fallback ? " (LQR fallback)" : "")
-        << ", " << s.iterations << " iterations, " << 1e3 * s.solve_time_s << " ms\n"
-        << "u0 = [" << s.u0(0) << ", " << s.u0(1) << "] N*m, max defect " << s.max_defect
-        << "\n";
-    if (s.has_sensitivity) out << "K_mpc (du0/dx0) =\n" << s.k_mpc << "\n";
+        << "status " << mpc::ToString(s.status) << (s.fallback ? " (LQR fallback)" : "") << ", kkt "
+        << mpc::ToString(s.kkt) << ", " << s.iterations << " iterations, " << 1e3 * s.solve_time_s
+        << " ms\n"
+        << "u0 = [" << s.u0(0) << ", " << s.u0(1) << "] N*m";
+    if (solved) out << ", max defect " << s.max_defect;
+    out << "\n";
+    if (s.has_sensitivity) out << "K_mpc (" << kMpcLaw << ") =\n" << s.k_mpc << "\n";
+    out << "K_lqr (" << kLqrLaw << ") =\n" << controller.lqr_gain() << "\n";
   }
   return s.fallback ? 1 : 0;
 }
@@ -152,11 +180,10 @@ int RunSim(Args args, std::ostream& out) {
   const mpc::ClosedLoopResult r = mpc::RunClosedLoop(model, robot.limits, robot.lqr, x0, o);
   if (o.keep_log) log_file << mpc::ClosedLoopLogCsv(r.log);
   const mpc::SolveTimeStats st = mpc::SolveTimeStats::From(r.solve_times_s);
-  const double mean_iter =
-      r.iterations.empty()
-          ? 0.0
-          : std::accumulate(r.iterations.begin(), r.iterations.end(), 0.0) /
-                static_cast<double>(r.iterations.size());
+  const double mean_iter = r.iterations.empty()
+                               ? 0.0
+                               : std::accumulate(r.iterations.begin(), r.iterations.end(), 0.0) /
+                                     static_cast<double>(r.iterations.size());
   if (cl.Has("json")) {
     nlohmann::ordered_json j;
     j["robot"] = robot.name;
@@ -183,12 +210,12 @@ int RunSim(Args args, std::ostream& out) {
   } else {
     out << robot.name << " " << mpc::ToString(o.controller) << " from theta0 = " << x0(0)
         << " rad: " << (r.recovered ? "recovered" : (r.fell ? "FELL" : "not settled"))
-        << ", max |theta| " << r.max_abs_theta_rad << " rad, max |pitch| "
-        << r.max_abs_pitch_rad << " rad, settle " << r.settle_time_s << " s\n";
+        << ", max |theta| " << r.max_abs_theta_rad << " rad, max |pitch| " << r.max_abs_pitch_rad
+        << " rad, settle " << r.settle_time_s << " s\n";
     if (o.controller == mpc::ControllerKind::kMpc) {
       out << r.solves << " solves, " << r.fallbacks << " fallbacks, solve time median "
-          << 1e3 * st.median_s << " ms, p99 " << 1e3 * st.p99_s << " ms, max "
-          << 1e3 * st.max_s << " ms, " << mean_iter << " iterations/solve\n";
+          << 1e3 * st.median_s << " ms, p99 " << 1e3 * st.p99_s << " ms, max " << 1e3 * st.max_s
+          << " ms, " << mean_iter << " iterations/solve\n";
     }
   }
   return r.recovered ? 0 : 1;
@@ -196,15 +223,17 @@ int RunSim(Args args, std::ostream& out) {
 
 int RunRoa(Args args, std::ostream& out) {
   std::vector<FlagSpec> flags = With(MpcFlags(), LoopFlags());
-  flags.push_back({"torque-scale", "F", "multiply both torque limits by F", "1", false});
+  flags.push_back({"torque-scale", "F",
+                   "multiply both torque limits by F (default 0.25: with the robot file's own "
+                   "limits both controllers recover every angle up to the fall threshold)",
+                   "0.25", false});
   flags.push_back({"max-theta", "RAD", "upper end of the search", "1.2", false});
   flags.push_back({"resolution", "RAD", "bisection resolution", "0.01", false});
   CommandLine cl("wheelleg mpc roa [flags]",
-                 "Largest initial leg angle recovered by the MPC and by the saturated LQR.",
-                 flags);
+                 "Largest initial leg angle recovered by the MPC and by the saturated LQR.", flags);
   if (!cl.Parse(args, out)) return 0;
   robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
-  const double scale = cl.NumberOr("torque-scale", 1.0, Range::Positive(100.0));
+  const double scale = cl.NumberOr("torque-scale", 0.25, Range::Positive(100.0));
   robot.limits.wheel_torque_max_nm *= scale;
   robot.limits.hip_torque_max_nm *= scale;
   mpc::ClosedLoopOptions o = ReadLoopOptions(cl, robot);
@@ -229,10 +258,18 @@ int RunRoa(Args args, std::ostream& out) {
     j["resolution_rad"] = resolution;
     j["mpc_max_theta0"] = mpc_max;
     j["lqr_max_theta0"] = lqr_max;
+    // At the search limit the value is a lower bound, not the region's edge.
+    j["mpc_at_search_limit"] = mpc_max >= max_theta;
+    j["lqr_at_search_limit"] = lqr_max >= max_theta;
     out << j.dump(2) << "\n";
   } else {
-    out << robot.name << " (torque limits x" << scale << "): MPC recovers up to " << mpc_max
-        << " rad, saturated LQR up to " << lqr_max << " rad (search to " << max_theta
+    auto show = [&](double v) {
+      return (v >= max_theta ? ">= " : "") + std::to_string(v) + " rad" +
+             (v >= max_theta ? " (search limit)" : "");
+    };
+    out << robot.name << " (torque limits x" << scale << ": " << robot.limits.wheel_torque_max_nm
+        << " / " << robot.limits.hip_torque_max_nm << " N*m): MPC recovers up to " << show(mpc_max)
+        << ", saturated LQR up to " << show(lqr_max) << " (search to " << max_theta
         << " rad, resolution " << resolution << " rad)\n";
   }
   return 0;

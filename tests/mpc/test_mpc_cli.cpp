@@ -24,6 +24,62 @@ TEST(MpcCli, StepPrintsTheDocumentedKeys) {
   EXPECT_LE(j["max_defect"].get<double>(), 1e-6);
 }
 
+// On a fallback (here a state beyond the 0.8 rad planning bound) the JSON carries no MPC
+// prediction, and both gains come with their sign convention.
+TEST(MpcCli, StepFallbackHasNoPredictionAndNamesTheGainConventions) {
+  const CliResult r =
+      RunCli("mpc step --robot config/dm_balance.yaml --state 0.9,0,0,0,0,0 --json");
+  ASSERT_EQ(r.exit_code, 1) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "state_outside_bounds");
+  EXPECT_TRUE(j["fallback"].get<bool>());
+  for (const char* key : {"x_pred", "u_pred", "objective", "max_defect", "K_mpc"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    EXPECT_TRUE(j[key].is_null()) << key << " = " << j[key];
+  }
+  EXPECT_EQ(j["u0"], j["u_lqr"]);
+  EXPECT_NE(j["K_mpc_law"].get<std::string>().find("u0 + K_mpc (x - x0)"), std::string::npos);
+  EXPECT_NE(j["K_mpc_law"].get<std::string>().find("du0/dx0"), std::string::npos);
+  EXPECT_NE(j["K_lqr_law"].get<std::string>().find("-K_lqr (x - x_ref)"), std::string::npos);
+  const CliResult help = RunCli("mpc step --help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("u0 + K_mpc (x - x0)"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("-K_lqr (x - x_ref)"), std::string::npos) << help.out;
+}
+
+// `mpc step` has no deadline by default, so its result does not depend on the machine's speed:
+// a Hermite-Simpson N = 80 solve (median 39 ms on this machine, far beyond the loop's 8 ms
+// deadline) still solves and exits 0, twice with the same u0.
+TEST(MpcCli, StepWithDefaultsDoesNotDependOnTheMachineSpeed) {
+  const std::string args =
+      "mpc step --robot config/dm_balance.yaml --state 0.1,0,0,0,0.05,0 --horizon 80 "
+      "--scheme hermite-simpson --json";
+  const CliResult a = RunCli(args), b = RunCli(args);
+  ASSERT_EQ(a.exit_code, 0) << a.out << a.err;
+  ASSERT_EQ(b.exit_code, 0) << b.out << b.err;
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  EXPECT_EQ(ja["status"], "optimal");
+  EXPECT_TRUE(ja["deadline_s"].is_null());
+  EXPECT_EQ(ja["u0"], jb["u0"]);
+  EXPECT_EQ(ja["kkt"], "verified");
+}
+
+// The README's `mpc roa` with default limits reports region edges, not the search limit (with
+// the robot file's own torque limits both controllers reach the 1.2 rad fall threshold). Coarse
+// resolution and a short horizon keep the run to seconds.
+TEST(MpcCli, RoaDefaultsGiveARegionEdge) {
+  const CliResult r = RunCli(
+      "mpc roa --robot config/dm_balance.yaml --resolution 0.3 --duration 1.5 --horizon 10 "
+      "--json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["mpc_at_search_limit"].get<bool>()) << j;
+  EXPECT_FALSE(j["lqr_at_search_limit"].get<bool>()) << j;
+  EXPECT_LT(j["lqr_max_theta0"].get<double>(), j["search_max_theta0"].get<double>());
+  EXPECT_GT(j["lqr_max_theta0"].get<double>(), 0.0);
+  EXPECT_EQ(j["torque_scale"].get<double>(), 0.25);
+}
+
 TEST(MpcCli, SimPrintsTheDocumentedKeysAndWritesTheLog) {
   const std::string log = "/tmp/wheelleg_mpc_cli_log_" + std::to_string(::getpid()) + ".csv";
   const CliResult r = RunCli(
