@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 
+#include "alloc_counter.hpp"
 #include "mpc_test_support.hpp"
 #include "wheelleg/mpc/closed_loop.hpp"
 #include "wheelleg/mpc/mpc_controller.hpp"
@@ -109,6 +112,120 @@ TEST(MpcIpoptOptions, AStrayIpoptOptFileIsIgnored) {
       EXPECT_GT(s.iterations, 1) << contents;
     });
   }
+}
+
+// The feedback laws a fast loop applies (LQR with the reference, MPC sensitivity) allocate
+// nothing, and neither do the fallback paths of Solve() that return before Ipopt (invalid state,
+// state outside the bounds, busy solver). A full solve does allocate inside Ipopt and UMFPACK:
+// counted here and reported (docs/mpc.md), not asserted.
+TEST(MpcRealTime, FeedbackLawsAndEarlyFallbacksAllocateNothing) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  MpcController mpc(model, robot.limits, robot.lqr, o);
+  mpc.WarmUp(MidLeg(robot));
+  State x = State::Zero();
+  x(0) = 0.1;
+  x(3) = 0.4;
+  const MpcReference ref{0.2, 1.0};
+  Input sum = Input::Zero();
+  State outside = x;
+  outside(0) = 1.0;
+  State nan = x;
+  nan(1) = std::numeric_limits<double>::quiet_NaN();
+  {
+    testing::AllocationScope scope;
+    for (int i = 0; i < 100; ++i) {
+      const State x_ref = ReferenceState(ref, 1e-3 * i);
+      sum += LqrLawInput(mpc.lqr_gain(), x, x_ref, robot.limits);
+      sum += SensitivityLawInput(Input(0.1, -0.2), -mpc.lqr_gain(), x, x_ref, robot.limits);
+      sum += mpc.LqrInput(x, ref);
+    }
+    sum += mpc.Solve(outside, ref, MidLeg(robot)).u0;
+    sum += mpc.Solve(nan, ref, MidLeg(robot)).u0;
+    {
+      IpoptSolveSlot other;
+      sum += mpc.Solve(x, ref, MidLeg(robot)).u0;
+    }
+    EXPECT_EQ(scope.count(), 0u);
+  }
+  EXPECT_TRUE(sum.allFinite());
+  (void)mpc.Solve(x, ref, MidLeg(robot));
+  testing::AllocationScope full;
+  const MpcSolution& s = mpc.Solve(x, ref, MidLeg(robot));
+  ASSERT_TRUE(MpcSucceeded(s.status)) << ToString(s.status);
+  RecordProperty("allocations_per_warm_solve", std::to_string(full.count()));
+  std::printf("allocations in one warm solve (Ipopt, MUMPS, UMFPACK): %zu\n", full.count());
+}
+
+// A clock for the deadline logic that advances one tick per reading, so every stage of Solve()
+// takes a deterministic number of ticks (the readings it makes) on any machine.
+constexpr std::int64_t kTickNs = 10000;  // 10 us
+std::int64_t g_fake_ns = 0;
+std::chrono::steady_clock::time_point TickingClock() {
+  g_fake_ns += kTickNs;
+  return std::chrono::steady_clock::time_point(std::chrono::nanoseconds(g_fake_ns));
+}
+
+// The deadline bounds the whole Solve() call. Swept over every deadline (in ticks) from far too
+// short to long enough, the outcome goes from an Ipopt stop (kDeadline, fallback), through a
+// solved MPC whose KKT refinement is skipped because its predicted round does not fit
+// (kkt = kSkippedDeadline: u0 from Ipopt, no K_mpc), to the full result (kVerified, K_mpc).
+// No stage runs that was predicted not to fit: on this clock the only time spent after the
+// deadline is the clock readings themselves (each costs a tick here, none of them work): at
+// most the 7 readings of the bookkeeping after Ipopt returns, never an Ipopt iteration or a
+// KKT round (each of which adds ticks).
+TEST(MpcDeadline, BoundsTheWholeCallAndSkipsTheKktWhenLate) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  State x = State::Zero();
+  x(0) = 0.3;
+  MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.clock_for_testing = &TickingClock;
+  o.warm_start = false;
+  double full_s = 0.0;
+  {
+    MpcController mpc(model, robot.limits, robot.lqr, o);
+    mpc.WarmUp(MidLeg(robot));
+    const MpcSolution& s = mpc.Solve(x, {}, MidLeg(robot));
+    ASSERT_TRUE(MpcSucceeded(s.status));
+    ASSERT_EQ(s.kkt, KktStatus::kVerified);
+    full_s = s.solve_time_s;
+  }
+  const int full_ticks = static_cast<int>(std::lround(full_s * 1e9 / kTickNs));
+  ASSERT_GT(full_ticks, 5);
+  int deadline_count = 0, skipped_count = 0, verified_count = 0;
+  for (int ticks = 1; ticks <= full_ticks + 3; ++ticks) {
+    MpcOptions od = o;
+    od.deadline_s = ticks * kTickNs * 1e-9;
+    MpcController mpc(model, robot.limits, robot.lqr, od);
+    mpc.WarmUp(MidLeg(robot));  // the predictions come from the warm-up solve
+    const MpcSolution& s = mpc.Solve(x, {}, MidLeg(robot));
+    EXPECT_LE(s.solve_time_s, std::max(od.deadline_s, 7 * kTickNs * 1e-9) + 7 * kTickNs * 1e-9 + 1e-12)
+        << ticks << " ticks: " << ToString(s.status) << " kkt " << ToString(s.kkt);
+    if (s.status == MpcStatus::kDeadline) {
+      ++deadline_count;
+      EXPECT_TRUE(s.fallback);
+      EXPECT_EQ(s.kkt, KktStatus::kNotRun);
+    } else {
+      ASSERT_TRUE(MpcSucceeded(s.status)) << ToString(s.status);
+      if (s.kkt == KktStatus::kSkippedDeadline) {
+        ++skipped_count;
+        EXPECT_FALSE(s.has_sensitivity);
+        EXPECT_EQ(s.k_mpc, Gain::Zero());
+        EXPECT_TRUE(s.u0_mpc.allFinite());
+      } else {
+        EXPECT_EQ(s.kkt, KktStatus::kVerified);
+        EXPECT_TRUE(s.has_sensitivity);
+        ++verified_count;
+      }
+    }
+  }
+  EXPECT_GT(deadline_count, 0);
+  EXPECT_GT(skipped_count, 0);
+  EXPECT_GT(verified_count, 0);
 }
 
 }  // namespace
