@@ -5,16 +5,20 @@
 // median / p99 / max wall time of MpcController::Solve in ms, Ipopt iterations per solve, and
 // the share of the solve spent in the TNLP callbacks (model and derivatives), inside Ipopt
 // itself (algorithm + MUMPS linear solver, which Ipopt 3.11 does not report separately), and
-// outside Ipopt (warm-start shift, K_mpc from the KKT system with UMFPACK, bookkeeping).
+// outside Ipopt (warm-start shift, KKT refinement of u0 and K_mpc with UMFPACK, bookkeeping),
+// of which the KKT refinement alone (kkt_share).
+// BM_MpcSolveDeadline: the same warm N = 20 sequence with the loop's 8 ms deadline on: how far
+// the whole Solve() call goes past the deadline (max_ms, over_deadline), and how often the
+// deadline stopped Ipopt or made the KKT refinement skip.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <limits>
 #include <vector>
 
+#include "bench_robot.hpp"
 #include "wheelleg/mpc/closed_loop.hpp"
 #include "wheelleg/mpc/mpc_controller.hpp"
-#include "bench_robot.hpp"
 
 namespace {
 
@@ -35,8 +39,7 @@ const std::vector<mpc::State>& Trajectory() {
     o.keep_log = true;
     mpc::State x0 = mpc::State::Zero();
     x0(0) = 0.3;
-    const mpc::ClosedLoopResult r =
-        mpc::RunClosedLoop(model, Config().limits, Config().lqr, x0, o);
+    const mpc::ClosedLoopResult r = mpc::RunClosedLoop(model, Config().limits, Config().lqr, x0, o);
     std::vector<mpc::State> out;
     for (std::size_t i = 0; i < r.log.size(); i += 10) out.push_back(r.log[i].x);
     return out;
@@ -60,7 +63,7 @@ void BM_MpcSolve(benchmark::State& st) {
   controller.WarmUp(MidLeg());
   const std::vector<mpc::State>& traj = Trajectory();
   std::vector<double> times;
-  double iterations = 0, callbacks = 0, ipopt = 0, total = 0;
+  double iterations = 0, callbacks = 0, ipopt = 0, total = 0, kkt = 0;
   int failures = 0;
   std::size_t k = 0;
   for (auto _ : st) {
@@ -74,6 +77,7 @@ void BM_MpcSolve(benchmark::State& st) {
     callbacks += s.callback_time_s;
     ipopt += s.ipopt_time_s - s.callback_time_s;
     total += s.solve_time_s;
+    kkt += s.kkt_time_s;
     failures += s.fallback ? 1 : 0;
   }
   std::sort(times.begin(), times.end());
@@ -86,12 +90,56 @@ void BM_MpcSolve(benchmark::State& st) {
   st.counters["callback_share"] = callbacks / total;
   st.counters["ipopt_mumps_share"] = ipopt / total;
   st.counters["outside_share"] = 1.0 - (callbacks + ipopt) / total;
+  st.counters["kkt_share"] = kkt / total;
   st.counters["fallbacks"] = failures;
 }
 BENCHMARK(BM_MpcSolve)
     ->ArgNames({"N", "hermite", "warm"})
     ->ArgsProduct({{10, 20, 40, 80}, {0, 1}, {0, 1}})
     ->Iterations(150)
+    ->Unit(benchmark::kMillisecond);
+
+void BM_MpcSolveDeadline(benchmark::State& st) {
+  const dynamics::WheelLegModel model(Config().dynamics);
+  mpc::MpcOptions o;
+  o.deadline_s = 1e-3 * static_cast<double>(st.range(0));
+  o.solve_period_s = 0.01;
+  mpc::MpcController controller(model, Config().limits, Config().lqr, o);
+  controller.WarmUp(MidLeg());
+  const std::vector<mpc::State>& traj = Trajectory();
+  std::vector<double> times;
+  int deadline_stops = 0, kkt_skipped = 0, over = 0;
+  double max_outside_ipopt = 0.0, max_ipopt = 0.0;
+  std::size_t k = 0;
+  for (auto _ : st) {
+    if (k % traj.size() == 0) controller.ResetWarmStart();
+    const mpc::MpcSolution& s = controller.Solve(traj[k % traj.size()], {}, MidLeg());
+    ++k;
+    times.push_back(s.solve_time_s);
+    deadline_stops += s.status == mpc::MpcStatus::kDeadline ? 1 : 0;
+    kkt_skipped += s.kkt == mpc::KktStatus::kSkippedDeadline ? 1 : 0;
+    over += s.solve_time_s > o.deadline_s ? 1 : 0;
+    max_outside_ipopt = std::max(max_outside_ipopt, s.solve_time_s - s.ipopt_time_s);
+    max_ipopt = std::max(max_ipopt, s.ipopt_time_s);
+  }
+  std::sort(times.begin(), times.end());
+  const double count = static_cast<double>(times.size());
+  st.counters["deadline_ms"] = 1e3 * o.deadline_s;
+  st.counters["median_ms"] = 1e3 * times[times.size() / 2];
+  st.counters["p99_ms"] =
+      1e3 * times[std::min(times.size() - 1, static_cast<std::size_t>(0.99 * count))];
+  st.counters["max_ms"] = 1e3 * times.back();
+  st.counters["over_deadline"] = over;
+  st.counters["ipopt_stopped"] = deadline_stops;
+  st.counters["kkt_skipped"] = kkt_skipped;
+  st.counters["max_ipopt_ms"] = 1e3 * max_ipopt;
+  st.counters["max_outside_ipopt_ms"] = 1e3 * max_outside_ipopt;
+}
+BENCHMARK(BM_MpcSolveDeadline)
+    ->ArgName("deadline_ms")
+    ->Arg(8)
+    ->Arg(3)
+    ->Iterations(300)
     ->Unit(benchmark::kMillisecond);
 
 // The LQR law beside it for scale: u = sat(-K (x - x_ref)).

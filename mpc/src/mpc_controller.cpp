@@ -82,6 +82,15 @@ class CollocationTnlp final : public Ipopt::TNLP {
     Clock::time_point start_;
   };
   [[nodiscard]] double callback_time_s() const { return callback_time_s_; }
+  /// Past the hard deadline: the derivative callbacks (once per iteration, before MUMPS
+  /// factorizes) then return false, which makes Ipopt 3.11 abort the solve at once (an
+  /// evaluation error outside the line search); finer-grained than the intermediate callback,
+  /// which comes only at the start of an iteration.
+  bool PastDeadline() {
+    if (now_() < deadline_) return false;
+    deadline_hit_ = true;
+    return true;
+  }
 
   bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj) override {
     const Timed timed(&callback_time_s_);
@@ -110,6 +119,7 @@ class CollocationTnlp final : public Ipopt::TNLP {
       t_->JacobianStructure(iRow, jCol);
       return true;
     }
+    if (PastDeadline()) return false;
     if (new_x) t_->Prepare(x);
     t_->JacobianValues(values);
     return true;
@@ -122,6 +132,7 @@ class CollocationTnlp final : public Ipopt::TNLP {
       t_->HessianStructure(iRow, jCol);
       return true;
     }
+    if (PastDeadline()) return false;
     if (new_x) t_->Prepare(x);
     t_->HessianValues(x, obj_factor, lambda, values);
     return true;

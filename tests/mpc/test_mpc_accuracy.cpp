@@ -173,5 +173,60 @@ TEST(MpcAccuracy, SensitivityMatchesDifferencesOfExactQpSolves) {
   }
 }
 
+// The nonlinear model with default options (Ipopt often stops at "acceptable"): K_mpc against
+// central differences of tightly converged re-solves, across the onset of wheel-torque
+// saturation at the first node (dm_balance, |T| <= 2 N*m), where a bound is active with a small
+// multiplier. Before the KKT refinement a case here gave a torque row [2.4, 0.26, ...] where the
+// bound is active and the derivative is 0.
+TEST(MpcAccuracy, NonlinearSensitivityAcrossTheOnsetOfSaturation) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const double l0 = MidLeg(robot);
+  const dynamics::WheelLegModel model(robot.dynamics);
+  MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.warm_start = false;
+  MpcController mpc(model, robot.limits, robot.lqr, o);
+  MpcOptions tight = o;
+  tight.tolerance = 1e-10;
+  tight.acceptable_tolerance = 1e-10;
+  tight.max_iterations = 200;
+  MpcController reference(model, robot.limits, robot.lqr, tight);
+  double worst = 0.0;
+  int compared = 0, at_bound = 0;
+  for (double rate = 4.0; rate <= 7.01; rate += 0.75) {
+    State x = State::Zero();
+    x(0) = 0.3;
+    x(1) = rate;
+    const MpcSolution& s = mpc.Solve(x, {}, l0);
+    ASSERT_TRUE(MpcSucceeded(s.status)) << ToString(s.status);
+    ASSERT_TRUE(s.has_sensitivity) << ToString(s.kkt);
+    const Gain k = s.k_mpc;
+    const Input u = s.u0_mpc;
+    const double step = 1e-6;
+    Gain fwd, bwd;
+    const Input u_ref = reference.Solve(x, {}, l0).u0_mpc;
+    EXPECT_LT((u - u_ref).cwiseAbs().maxCoeff(), 1e-8) << "x0 = " << x.transpose();
+    for (int i = 0; i < kNx; ++i) {
+      State xp = x, xm = x;
+      xp(i) += step;
+      xm(i) -= step;
+      fwd.col(i) = (reference.Solve(xp, {}, l0).u0_mpc - u_ref) / step;
+      bwd.col(i) = (u_ref - reference.Solve(xm, {}, l0).u0_mpc) / step;
+    }
+    if ((fwd - bwd).norm() > 1e-4 * (1.0 + fwd.norm())) continue;  // kink within the step
+    const Gain fd = 0.5 * (fwd + bwd);
+    const double err = (k - fd).norm() / std::max(1.0, fd.norm());
+    worst = std::max(worst, err);
+    ++compared;
+    at_bound += std::abs(u(0)) > robot.limits.wheel_torque_max_nm - 1e-9;
+    EXPECT_LT(err, 1e-4) << "x0 = " << x.transpose() << "\nK_mpc\n" << k << "\nFD\n" << fd;
+  }
+  EXPECT_GE(compared, 3);
+  EXPECT_GT(at_bound, 0) << "the sweep must include a first torque at its limit";
+  RecordProperty("nonlinear_k_mpc_error", std::to_string(worst));
+  std::printf("nonlinear: worst |K_mpc - K_fd| / max(1, |K_fd|) = %.3g over %d states (%d at the bound)\n",
+              worst, compared, at_bound);
+}
+
 }  // namespace
 }  // namespace wheelleg::mpc
