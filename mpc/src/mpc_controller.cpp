@@ -185,6 +185,39 @@ class CollocationTnlp final : public Ipopt::TNLP {
   double callback_time_s_ = 0.0;
 };
 
+/// The Ipopt application with every option from the code (none from files): see docs/mpc.md
+/// section 3. Null if Ipopt rejects an option.
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const MpcOptions& options) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *app->Options();
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("sb", "yes");
+  o.SetStringValue("linear_solver", "mumps");
+  o.SetStringValue("hessian_approximation", "exact");
+  o.SetStringValue("mu_strategy", "monotone");
+  o.SetStringValue("nlp_scaling_method", "none");
+  o.SetStringValue("fixed_variable_treatment", "make_parameter");
+  o.SetNumericValue("tol", options.tolerance);
+  o.SetNumericValue("acceptable_tol", options.acceptable_tolerance);
+  o.SetIntegerValue("acceptable_iter", 3);
+  o.SetNumericValue("constr_viol_tol", 0.1 * options.max_defect);
+  o.SetNumericValue("acceptable_constr_viol_tol", 0.1 * options.max_defect);
+  o.SetIntegerValue("max_iter", options.max_iterations);
+  o.SetIntegerValue("mumps_mem_percent", 5);
+  o.SetIntegerValue("mumps_scaling", 0);
+  o.SetIntegerValue("mumps_permuting_scaling", 0);
+  o.SetNumericValue("warm_start_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+  // "": no options file. Initialize() would read ./ipopt.opt, which overrides the options above
+  // (a stray one with `linear_solver ma27` made every solve fail, an unknown option made this
+  // constructor throw).
+  if (app->Initialize(std::string()) != Ipopt::Solve_Succeeded) return {};
+  return app;
+}
+
 MpcStatus FromIpopt(Ipopt::ApplicationReturnStatus status, bool deadline_hit) {
   using S = Ipopt::ApplicationReturnStatus;
   if (deadline_hit) return MpcStatus::kDeadline;
@@ -416,35 +449,8 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
 
   ipopt_ = std::make_unique<IpoptState>();
   ipopt_->nlp = new CollocationTnlp(transcription_.get(), &primal_, &lambda_, &z_lower_, &z_upper_);
-  ipopt_->app = IpoptApplicationFactory();
-  Ipopt::OptionsList& o = *ipopt_->app->Options();
-  o.SetIntegerValue("print_level", 0);
-  o.SetStringValue("sb", "yes");
-  o.SetStringValue("linear_solver", "mumps");
-  o.SetStringValue("hessian_approximation", "exact");
-  o.SetStringValue("mu_strategy", "monotone");
-  o.SetStringValue("nlp_scaling_method", "none");
-  o.SetStringValue("fixed_variable_treatment", "make_parameter");
-  o.SetNumericValue("tol", options.tolerance);
-  o.SetNumericValue("acceptable_tol", options.acceptable_tolerance);
-  o.SetIntegerValue("acceptable_iter", 3);
-  o.SetNumericValue("constr_viol_tol", 0.1 * options.max_defect);
-  o.SetNumericValue("acceptable_constr_viol_tol", 0.1 * options.max_defect);
-  o.SetIntegerValue("max_iter", options.max_iterations);
-  o.SetIntegerValue("mumps_mem_percent", 5);
-  o.SetIntegerValue("mumps_scaling", 0);
-  o.SetIntegerValue("mumps_permuting_scaling", 0);
-  o.SetNumericValue("warm_start_bound_push", 1e-6);
-  o.SetNumericValue("warm_start_bound_frac", 1e-6);
-  o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
-  o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-  o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
-  // "": no options file. Initialize() would read ./ipopt.opt, which overrides the options above
-  // (a stray one with `linear_solver ma27` made every solve fail, an unknown option made this
-  // constructor throw).
-  if (ipopt_->app->Initialize(std::string()) != Ipopt::Solve_Succeeded) {
-    throw std::runtime_error("mpc: Ipopt initialization failed");
-  }
+  ipopt_->app = MakeIpoptApplication(options);
+  if (Ipopt::IsNull(ipopt_->app)) throw std::runtime_error("mpc: Ipopt initialization failed");
 }
 
 MpcController::~MpcController() = default;
