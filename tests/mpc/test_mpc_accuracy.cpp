@@ -123,7 +123,8 @@ TEST(MpcAccuracy, FirstInputMatchesTheExactQpWithBoundsActive) {
 TEST(MpcAccuracy, SensitivityMatchesDifferencesOfExactQpSolves) {
   for (const auto& robot : {testing::DmBalance(), testing::RmInfantry()}) {
     const double l0 = MidLeg(robot);
-    const MpcOptions o = Linearized();
+    MpcOptions o = Linearized();
+    o.transcription.horizon_intervals = 12;  // 0.15 s: keeps the dense reference solves cheap
     const dynamics::WheelLegModel model(robot.dynamics);
     MpcController mpc(model, robot.limits, robot.lqr, o);
     ExactMpcQp exact(robot, o, l0);
