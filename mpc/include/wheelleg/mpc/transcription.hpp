@@ -2,8 +2,8 @@
 /// @file transcription.hpp
 /// Direct collocation of the wheel-leg model over a horizon of N intervals of length h: the NLP
 /// the MPC hands to Ipopt, written without any Ipopt type so it can be tested on its own. The
-/// Ipopt adapter (CollocationTnlp in mpc/src/mpc_controller.cpp) forwards every TNLP callback to these functions.
-/// Derivation and layout: docs/mpc.md.
+/// Ipopt adapter (CollocationTnlp in mpc/src/mpc_controller.cpp) forwards every TNLP callback to
+/// these functions. Derivation and layout: docs/mpc.md.
 ///
 /// Decision variables w: points j = 0..P-1, each z_j = [x_j (6); u_j (2)] at w[8j .. 8j+7],
 /// state and input order and units of dynamics/wheel_leg_model.hpp (rad, rad/s, m, m/s, rad,
