@@ -225,8 +225,9 @@ TEST(MpcAccuracy, NonlinearSensitivityAcrossTheOnsetOfSaturation) {
   EXPECT_GE(compared, 2);
   EXPECT_GT(at_bound, 0) << "the sweep must include a first torque at its limit";
   RecordProperty("nonlinear_k_mpc_error", std::to_string(worst));
-  std::printf("nonlinear: worst |K_mpc - K_fd| / max(1, |K_fd|) = %.3g over %d states (%d at the bound)\n",
-              worst, compared, at_bound);
+  std::printf(
+      "nonlinear: worst |K_mpc - K_fd| / max(1, |K_fd|) = %.3g over %d states (%d at the bound)\n",
+      worst, compared, at_bound);
 }
 
 }  // namespace
