@@ -203,7 +203,8 @@ TEST(MpcDeadline, BoundsTheWholeCallAndSkipsTheKktWhenLate) {
     MpcController mpc(model, robot.limits, robot.lqr, od);
     mpc.WarmUp(MidLeg(robot));  // the predictions come from the warm-up solve
     const MpcSolution& s = mpc.Solve(x, {}, MidLeg(robot));
-    EXPECT_LE(s.solve_time_s, std::max(od.deadline_s, 7 * kTickNs * 1e-9) + 7 * kTickNs * 1e-9 + 1e-12)
+    EXPECT_LE(s.solve_time_s,
+              std::max(od.deadline_s, 7 * kTickNs * 1e-9) + 7 * kTickNs * 1e-9 + 1e-12)
         << ticks << " ticks: " << ToString(s.status) << " kkt " << ToString(s.kkt);
     if (s.status == MpcStatus::kDeadline) {
       ++deadline_count;
