@@ -403,6 +403,10 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
     throw std::invalid_argument("mpc: max_iterations = " + std::to_string(options.max_iterations) +
                                 ", must be >= 1");
   }
+  if (!(options.kkt_max_rounds >= 1)) {
+    throw std::invalid_argument("mpc: kkt_max_rounds = " + std::to_string(options.kkt_max_rounds) +
+                                ", must be >= 1");
+  }
   if (!(options.deadline_s > 0.0)) {
     throw std::invalid_argument("mpc: deadline_s = " + std::to_string(options.deadline_s) +
                                 ", must be > 0");

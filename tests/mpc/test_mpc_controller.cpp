@@ -355,6 +355,14 @@ TEST_F(MpcFailures, BadOptionsAreRejectedAtConstruction) {
   o = MpcOptions{};
   o.transcription.first_interval_s = 0.05;  // longer than interval_s
   EXPECT_THROW(MpcController(model_, robot_.limits, robot_.lqr, o), std::invalid_argument);
+  o = MpcOptions{};
+  o.kkt_max_rounds = 0;
+  try {
+    MpcController mpc(model_, robot_.limits, robot_.lqr, o);
+    ADD_FAILURE() << "kkt_max_rounds = 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("kkt_max_rounds"), std::string::npos) << e.what();
+  }
 }
 
 TEST(MpcLegLength, TerminalCostFollowsTheLegLength) {

@@ -121,7 +121,7 @@ struct MpcOptions {
   bool warm_start = true;           ///< shifted primal and dual of the previous success
   double solve_period_s = 0.02;     ///< time between solves, for the warm-start shift
   bool compute_sensitivity = true;  ///< KKT refinement of u0 and K_mpc = du0/dx0 (UMFPACK)
-  int kkt_max_rounds = 4;           ///< active-set / Newton rounds of the KKT refinement
+  int kkt_max_rounds = 4;           ///< active-set / Newton rounds of the KKT refinement (>= 1)
   /// Tests only: replaces std::chrono::steady_clock::now for the deadline logic (nullptr: real).
   std::chrono::steady_clock::time_point (*clock_for_testing)() = nullptr;
   bool use_state_bounds = true;  ///< |theta| <= theta_max, |phi| <= phi_max
