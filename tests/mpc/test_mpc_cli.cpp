@@ -65,12 +65,13 @@ TEST(MpcCli, StepWithDefaultsDoesNotDependOnTheMachineSpeed) {
 }
 
 // The README's `mpc roa` with default limits reports region edges, not the search limit (with
-// the robot file's own torque limits both controllers reach the 1.2 rad fall threshold). Coarse
-// resolution, a short horizon and 50 Hz solves keep the run to about a second.
+// the robot file's own torque limits both controllers reach the 1.2 rad fall threshold: with
+// `--torque-scale 1` this very command reports 1.2 rad at the search limit for both). Coarse
+// resolution, a short horizon and 50 Hz solves keep the run to a few seconds.
 TEST(MpcCli, RoaDefaultsGiveARegionEdge) {
   const CliResult r = RunCli(
-      "mpc roa --robot config/dm_balance.yaml --resolution 0.4 --duration 1.5 --horizon 10 "
-      "--mpc-period 0.02 --json");
+      "mpc roa --robot config/dm_balance.yaml --resolution 0.4 --horizon 10 --mpc-period 0.02 "
+      "--json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j["mpc_at_search_limit"].get<bool>()) << j;
