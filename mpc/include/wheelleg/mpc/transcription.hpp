@@ -2,8 +2,8 @@
 /// @file transcription.hpp
 /// Direct collocation of the wheel-leg model over a horizon of N intervals of length h: the NLP
 /// the MPC hands to Ipopt, written without any Ipopt type so it can be tested on its own. The
-/// Ipopt adapter (mpc/src/ipopt_nlp.cpp) forwards every TNLP callback to these functions.
-/// Derivation and layout: docs/mpc.md.
+/// Ipopt adapter (CollocationTnlp in mpc/src/mpc_controller.cpp) forwards every TNLP callback to
+/// these functions. Derivation and layout: docs/mpc.md.
 ///
 /// Decision variables w: points j = 0..P-1, each z_j = [x_j (6); u_j (2)] at w[8j .. 8j+7],
 /// state and input order and units of dynamics/wheel_leg_model.hpp (rad, rad/s, m, m/s, rad,
@@ -99,10 +99,10 @@ class LinearWheelLeg final : public CollocationModel {
 /// h_k = min(interval_s, first_interval_s * 2^k): short intervals first, where the first input
 /// is decided and the fast closed-loop modes live, long ones later (docs/mpc.md, "grid").
 struct TranscriptionOptions {
-  int horizon_intervals = 20;             ///< N
-  double interval_s = 0.02;               ///< h (the longest interval)
+  int horizon_intervals = 20;  ///< N
+  double interval_s = 0.02;    ///< h (the longest interval)
   CollocationScheme scheme = CollocationScheme::kTrapezoidal;
-  double first_interval_s = 0.0005;       ///< 0: uniform grid
+  double first_interval_s = 0.0005;  ///< 0: uniform grid
 };
 
 /// Box limits used as NLP bounds (non-finite: unbounded).
@@ -125,7 +125,9 @@ class Transcription {
   [[nodiscard]] const TranscriptionOptions& options() const { return options_; }
   [[nodiscard]] int num_points() const { return num_points_; }
   [[nodiscard]] int num_variables() const { return kNz * num_points_; }
-  [[nodiscard]] int num_constraints() const { return rows_per_interval_ * options_.horizon_intervals; }
+  [[nodiscard]] int num_constraints() const {
+    return rows_per_interval_ * options_.horizon_intervals;
+  }
   [[nodiscard]] int jacobian_nonzeros() const { return static_cast<int>(jac_rows_.size()); }
   [[nodiscard]] int hessian_nonzeros() const { return static_cast<int>(hess_rows_.size()); }
   /// Points per interval (1 trapezoidal, 2 Hermite-Simpson): node k is point k * stride.
