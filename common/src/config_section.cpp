@@ -3,9 +3,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
 #include <memory>
 #include <set>
+#include <sstream>
 
 namespace wheelleg::common {
 
@@ -69,33 +74,107 @@ ConfigSection::ConfigSection(ConfigSection&&) noexcept = default;
 ConfigSection& ConfigSection::operator=(ConfigSection&&) noexcept = default;
 ConfigSection::~ConfigSection() = default;
 
-ConfigSection ConfigSection::LoadFile(const std::string& file_path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file_path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file_path + ": cannot open the configuration file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file_path + ": YAML parse error at line " + std::to_string(e.mark.line + 1) +
-                      ": " + e.msg);
+namespace {
+
+// Limits of the structure check: a robot file is a few hundred nodes; anything far beyond that
+// (an alias bomb, absurd nesting) is rejected before it is walked.
+constexpr int kMaxDepth = 64;
+constexpr long kMaxNodes = 200000;
+
+std::string KeyText(const YAML::Node& key) {
+  if (key.IsScalar()) return key.Scalar();
+  return NodeText(key);
+}
+
+// Walks the whole document: every mapping key must be a non-empty scalar and appear once.
+// Problems are appended as complete messages ("<source>: <path>: <problem>").
+void CheckTree(const YAML::Node& node, const std::string& source, const std::string& path,
+               int depth, long* visited, std::vector<std::string>* problems) {
+  if (++*visited > kMaxNodes) {
+    if (*visited == kMaxNodes + 1) {
+      problems->push_back(source + ": the document has more than " + std::to_string(kMaxNodes) +
+                          " nodes (alias expansion?): not a robot file");
+    }
+    return;
   }
-  if (!root.IsMap()) throw ConfigError(file_path + ": the file must be a YAML mapping of keys");
-  auto impl = std::make_unique<Impl>();
-  impl->node = root;
-  impl->file = file_path;
-  return ConfigSection(std::move(impl));
+  if (depth > kMaxDepth) {
+    problems->push_back(source + ": " + (path.empty() ? std::string("(top level)") : path) +
+                        ": nested more than " + std::to_string(kMaxDepth) + " levels deep");
+    return;
+  }
+  auto child_path = [&](const std::string& key) { return path.empty() ? key : path + "." + key; };
+  if (node.IsMap()) {
+    std::map<std::string, int> first_line;
+    for (const auto& kv : node) {
+      const YAML::Node& key = kv.first;
+      if (!key.IsScalar() || key.Scalar().empty()) {
+        problems->push_back(source + ": " + child_path(KeyText(key)) + " (line " +
+                            std::to_string(key.Mark().line + 1) +
+                            "): a key must be a plain non-empty name, not " + NodeText(key));
+        continue;
+      }
+      const std::string& name = key.Scalar();
+      const int line = key.Mark().line + 1;
+      const auto [it, inserted] = first_line.emplace(name, line);
+      if (!inserted) {
+        problems->push_back(source + ": " + child_path(name) + ": duplicate key (lines " +
+                            std::to_string(it->second) + " and " + std::to_string(line) +
+                            "): each key may appear once");
+        continue;
+      }
+      CheckTree(kv.second, source, child_path(name), depth + 1, visited, problems);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      CheckTree(node[i], source, path + "[" + std::to_string(i) + "]", depth + 1, visited,
+                problems);
+    }
+  }
+}
+
+std::string JoinLines(const std::vector<std::string>& lines) {
+  std::string text;
+  for (const auto& l : lines) text += (text.empty() ? "" : "\n") + l;
+  return text;
+}
+
+}  // namespace
+
+ConfigSection ConfigSection::LoadFile(const std::string& file_path,
+                                      std::vector<std::string>* structure_problems) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file_path, ec)) {
+    throw ConfigError(file_path + ": cannot open the configuration file");
+  }
+  std::ifstream file(file_path, std::ios::binary);
+  if (!file) throw ConfigError(file_path + ": cannot open the configuration file");
+  std::ostringstream text;
+  text << file.rdbuf();
+  if (file.bad()) throw ConfigError(file_path + ": cannot read the configuration file");
+  return FromString(text.str(), file_path, structure_problems);
 }
 
 ConfigSection ConfigSection::FromString(const std::string& yaml_text,
-                                        const std::string& source_name) {
+                                        const std::string& source_name,
+                                        std::vector<std::string>* structure_problems) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {
     throw ConfigError(source_name + ": YAML parse error at line " +
                       std::to_string(e.mark.line + 1) + ": " + e.msg);
+  } catch (const std::exception& e) {  // yaml-cpp may also throw std:: exceptions
+    throw ConfigError(source_name + ": YAML parse error: " + e.what());
   }
   if (!root.IsMap()) throw ConfigError(source_name + ": the text must be a YAML mapping of keys");
+  std::vector<std::string> problems;
+  long visited = 0;
+  CheckTree(root, source_name, "", 0, &visited, &problems);
+  if (!problems.empty()) {
+    if (structure_problems == nullptr || visited > kMaxNodes)
+      throw ConfigError(JoinLines(problems));
+    structure_problems->insert(structure_problems->end(), problems.begin(), problems.end());
+  }
   auto impl = std::make_unique<Impl>();
   impl->node = root;
   impl->file = source_name;
@@ -150,7 +229,8 @@ double ConfigSection::Number(std::string_view key, const Range& range) const {
   YAML::Node n = Get(key);
   double v = 0.0;
   if (!ParseDouble(n, &v)) Fail(key, NodeText(n), "must be a number");
-  if (!std::isfinite(v)) Fail(key, NodeText(n), "must be finite, allowed range " + range.ToString());
+  if (!std::isfinite(v))
+    Fail(key, NodeText(n), "must be finite, allowed range " + range.ToString());
   if (!range.Contains(v)) Fail(key, NodeText(n), "out of range, allowed " + range.ToString());
   return v;
 }
@@ -185,7 +265,8 @@ std::vector<double> ConfigSection::Numbers(std::string_view key, std::size_t cou
     double v = 0.0;
     const std::string item_key = std::string(key) + "[" + std::to_string(i) + "]";
     if (!ParseDouble(n[i], &v)) Fail(item_key, NodeText(n[i]), "must be a number");
-    if (!range.Contains(v)) Fail(item_key, NodeText(n[i]), "out of range, allowed " + range.ToString());
+    if (!range.Contains(v))
+      Fail(item_key, NodeText(n[i]), "out of range, allowed " + range.ToString());
     out.push_back(v);
   }
   return out;
@@ -229,13 +310,13 @@ bool ConfigSection::BoolOr(std::string_view key, bool default_value) const {
 
 std::vector<std::string> ConfigSection::Keys() const {
   std::vector<std::string> keys;
-  for (const auto& kv : impl_->node) keys.push_back(kv.first.as<std::string>());
+  for (const auto& kv : impl_->node) keys.push_back(KeyText(kv.first));
   return keys;
 }
 
 void ConfigSection::Finish() const {
   for (const auto& kv : impl_->node) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = KeyText(kv.first);
     if (!impl_->read_keys->count(key)) {
       throw ConfigError(impl_->file + ": " + KeyPath(key) +
                         ": unknown key (misspelled, or not used by this section)");
@@ -246,8 +327,8 @@ void ConfigSection::Finish() const {
 void RequireInRange(const std::string& source, const std::string& name, double value,
                     const Range& range) {
   if (!range.Contains(value)) {
-    throw ConfigError(source + ": " + name + " = " + FormatNumber(value) + ": out of range, allowed " +
-                      range.ToString());
+    throw ConfigError(source + ": " + name + " = " + FormatNumber(value) +
+                      ": out of range, allowed " + range.ToString());
   }
 }
 

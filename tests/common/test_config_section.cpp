@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <functional>
 
 #include "wheelleg/common/config_section.hpp"
@@ -53,11 +54,121 @@ TEST(ConfigSection, UnknownKeyIsRejectedWithItsPath) {
 TEST(ConfigSection, FileErrors) {
   EXPECT_EQ(ErrorOf([] { (void)ConfigSection::LoadFile("/nonexistent/x.yaml"); }),
             "/nonexistent/x.yaml: cannot open the configuration file");
-  EXPECT_NE(ErrorOf([] { (void)ConfigSection::FromString("a: [1, 2\n", "bad.yaml"); })
-                .find("bad.yaml: YAML parse error"),
+  EXPECT_NE(ErrorOf([] {
+              (void)ConfigSection::FromString("a: [1, 2\n", "bad.yaml");
+            }).find("bad.yaml: YAML parse error"),
             std::string::npos);
   EXPECT_EQ(ErrorOf([] { (void)ConfigSection::FromString("- 1\n- 2\n", "seq.yaml"); }),
             "seq.yaml: the text must be a YAML mapping of keys");
+}
+
+TEST(ConfigSection, DuplicateKeysAreRejectedAtEveryLevel) {
+  // yaml-cpp keeps both entries and operator[] returns the first: without the check the second
+  // value would be silently ignored.
+  EXPECT_EQ(ErrorOf([] { (void)ConfigSection::FromString("a: 1\nb: 2\na: 3\n", "d.yaml"); }),
+            "d.yaml: a: duplicate key (lines 1 and 3): each key may appear once");
+  EXPECT_EQ(ErrorOf([] {
+              (void)ConfigSection::FromString("outer:\n  x: 1\n  y: 2\n  x: 1\n", "d.yaml");
+            }),
+            "d.yaml: outer.x: duplicate key (lines 2 and 4): each key may appear once");
+  EXPECT_EQ(ErrorOf([] { (void)ConfigSection::FromString("l: [{p: 1, p: 2}]\n", "d.yaml"); }),
+            "d.yaml: l[0].p: duplicate key (lines 1 and 1): each key may appear once");
+  // Every duplicate is named, one line each.
+  EXPECT_EQ(
+      ErrorOf([] { (void)ConfigSection::FromString("a: 1\na: 2\nb: {c: 1, c: 2}\n", "d.yaml"); }),
+      "d.yaml: a: duplicate key (lines 1 and 2): each key may appear once\n"
+      "d.yaml: b.c: duplicate key (lines 3 and 3): each key may appear once");
+}
+
+TEST(ConfigSection, StructureProblemsCanBeCollectedInsteadOfThrown) {
+  std::vector<std::string> problems;
+  const ConfigSection s = ConfigSection::FromString("a: 1\na: 2\n", "d.yaml", &problems);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0], "d.yaml: a: duplicate key (lines 1 and 2): each key may appear once");
+  EXPECT_DOUBLE_EQ(s.Number("a", Range::Finite()), 1.0);  // the first one, as yaml-cpp
+}
+
+TEST(ConfigSection, NonScalarKeysAreAConfigErrorNotAYamlException) {
+  EXPECT_EQ(ErrorOf([] { (void)ConfigSection::FromString("? [a, b]\n: 1\n", "k.yaml"); }),
+            "k.yaml: (a list) (line 1): a key must be a plain non-empty name, not (a list)");
+  // Collected, the section stays usable: Keys() and Finish() do not throw yaml-cpp exceptions.
+  std::vector<std::string> problems;
+  const ConfigSection s = ConfigSection::FromString("? {x: 1}\n: 1\nb: 2\n", "k.yaml", &problems);
+  EXPECT_EQ(problems.size(), 1u);
+  EXPECT_EQ(s.Keys().size(), 2u);
+  EXPECT_NE(ErrorOf([&] { s.Finish(); }).find("unknown key"), std::string::npos);
+}
+
+TEST(ConfigSection, MalformedYamlOfAnyKindIsAConfigError) {
+  // Hand-picked malformed documents (each a different yaml-cpp failure path) plus a
+  // deterministic pseudo-random byte fuzz: nothing may crash or escape as another exception.
+  std::vector<std::string> docs = {"a: [1, 2\n",
+                                   "a: {b: 1\n",
+                                   "a: \"unterminated\n",
+                                   "\t- x\n",
+                                   "a: *undefined\n",
+                                   "a: &x 1\nb: &x 2\nc: *x\n",
+                                   "%YAML 9.9\n---\na: 1\n",
+                                   "--- !<!> x\n",
+                                   ":\n",
+                                   std::string(3000, '['),
+                                   std::string(3000, '{'),
+                                   "a:\n" + std::string(200, ' ') + "- 1\n",
+                                   std::string("a: 1\0b: 2\n", 11),
+                                   "\xff\xfe\x00\x00",
+                                   "? ? ? ?\n",
+                                   "a: !!binary ~~~\n",
+                                   "[a]: 1\n",
+                                   "a: b: c\n",
+                                   "- a\nb: 1\n",
+                                   "a: |\n x\n y\n z\n"};
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;
+  const std::string alphabet = "ab:{}[],-?&*!|>'\"#%@ \n\t0.e";
+  for (int n = 0; n < 3000; ++n) {
+    std::string doc;
+    const int length = 1 + static_cast<int>(state % 40);
+    for (int i = 0; i < length; ++i) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      doc += alphabet[(state >> 33) % alphabet.size()];
+    }
+    docs.push_back(doc);
+  }
+  int parsed = 0, rejected = 0;
+  for (const auto& doc : docs) {
+    try {
+      const ConfigSection s = ConfigSection::FromString(doc, "fuzz.yaml");
+      for (const auto& k : s.Keys()) {
+        if (s.Has(k)) (void)ErrorOf([&] { (void)s.Number(k, Range::Finite()); });
+      }
+      ++parsed;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz.yaml: ", 0), 0u) << e.what();
+      ++rejected;
+    }
+  }
+  EXPECT_GT(rejected, 20);  // the corpus does exercise the error paths
+  EXPECT_GT(parsed, 0);
+}
+
+TEST(ConfigSection, AliasBombIsRejected) {
+  // 9 levels of 10 aliases each: 10^9 nodes if expanded.
+  std::string doc = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i <= 9; ++i) {
+    std::string p = "*a";  // appended piecewise (GCC 12 -Wrestrict false positive)
+    p += std::to_string(i - 1);
+    doc += "a";
+    doc += std::to_string(i);
+    doc += ": &a";
+    doc += std::to_string(i);
+    doc += " [";
+    doc += p;
+    for (int k = 1; k < 10; ++k) doc += ", " + p;
+    doc += "]\n";
+  }
+  EXPECT_NE(ErrorOf([&] {
+              (void)ConfigSection::FromString(doc, "bomb.yaml");
+            }).find("bomb.yaml: the document has more than 200000 nodes"),
+            std::string::npos);
 }
 
 TEST(Range, Printing) {

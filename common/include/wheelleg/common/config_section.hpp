@@ -37,9 +37,17 @@ class ConfigError : public std::runtime_error {
 class ConfigSection {
  public:
   /// Parses a YAML file; throws ConfigError if it cannot be read or parsed, or is not a mapping.
-  static ConfigSection LoadFile(const std::string& file_path);
-  /// Parses YAML text; `source_name` is used in error messages in place of a file name.
-  static ConfigSection FromString(const std::string& yaml_text, const std::string& source_name);
+  /// The whole document is checked first: every mapping key must be a plain scalar and appear
+  /// only once (YAML parsers silently keep the first of duplicate keys; we reject them), nesting
+  /// is limited to 64 levels and the document to 200000 nodes. With `structure_problems` null
+  /// such a problem throws (one ConfigError, one line per problem); otherwise the problems are
+  /// appended there and the section is returned (first occurrence of a duplicate key wins), so a
+  /// checker can go on and report everything else too. Never lets a yaml-cpp exception escape.
+  static ConfigSection LoadFile(const std::string& file_path,
+                                std::vector<std::string>* structure_problems = nullptr);
+  /// Parses YAML text as LoadFile; `source_name` is used in error messages in place of a file.
+  static ConfigSection FromString(const std::string& yaml_text, const std::string& source_name,
+                                  std::vector<std::string>* structure_problems = nullptr);
 
   ConfigSection(const ConfigSection&);
   ConfigSection& operator=(const ConfigSection&);
