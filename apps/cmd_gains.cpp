@@ -58,7 +58,8 @@ bool PlotSchedule(const lqr::GainSchedule& s, const std::string& robot_name,
     }
     gp << "unset multiplot\n";
   }
-  const std::string cmd = "gnuplot " + (dir / "plot.gp").string() + " 2>" + (dir / "gnuplot.log").string();
+  const std::string cmd =
+      "gnuplot " + (dir / "plot.gp").string() + " 2>" + (dir / "gnuplot.log").string();
   const int rc = std::system(cmd.c_str());
   if (rc != 0) {
     std::ifstream log(dir / "gnuplot.log");
@@ -79,35 +80,48 @@ void WriteFile(const std::string& path, const std::string& text) {
 }  // namespace
 
 int RunGains(Args args, std::ostream& out, std::ostream& err) {
-  CommandLine cl("wheelleg gains --robot FILE [--out gains.json] [--header gains.h] [flags]",
-                 "LQR gain schedule K(L0) over the robot's leg-length range: K at every sample (exact\n"
-                 "CARE, or DARE with --dt), a polynomial fit of each entry with its maximum relative\n"
-                 "error (checked at the samples and the mid-points), exported as JSON and as a C header\n"
-                 "of float arrays with an evaluation function for MCU firmware.",
-                 {{"robot", "FILE", "robot file, e.g. config/dm_balance.yaml", "", true},
-                  {"out", "FILE", "write the schedule as JSON", "", false},
-                  {"header", "FILE", "write the C header", "", false},
-                  {"degree", "N", "polynomial degree of the fit, 1..6", "the robot file's lqr.fit_degree", false},
-                  {"step", "M", "sample spacing in metres", "the robot file's lqr.schedule_step_m", false},
-                  {"dt", "S", "discrete-time design at this sample time", "continuous, as the seed", false},
-                  {"plot", "PNG", "plot each K entry against L0 (gnuplot)", "", false},
-                  {"json", "", "print the schedule JSON on stdout", "", false}});
+  CommandLine cl(
+      "wheelleg gains --robot FILE [--out gains.json] [--header gains.h] [flags]",
+      "LQR gain schedule K(L0) over the robot's leg-length range: K at every sample by\n"
+      "discrete-time DARE (ZOH) at the robot's loop period 1 / can.loop_rate_hz (the rate it\n"
+      "runs at; --dt for another period, --continuous for the seed's CARE), a polynomial fit of "
+      "each entry with its maximum relative\n"
+      "error (checked at the samples and the mid-points), exported as JSON and as a C header\n"
+      "of float arrays with an evaluation function for MCU firmware.",
+      {{"robot", "FILE", "robot file, e.g. config/dm_balance.yaml", "", true},
+       {"out", "FILE", "write the schedule as JSON", "", false},
+       {"header", "FILE", "write the C header", "", false},
+       {"degree", "N", "polynomial degree of the fit, 1..6", "the robot file's lqr.fit_degree",
+        false},
+       {"step", "M", "sample spacing in metres", "the robot file's lqr.schedule_step_m", false},
+       {"dt", "S", "discrete-time design at this sample time",
+        "the loop period 1 / can.loop_rate_hz", false},
+       {"continuous", "", "continuous-time CARE design, as the seed (not for a sampled loop)", "",
+        false},
+       {"plot", "PNG", "plot each K entry against L0 (gnuplot)", "", false},
+       {"json", "", "print the schedule JSON on stdout", "", false}});
   if (!cl.Parse(args, out)) return 0;
   const robot::RobotConfig cfg = robot::LoadRobotConfig(cl.Get("robot"));
   lqr::GainScheduleOptions opt;
   opt.degree = static_cast<int>(cl.IntegerOr("degree", cfg.lqr.fit_degree, 1, 6));
   opt.step_m = cl.NumberOr("step", cfg.lqr.schedule_step_m, common::Range::Closed(1e-4, 0.1));
-  opt.dt_s = cl.NumberOr("dt", 0.0, common::Range::Positive(1.0));
+  if (cl.Has("continuous") && cl.Has("dt"))
+    throw UsageError("give at most one of --dt and --continuous");
+  opt.dt_s = cl.Has("continuous")
+                 ? 0.0
+                 : cl.NumberOr("dt", cfg.loop_period_s(), common::Range::Positive(1.0));
   const lqr::GainScheduleResult res =
       lqr::ComputeGainSchedule(dynamics::WheelLegModel(cfg.dynamics), cfg.lqr, opt);
   if (!res.ok) {
     err << "wheelleg gains: " << res.message << "\n";
     return 1;
   }
-  const lqr::GainSchedule& s = res.schedule;
+  lqr::GainSchedule s = res.schedule;
+  s.loop_period_s = cfg.loop_period_s();
   const std::string json = lqr::GainScheduleToJson(s, cfg.lqr, cfg.name);
   if (cl.Has("out")) WriteFile(cl.Get("out"), json);
-  if (cl.Has("header")) WriteFile(cl.Get("header"), lqr::GainScheduleToCHeader(s, cfg.lqr, cfg.name));
+  if (cl.Has("header"))
+    WriteFile(cl.Get("header"), lqr::GainScheduleToCHeader(s, cfg.lqr, cfg.name));
   bool plotted = true;
   if (cl.Has("plot")) plotted = PlotSchedule(s, cfg.name, cl.Get("plot"), err);
   if (cl.Has("json")) {
@@ -117,8 +131,16 @@ int RunGains(Args args, std::ostream& out, std::ostream& err) {
     for (double e : s.worst_real_eig) worst = std::max(worst, e);
     out << "robot " << cfg.name << ": " << s.leg_lengths_m.size() << " LQR designs over L0 = ["
         << s.leg_lengths_m.front() << ", " << s.leg_lengths_m.back() << "] m ("
-        << (opt.dt_s > 0 ? "discrete, dt = " + common::FormatNumber(opt.dt_s) + " s" : "continuous")
-        << "), all stable; " << (opt.dt_s > 0 ? "max |eig|" : "max Re(eig)") << " = " << worst << "\n"
+        << (opt.dt_s > 0
+                ? "discrete DARE, dt = " + common::FormatNumber(opt.dt_s) + " s" +
+                      (opt.dt_s == cfg.loop_period_s()
+                           ? " = the loop period (can.loop_rate_hz " +
+                                 common::FormatNumber(cfg.can.loop_rate_hz) + ")"
+                           : " (loop period " + common::FormatNumber(cfg.loop_period_s()) + " s)")
+                : "continuous CARE, loop period " + common::FormatNumber(cfg.loop_period_s()) +
+                      " s")
+        << "), all stable; " << (opt.dt_s > 0 ? "max |eig|" : "max Re(eig)") << " = " << worst
+        << "\n"
         << "degree-" << s.degree << " fit: max relative error " << 100.0 * s.max_relative_fit_error
         << " % (entry K[" << s.worst_entry_row << "][" << s.worst_entry_col << "])\n";
     if (cl.Has("out")) out << "wrote " << cl.Get("out") << "\n";

@@ -33,13 +33,28 @@ using nlohmann::json;
 constexpr double kPi = std::numbers::pi;
 const common::Range kAngle = common::Range::Closed(-4.0 * kPi, 4.0 * kPi);
 
-/// The robot file's five-bar legs, through the whole-file loader (which also rejects a
-/// dynamics.leg_length_range_m the five-bar cannot reach upright, at load time).
-FiveBarConfig LoadRobot(const std::string& path) { return robot::LoadRobotConfig(path).five_bar; }
+/// The robot file through the whole-file loader (which also rejects a dynamics.leg_length_range_m
+/// the five-bar cannot reach upright, and a legs: motor missing from can:, at load time).
+robot::RobotConfig LoadRobot(const std::string& path) { return robot::LoadRobotConfig(path); }
+
+/// The hip motors (joint1, joint4) of one side, in the motor's own sense, through the drivers'
+/// direction and zero_offset_rad (the one owner of that mapping).
+Eigen::Vector2d MotorAngles(const robot::RobotConfig& r, LegSide side, const JointVector& q) {
+  return {robot::MotorAngleFromJoint(r.motor(side, robot::LegJoint::kJoint1), q[0]),
+          robot::MotorAngleFromJoint(r.motor(side, robot::LegJoint::kJoint4), q[1])};
+}
+JointVector JointAngles(const robot::RobotConfig& r, LegSide side, const Eigen::Vector2d& motor) {
+  return {robot::JointAngleFromMotor(r.motor(side, robot::LegJoint::kJoint1), motor[0]),
+          robot::JointAngleFromMotor(r.motor(side, robot::LegJoint::kJoint4), motor[1])};
+}
+Eigen::Vector2d MotorTorques(const robot::RobotConfig& r, LegSide side, const Eigen::Vector2d& t) {
+  return {robot::MotorTorqueFromJoint(r.motor(side, robot::LegJoint::kJoint1), t[0]),
+          robot::MotorTorqueFromJoint(r.motor(side, robot::LegJoint::kJoint4), t[1])};
+}
 
 std::vector<FlagSpec> CommonFlags() {
   return {{"robot", "FILE", "robot configuration, e.g. config/dm_balance.yaml", "", true},
-          {"side", "left|right", "also show the motor values of this leg (mounting of the config)",
+          {"side", "left|right", "also show this leg's hip motor values (legs: and can: direction)",
            "", false},
           {"json", "", "machine-readable result on stdout", "", false}};
 }
@@ -111,13 +126,13 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
                        {"motor", "", "phi1/phi4 are motor angles of --side", "", false},
                        {"pitch", "RAD", "body pitch phi (> 0 nose-up) for theta", "0", false}}));
   if (!cl.Parse(args, out)) return 0;
-  const FiveBarConfig config = LoadRobot(cl.Get("robot"));
+  const robot::RobotConfig robot = LoadRobot(cl.Get("robot"));
+  const FiveBarConfig& config = robot.five_bar;
   const FiveBar leg(config.params);
   Eigen::Vector2d input(cl.Number("phi1", kAngle), cl.Number("phi4", kAngle));
   const std::optional<LegSide> side = SideOf(cl);
   if (cl.Has("motor") && !side) throw UsageError("--motor needs --side left|right");
-  const JointVector q =
-      cl.Has("motor") ? config.mounting(*side).JointFromMotor(input) : JointVector(input);
+  const JointVector q = cl.Has("motor") ? JointAngles(robot, *side, input) : JointVector(input);
   FiveBarPose pose;
   const FiveBarStatus st = leg.Forward(q, &pose);
   json result = json::object();
@@ -132,8 +147,8 @@ int RunFk(Args args, std::ostream& out, std::ostream& err) {
     }
   }
   if (side) {
-    ReportMotor(cl, "motor_angle_rad", "motor angles", "rad",
-                config.mounting(*side).MotorFromJoint(q), &result, out);
+    ReportMotor(cl, "motor_angle_rad", "motor angles", "rad", MotorAngles(robot, *side, q), &result,
+                out);
   }
   return Finish(st, cl.Has("json"), result, out, err);
 }
@@ -145,7 +160,8 @@ int RunIk(Args args, std::ostream& out, std::ostream& err) {
                  With(CommonFlags(), {{"length", "M", "virtual-leg length L0", "", true},
                                       {"angle", "RAD", "virtual-leg angle phi0", "", true}}));
   if (!cl.Parse(args, out)) return 0;
-  const FiveBarConfig config = LoadRobot(cl.Get("robot"));
+  const robot::RobotConfig robot = LoadRobot(cl.Get("robot"));
+  const FiveBarConfig& config = robot.five_bar;
   const FiveBar leg(config.params);
   const double length = cl.Number("length", common::Range::Positive(5.0));
   const double angle = cl.Number("angle", kAngle);
@@ -159,8 +175,8 @@ int RunIk(Args args, std::ostream& out, std::ostream& err) {
       out << std::setprecision(6) << "phi1 = " << q[0] << " rad, phi4 = " << q[1] << " rad\n";
     }
     if (const auto side = SideOf(cl)) {
-      ReportMotor(cl, "motor_angle_rad", "motor angles", "rad",
-                  config.mounting(*side).MotorFromJoint(q), &result, out);
+      ReportMotor(cl, "motor_angle_rad", "motor angles", "rad", MotorAngles(robot, *side, q),
+                  &result, out);
     }
   }
   return Finish(st, cl.Has("json"), result, out, err);
@@ -176,7 +192,8 @@ int RunVmc(Args args, std::ostream& out, std::ostream& err) {
                                       {"force", "N", "virtual force F along the leg", "", true},
                                       {"torque", "NM", "virtual hip torque Tp", "", true}}));
   if (!cl.Parse(args, out)) return 0;
-  const FiveBarConfig config = LoadRobot(cl.Get("robot"));
+  const robot::RobotConfig robot = LoadRobot(cl.Get("robot"));
+  const FiveBarConfig& config = robot.five_bar;
   const FiveBar leg(config.params);
   const JointVector q(cl.Number("phi1", kAngle), cl.Number("phi4", kAngle));
   const double force = cl.Number("force", common::Range::Closed(-1e4, 1e4));
@@ -198,8 +215,8 @@ int RunVmc(Args args, std::ostream& out, std::ostream& err) {
       out << std::setprecision(6) << "T1 = " << t[0] << " N*m, T2 = " << t[1] << " N*m\n";
     }
     if (const auto side = SideOf(cl)) {
-      ReportMotor(cl, "motor_torque_nm", "motor torques", "N*m",
-                  config.mounting(*side).MotorTorqueFromJoint(t), &result, out);
+      ReportMotor(cl, "motor_torque_nm", "motor torques", "N*m", MotorTorques(robot, *side, t),
+                  &result, out);
     }
   }
   return Finish(st, cl.Has("json"), result, out, err);
@@ -265,7 +282,8 @@ int RunWorkspace(Args args, std::ostream& out, std::ostream& err) {
                             "", false}}));
   if (!cl.Parse(args, out)) return 0;
   if (cl.Has("side")) throw UsageError("--side has no meaning for workspace");
-  const FiveBarConfig config = LoadRobot(cl.Get("robot"));
+  const robot::RobotConfig robot = LoadRobot(cl.Get("robot"));
+  const FiveBarConfig& config = robot.five_bar;
   const int n = static_cast<int>(cl.IntegerOr("grid", 121, 2, 1001));
   const auto reach = kinematics::ReachableLegLength(config);
   kinematics::FiveBarParams sampled = config.params;

@@ -15,6 +15,8 @@ using Args = std::span<const std::string>;
 
 int RunLqr(Args args, std::ostream& out, std::ostream& err);    // cmd_lqr.cpp
 int RunGains(Args args, std::ostream& out, std::ostream& err);  // cmd_gains.cpp
+/// `wheelleg check --robot R`: every problem of a robot file (cmd_check.cpp).
+int RunCheck(Args args, std::ostream& out, std::ostream& err);
 /// `wheelleg leg fk|ik|vmc|workspace`: five-bar leg bring-up (cmd_leg.cpp).
 int RunLeg(Args args, std::ostream& out, std::ostream& err);
 /// wheelleg can budget|decode|enable|disable|zero|read-limits (apps/cmd_can.cpp).

@@ -14,6 +14,7 @@ std::vector<Subcommand> AllSubcommands() {
   return {
       {"lqr", "LQR design of a seed model, or of a robot at one leg length", RunLqr},
       {"gains", "LQR gain schedule K(L0) of a robot, fitted, as JSON and a C header", RunGains},
+      {"check", "validate a robot file as a whole, list every problem (exit 1 if any)", RunCheck},
       {"leg", "five-bar leg: fk, ik, vmc, workspace (bring-up)", RunLeg},
       {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
       {"mpc", "nonlinear MPC: one solve, a closed loop, MPC vs LQR region of attraction", RunMpc},

@@ -7,8 +7,9 @@ name: dm_balance
 # 4.2 robot, docs/robots.md): l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 m. Joint limits, zero
 # offsets, directions and the per-motor torque bound are NOT published for this robot: these are
 # documented bring-up defaults (knees out; limits symmetric about the vertical leg,
-# phi4 = pi - phi1, wide enough for the 0.065..0.18 m range below; encoders zeroed so that the
-# motor angle equals the five-bar angle; right leg the mirror image of the left).
+# phi4 = pi - phi1, wide enough for the 0.065..0.18 m range below; right leg the mirror image
+# of the left). Motor signs and zeros: can.motors direction / zero_offset_rad only (encoders
+# zeroed so that the joint angle equals the five-bar angle, docs/robots.md).
 five_bar:
   l1_m: 0.075                       # AB, rear thigh
   l2_m: 0.14                        # BC, rear shank
@@ -19,10 +20,15 @@ five_bar:
   phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
   phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
   joint_torque_max_nm: 3.0          # DM-bot clamps each DM4310 hip at 3 N*m
-  left:
-    joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
-    joint4: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi4
-  right: {mirror: true}             # same motors mounted mirrored: directions flip
+
+# Which CAN motor (a key of can.motors below) drives which joint of each leg (robot/,
+# docs/robots.md). Joint 1 is the rear hip motor A (five-bar angle phi1), joint 4 the front hip
+# motor E (phi4). The motor's sign and zero are its can.motors direction and zero_offset_rad,
+# the only motor -> joint mapping: positive = phi increasing in the five-bar frame (both legs
+# described in the same frame, docs/kinematics.md) and, for a wheel, rolling the robot forward.
+legs:
+  left: {joint1_motor: left_hip_back, joint4_motor: left_hip_front, wheel_motor: left_wheel}
+  right: {joint1_motor: right_hip_back, joint4_motor: right_hip_front, wheel_motor: right_wheel}
 
 dynamics:
   gravity_mps2: 9.8                 # seed get_k_length: g = 9.8

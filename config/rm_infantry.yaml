@@ -4,10 +4,11 @@ name: rm_infantry
 
 # Five-bar legs (kinematics/, docs/kinematics.md). Link lengths: the RM-size preset of issue 3
 # (thigh 0.15 m, shank 0.27 m, motor spacing 0.15 m; the Reborn/PolarBear class of
-# shared/reference/wheel-leg-practice.md section 3.3). Joint limits, zero offsets, directions and the per-motor
-# torque bound are NOT published: documented bring-up defaults (knees out; limits symmetric
-# about the vertical leg, phi4 = pi - phi1, wide enough for 0.11..0.35 m; motor angle = five-bar
-# angle; right leg the mirror image of the left).
+# shared/reference/wheel-leg-practice.md section 3.3). Joint limits, zero offsets, directions
+# and the per-motor torque bound are NOT published: documented bring-up defaults (knees out;
+# limits symmetric about the vertical leg, phi4 = pi - phi1, wide enough for 0.11..0.35 m; right
+# leg the mirror image of the left). Motor signs and zeros: can.motors direction and
+# zero_offset_rad only (encoders zeroed so that the joint angle equals the five-bar angle).
 five_bar:
   l1_m: 0.15                        # AB, rear thigh
   l2_m: 0.27                        # BC, rear shank
@@ -18,16 +19,21 @@ five_bar:
   phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
   phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
   joint_torque_max_nm: 20.0         # default per DM8009-class hip, with room below its peak
-  left:
-    joint1: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi1
-    joint4: {zero_offset_rad: 0.0, direction: 1}   # default: motor angle = phi4
-  right: {mirror: true}             # same motors mounted mirrored: directions flip
+
+# Which CAN motor (a key of can.motors below) drives which joint of each leg (robot/,
+# docs/robots.md). Joint 1 is the rear hip motor A (five-bar angle phi1), joint 4 the front hip
+# motor E (phi4). The motor's sign and zero are its can.motors direction and zero_offset_rad,
+# the only motor -> joint mapping: positive = phi increasing in the five-bar frame (both legs
+# described in the same frame, docs/kinematics.md) and, for a wheel, rolling the robot forward.
+legs:
+  left: {joint1_motor: left_hip_back, joint4_motor: left_hip_front, wheel_motor: left_wheel}
+  right: {joint1_motor: right_hip_back, joint4_motor: right_hip_front, wheel_motor: right_wheel}
 
 dynamics:
   gravity_mps2: 9.81
   wheel:
     radius_m: 0.076                 # Reborn / origincy111 wheel (wheel-leg-practice.md section 4)
-    mass_kg: 1.6                    # two hub wheels (MF9025-class), 0.8 kg each (estimate)
+    mass_kg: 1.6                    # two MF9025 hub-motor wheels (can: below), 0.8 kg each (estimate)
     inertia: {model: solid_disk}
   leg:
     mass_kg: 1.2                    # two five-bar legs, 0.6 kg each (estimate)
@@ -51,14 +57,18 @@ lqr:
   schedule_step_m: 0.01
   fit_degree: 3
 
-# CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). RM-size layout as in
-# SMBU PolarBear StandardRobot++ (DM8009 joints, wheel-leg-practice.md section 2 row F) with
-# DJI M3508 + C620 wheels (taproot/rm_control constants: gearbox 3591/187, 0.3 N*m/A at the
-# output, +-20 A): one bus per side with two DM8009 hips and one C620 (ESC id 1, group frame
-# 0x200, feedback 0x201 streamed at 1 kHz). Loop rate 500 Hz (PolarBear and ARUW run 500 Hz):
-# per bus 2 x (command + reply) x 500 + 500 group frames + 1000 C620 feedback = 3500 frames/s
-# = 39 % nominal / 47 % worst-case stuffing. DM8009 {12.5, 45, 54} from the official damiao.h
-# table (read back at start-up). Right side mirror-mounted (-1): check on the robot.
+# CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). RM-size layout of SMBU
+# PolarBear StandardRobot++ (wheel-leg-practice.md section 2 F: DM8009 joints in MIT mode and
+# LK MF9025 hub wheels; USTB Reborn, section 2 C, also drives MF9025 hub wheels): one bus per
+# side with two DM8009 hips and one MF9025, all replying to one command per cycle. Loop rate
+# 500 Hz (PolarBear and ARUW run 500 Hz): per bus 3 x (command + reply) x 500 = 3000 frames/s
+# = 33 % nominal / 41 % worst-case stuffing. DM8009 {12.5, 45, 54} from the official damiao.h
+# table (read back at start-up). MF9025: 0xA1 torque current, 33/4096 A per LSB (protocol
+# V2.35, reference section 3), clamped at +-2000 as Reborn does; torque constant 0.635 N*m/A
+# from Reborn's iq = T / 0.00512 (0.00512 N*m per LSB / (33/4096) A per LSB): no datasheet
+# value, identify it on the robot. The model's wheels (dynamics.wheel) are these direct-drive
+# hub motors: no gearbox, no reflected rotor inertia. Directions: the right side is
+# mirror-mounted (-1); check each sign on the robot before the first enable (docs/robots.md).
 can:
   loop_rate_hz: 500
   max_bus_load: 0.8
@@ -72,15 +82,15 @@ can:
     left_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: left, can_id: 0x02, master_id: 0x12,
                     direction: 1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
                     position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
-    left_wheel: {protocol: dji_c620, model: M3508, bus: left, esc_id: 1, direction: 1,
-                 gear_ratio: 19.20320855614973, torque_constant_nm_per_a: 0.3,
-                 torque_limit_nm: 5.0, watchdog_s: 0.01, feedback_rate_hz: 1000}
+    left_wheel: {protocol: lk_tech, model: MF9025, bus: left, motor_id: 1, direction: 1,
+                 torque_constant_nm_per_a: 0.635, amps_per_lsb: 0.008056640625,
+                 iq_limit_raw: 2000, torque_limit_nm: 5.0, watchdog_s: 0.01}
     right_hip_front: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x03, master_id: 0x13,
                       direction: -1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
                       position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
     right_hip_back: {protocol: dm_mit, model: DM-J8009-2EC, bus: right, can_id: 0x04, master_id: 0x14,
                      direction: -1, torque_limit_nm: 20.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
                      position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 54}
-    right_wheel: {protocol: dji_c620, model: M3508, bus: right, esc_id: 1, direction: -1,
-                  gear_ratio: 19.20320855614973, torque_constant_nm_per_a: 0.3,
-                  torque_limit_nm: 5.0, watchdog_s: 0.01, feedback_rate_hz: 1000}
+    right_wheel: {protocol: lk_tech, model: MF9025, bus: right, motor_id: 2, direction: -1,
+                  torque_constant_nm_per_a: 0.635, amps_per_lsb: 0.008056640625,
+                  iq_limit_raw: 2000, torque_limit_nm: 5.0, watchdog_s: 0.01}

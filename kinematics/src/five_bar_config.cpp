@@ -25,24 +25,6 @@ std::string Pair(double a, double b) {
   return text;
 }
 
-JointMounting ReadJoint(const ConfigSection& side, std::string_view key) {
-  const ConfigSection s = side.Section(key);
-  JointMounting j;
-  j.zero_offset_rad = s.Number("zero_offset_rad", Range::Closed(-kTwoPi, kTwoPi));
-  const long direction = s.Integer("direction", -1, 1);
-  if (direction == 0) s.Fail("direction", "0", "must be 1 or -1");
-  j.direction = static_cast<double>(direction);
-  s.Finish();
-  return j;
-}
-
-LegMounting ReadSide(const ConfigSection& side) {
-  LegMounting m;
-  m.joint1 = ReadJoint(side, "joint1");
-  m.joint4 = ReadJoint(side, "joint4");
-  return m;
-}
-
 std::array<double, 2> ReadLimits(const ConfigSection& s, std::string_view key) {
   const auto v = s.Numbers(key, 2, Range::Closed(-kTwoPi, kTwoPi));
   if (!(v[0] < v[1])) s.Fail(key, Pair(v[0], v[1]), "min must be below max");
@@ -124,20 +106,14 @@ FiveBarConfig FiveBarConfig::FromConfig(const ConfigSection& section) {
   c.params.singular_sin_min =
       section.NumberOr("singular_sin_min", 0.05, Range{0.0, 0.5, true, false});
 
-  const ConfigSection left = section.Section("left");
-  c.left = ReadSide(left);
-  left.Finish();
-  const ConfigSection right = section.Section("right");
-  c.right_mirrored = right.Bool("mirror");
-  if (c.right_mirrored) {
-    for (const char* key : {"joint1", "joint4"}) {
-      if (right.Has(key)) right.Fail(key, "(given)", "not allowed with mirror: true");
+  for (const char* key : {"left", "right"}) {
+    if (section.Has(key)) {
+      section.Fail(key, "(given)",
+                   "the five-bar has no per-side mounting: a motor's sign and zero are its "
+                   "can.motors direction and zero_offset_rad, and the motor of each joint is named "
+                   "in legs: (docs/robots.md)");
     }
-    c.right = c.left.Mirrored();
-  } else {
-    c.right = ReadSide(right);
   }
-  right.Finish();
   section.Finish();
 
   const LegLengthReach reach = ReachableLegLength(c.params);

@@ -15,37 +15,4 @@ LegState LegStateFromPose(const FiveBarPose& pose, const Eigen::Vector2d& dq_rad
   return s;
 }
 
-LegMounting LegMounting::Mirrored() const noexcept {
-  LegMounting m = *this;
-  m.joint1.direction = -joint1.direction;
-  m.joint4.direction = -joint4.direction;
-  return m;
-}
-
-JointVector LegMounting::JointFromMotor(const Eigen::Vector2d& motor_angle_rad) const noexcept {
-  return {joint1.zero_offset_rad + joint1.direction * motor_angle_rad[0],
-          joint4.zero_offset_rad + joint4.direction * motor_angle_rad[1]};
-}
-
-Eigen::Vector2d LegMounting::MotorFromJoint(const JointVector& q_rad) const noexcept {
-  // direction is +-1, so dividing by it is multiplying by it.
-  return {joint1.direction * (q_rad[0] - joint1.zero_offset_rad),
-          joint4.direction * (q_rad[1] - joint4.zero_offset_rad)};
-}
-
-Eigen::Vector2d LegMounting::JointRateFromMotor(
-    const Eigen::Vector2d& motor_speed_radps) const noexcept {
-  return {joint1.direction * motor_speed_radps[0], joint4.direction * motor_speed_radps[1]};
-}
-
-Eigen::Vector2d LegMounting::MotorTorqueFromJoint(
-    const Eigen::Vector2d& joint_torque_nm) const noexcept {
-  return {joint1.direction * joint_torque_nm[0], joint4.direction * joint_torque_nm[1]};
-}
-
-Eigen::Vector2d LegMounting::JointTorqueFromMotor(
-    const Eigen::Vector2d& motor_torque_nm) const noexcept {
-  return {joint1.direction * motor_torque_nm[0], joint4.direction * motor_torque_nm[1]};
-}
-
 }  // namespace wheelleg::kinematics

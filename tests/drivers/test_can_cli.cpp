@@ -49,7 +49,7 @@ std::string WriteTemp(const std::string& name, const std::string& text) {
 TEST(CanCli, BudgetOfBothPresets) {
   for (const auto& [robot, frames, worst] :
        {std::tuple{"config/dm_balance.yaml", 3000.0, 0.405},
-        std::tuple{"config/rm_infantry.yaml", 3500.0, 0.4725}}) {
+        std::tuple{"tests/drivers/data/rm_infantry_c620.yaml", 3500.0, 0.4725}}) {
     const Result r = RunCli(std::string("can budget --json --robot ") + robot);
     ASSERT_EQ(r.rc, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
@@ -94,7 +94,7 @@ TEST(CanCli, BudgetReportsAnOverloadedBus) {
 
 TEST(CanCli, DecodeJsonLines) {
   const Result r = RunCli(
-      "can decode tests/drivers/data/rm_infantry_bringup.log --robot config/rm_infantry.yaml "
+      "can decode tests/drivers/data/rm_infantry_bringup.log --robot tests/drivers/data/rm_infantry_c620.yaml "
       "--json");
   EXPECT_EQ(r.rc, 0) << r.err;
   std::istringstream lines(r.out);
@@ -130,7 +130,7 @@ TEST(CanCli, DecodeJsonLines) {
 TEST(CanCli, DecodeReportsMalformedLinesWithLineNumbers) {
   const std::string path =
       WriteTemp("bad.log", "(1.0) can0 201#1FFF01F4FC182800\n(2.0) can0 201#1FF\n");
-  const Result r = RunCli("can decode " + path + " --robot config/rm_infantry.yaml");
+  const Result r = RunCli("can decode " + path + " --robot tests/drivers/data/rm_infantry_c620.yaml");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find(path + ":2: data '1FF' has an odd number of hex digits"), std::string::npos)
       << r.err;

@@ -62,7 +62,7 @@ TEST(CandumpLog, MalformedLinesSayWhatIsWrong) {
 }
 
 TEST(FrameDecoder, DecodesConfiguredMotorsInSiUnits) {
-  FrameDecoder dec(test::LoadCanConfig("config/rm_infantry.yaml"));
+  FrameDecoder dec(test::LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
   CanFrame f;
   f.id = 0x201;
   f.dlc = 8;

@@ -298,7 +298,7 @@ TEST(MotorBus, DeactivateDisablesTheMotor) {
 }
 
 TEST(MotorBus, DjiWheelsOfRmInfantry) {
-  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
   rig.BringUp();
   auto [lb, li] = rig.Motor("left_wheel");
   auto [rb, ri] = rig.Motor("right_wheel");
@@ -320,7 +320,7 @@ TEST(MotorBus, DjiWheelsOfRmInfantry) {
 }
 
 TEST(MotorBus, DjiMultiTurnUnwrappingAcrossRotorWrap) {
-  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
   rig.BringUp();
   // Turn the wheel forward by 2 output turns in small steps (each < half a rotor turn per
   // sample): the unwrapped output position follows, through ~38 rotor wraps.
@@ -366,7 +366,7 @@ can:
 }
 
 TEST(MotorBus, CycleAndSetTorqueAllocateNothing) {
-  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+  Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
   rig.BringUp();
   std::vector<std::pair<MotorBus*, std::size_t>> motors;
   for (const char* name : kAll) motors.push_back(rig.Motor(name));

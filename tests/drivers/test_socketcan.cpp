@@ -248,9 +248,9 @@ class VcanBridge : public VirtualBusNode {
 };
 
 TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
-  // rm_infantry's left bus (2 DM8009 + 1 C620) emulated behind vcan0; the unchanged MotorBus
+  // rm_infantry_c620's left bus (2 DM8009 + 1 C620) emulated behind vcan0; the unchanged MotorBus
   // drives it over a real SocketCAN socket at 500 Hz.
-  const CanConfig config = test::LoadCanConfig(SourcePath("config/rm_infantry.yaml"));
+  const CanConfig config = test::LoadCanConfig(SourcePath("tests/drivers/data/rm_infantry_c620.yaml"));
   VcanBridge bridge(config, "left");
   const auto motors = config.MotorsOnBus("left");
   auto socket = Open({.filter_ids = MotorBus::FeedbackIds(motors)});

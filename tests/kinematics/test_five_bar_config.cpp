@@ -53,8 +53,6 @@ TEST(FiveBarConfigTest, BothPresetsLoadWithTheirDocumentedValues) {
   EXPECT_EQ(dm.params.assembly_mode, AssemblyMode::kKneesOut);
   EXPECT_EQ(dm.params.singular_sin_min, 0.05);  // default
   EXPECT_EQ(dm.source, "config/dm_balance.yaml");
-  EXPECT_EQ(dm.right.joint1.direction, -dm.left.joint1.direction);
-  EXPECT_EQ(dm.right.joint4.zero_offset_rad, dm.left.joint4.zero_offset_rad);
   const FiveBarConfig rm = test::LoadPreset("config/rm_infantry.yaml");
   EXPECT_EQ(rm.params.geometry.l2_m, 0.27);
   EXPECT_EQ(rm.params.geometry.l5_m, 0.15);
@@ -154,19 +152,14 @@ TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
        "phi4_limits_rad: [-0.56]",
        {"five_bar.phi4_limits_rad"}},
       {"joint_torque_max_nm: 3.0", "joint_torque_max_nm: 0", {"five_bar.joint_torque_max_nm"}},
-      {"joint1: {zero_offset_rad: 0.0, direction: 1}",
-       "joint1: {zero_offset_rad: 0.0, direction: 0}",
-       {"five_bar.left.joint1.direction", "must be 1 or -1"}},
-      {"joint4: {zero_offset_rad: 0.0, direction: 1}",
-       "joint4: {zero_offset_rad: 9, direction: 1}",
-       {"five_bar.left.joint4.zero_offset_rad", "9"}},
-      {"joint4: {zero_offset_rad: 0.0, direction: 1}",
-       "joint4: {zero_offset_rad: 0.0, direction: 1, gear: 6}",
-       {"five_bar.left.joint4.gear"}},
-      {"right: {mirror: true}",
-       "right: {mirror: true, joint1: {zero_offset_rad: 0.0, direction: 1}}",
-       {"five_bar.right.joint1", "not allowed with mirror: true"}},
-      {"right: {mirror: true}", "right: {mirror: false}", {"five_bar.right.joint1"}},
+      // The old per-side mounting (a second owner of the motor sign) is refused with a pointer
+      // to its one owner.
+      {"l5_m: 0.08 ",
+       "l5_m: 0.08\n  right: {mirror: true} ",
+       {"five_bar.right", "can.motors direction and zero_offset_rad", "legs:"}},
+      {"l5_m: 0.08 ",
+       "l5_m: 0.08\n  left: {joint1: {zero_offset_rad: 0.0, direction: 1}} ",
+       {"five_bar.left", "no per-side mounting"}},
       {"l5_m: 0.08 ", "l5_m: 0.08\n  l6_m: 0.1 ", {"five_bar.l6_m"}},
   };
   for (const auto& bad : cases) {
@@ -183,21 +176,6 @@ TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
   never = Replace(never, "l3_m: 0.14 ", "l3_m: 0.01 ");
   never = Replace(never, "l5_m: 0.08 ", "l5_m: 0.5 ");
   EXPECT_TRUE(Contains(LoadError(never), "closes the linkage")) << LoadError(never);
-}
-
-TEST(FiveBarConfigTest, ExplicitRightSideIsRead) {
-  const std::string yaml =
-      Replace(ReadText("config/dm_balance.yaml"), "right: {mirror: true}",
-              "right:\n    mirror: false\n    joint1: {zero_offset_rad: 0.5, direction: -1}\n"
-              "    joint4: {zero_offset_rad: -0.25, direction: 1}");
-  const auto file = common::ConfigSection::FromString(yaml, "explicit.yaml");
-  const FiveBarConfig c = FiveBarConfig::FromConfig(file.Section("five_bar"));
-  EXPECT_FALSE(c.right_mirrored);
-  EXPECT_EQ(c.right.joint1.zero_offset_rad, 0.5);
-  EXPECT_EQ(c.right.joint1.direction, -1.0);
-  EXPECT_EQ(c.right.joint4.zero_offset_rad, -0.25);
-  EXPECT_EQ(c.right.joint4.direction, 1.0);
-  EXPECT_EQ(&c.mounting(LegSide::kRight), &c.right);
 }
 
 TEST(FiveBarConfigTest, WorkspaceSamplesCoverTheBox) {

@@ -1,4 +1,6 @@
-// Sign conventions against the dynamics model, mounting and left/right mirroring.
+// Sign conventions against the dynamics model. (The motor -> joint mapping and the left/right
+// mirroring live in the drivers' can: direction; their end-to-end test is
+// tests/robot/test_leg_signs.cpp.)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -97,80 +99,17 @@ TEST(LegStateConvention, ModelHipTorqueIsTheFiveBarPhi0Torque) {
   }
 }
 
-TEST(LegMountingTest, OffsetAndDirectionRoundTrip) {
-  LegMounting m;
-  m.joint1 = {0.3, -1.0};
-  m.joint4 = {-1.2, 1.0};
-  const Eigen::Vector2d motor(0.7, -0.4);
-  const JointVector q = m.JointFromMotor(motor);
-  EXPECT_DOUBLE_EQ(q[0], 0.3 - 0.7);   // 0.3 + (-1) * 0.7
-  EXPECT_DOUBLE_EQ(q[1], -1.2 - 0.4);  // -1.2 + 1 * (-0.4)
-  EXPECT_TRUE(m.MotorFromJoint(q).isApprox(motor, 1e-15));
-  EXPECT_EQ(m.JointRateFromMotor(Eigen::Vector2d(2.0, 3.0)), Eigen::Vector2d(-2.0, 3.0));
-  EXPECT_EQ(m.MotorTorqueFromJoint(Eigen::Vector2d(1.5, -0.5)), Eigen::Vector2d(-1.5, -0.5));
-  EXPECT_EQ(m.JointTorqueFromMotor(Eigen::Vector2d(-1.5, -0.5)), Eigen::Vector2d(1.5, -0.5));
-  // Power is the same on both sides of the mounting: T_motor . dq_motor == T_joint . dq_joint.
-  const Eigen::Vector2d t_joint(1.5, -0.5), w_motor(2.0, 3.0);
-  EXPECT_DOUBLE_EQ(m.MotorTorqueFromJoint(t_joint).dot(w_motor),
-                   t_joint.dot(m.JointRateFromMotor(w_motor)));
-}
-
-// Mirror symmetry of the left and right legs: mirrored motor readings (the right motors turn the
-// other way: q_right = -q_left for the same pose, whatever the offsets) give the same leg; the
-// same virtual command needs mirrored (negated) motor torques. Run on both presets and on a
-// mounting with non-zero offsets and mixed directions.
-TEST(LegMountingTest, LeftAndRightLegsAreMirrorImages) {
-  std::vector<FiveBarConfig> configs;
-  for (const auto& file : test::PresetFiles()) configs.push_back(test::LoadPreset(file));
-  FiveBarConfig odd = configs.front();
-  odd.left.joint1 = {2.5, -1.0};
-  odd.left.joint4 = {-0.4, 1.0};
-  odd.right = odd.left.Mirrored();
-  configs.push_back(odd);
-  for (const FiveBarConfig& c : configs) {
-    ASSERT_TRUE(c.right_mirrored);
-    EXPECT_EQ(c.right.joint1.zero_offset_rad, c.left.joint1.zero_offset_rad);
-    EXPECT_EQ(c.right.joint1.direction, -c.left.joint1.direction);
-    const FiveBar leg(c.params);
-    SampleGenerator gen(8);
-    int checked = 0;
-    while (checked < 100) {
-      const JointVector q(gen.Uniform(1.6, 3.4), gen.Uniform(-0.2, 1.5));
-      const Eigen::Vector2d left_motor = c.left.MotorFromJoint(q);
-      const Eigen::Vector2d right_motor = -left_motor;
-      const JointVector ql = c.left.JointFromMotor(left_motor);
-      const JointVector qr = c.right.JointFromMotor(right_motor);
-      FiveBarPose pl, pr;
-      if (leg.Forward(ql, &pl) != FiveBarStatus::kOk) continue;
-      ASSERT_EQ(leg.Forward(qr, &pr), FiveBarStatus::kOk);
-      EXPECT_NEAR(pl.leg_length_m, pr.leg_length_m, 1e-15);
-      EXPECT_NEAR(pl.phi0_rad, pr.phi0_rad, 1e-15);
-      const Eigen::Vector2d wl(gen.Uniform(-5, 5), gen.Uniform(-5, 5));
-      const LegState sl = LegStateFromPose(pl, c.left.JointRateFromMotor(wl), 0.1, 0.3);
-      const LegState sr = LegStateFromPose(pr, c.right.JointRateFromMotor(-wl), 0.1, 0.3);
-      EXPECT_NEAR(sl.theta_rate_radps, sr.theta_rate_radps, 1e-12);
-      EXPECT_NEAR(sl.leg_length_rate_mps, sr.leg_length_rate_mps, 1e-12);
-      Eigen::Vector2d tl, tr;
-      ASSERT_TRUE(HasResult(leg.VirtualToJoint(pl, 20.0, 0.5, &tl)));
-      ASSERT_TRUE(HasResult(leg.VirtualToJoint(pr, 20.0, 0.5, &tr)));
-      EXPECT_TRUE(
-          c.left.MotorTorqueFromJoint(tl).isApprox(-c.right.MotorTorqueFromJoint(tr), 1e-12));
-      ++checked;
-    }
-  }
-}
-
-TEST(LegStateRealTime, LegStateAndMountingAllocateNothing) {
+TEST(LegStateRealTime, LegStateAllocatesNothing) {
   const FiveBarConfig c = test::LoadPreset("config/dm_balance.yaml");
   const FiveBar leg(c.params);
   FiveBarPose pose;
   double sink = 0.0;
   testing::AllocationScope scope;
   for (int i = 0; i < 100; ++i) {
-    const JointVector q = c.right.JointFromMotor(Eigen::Vector2d(-2.3 + 0.001 * i, -0.84));
+    const JointVector q(2.3 + 0.001 * i, 0.84);
     if (HasResult(leg.Forward(q, &pose))) {
-      const LegState s = LegStateFromPose(pose, c.right.JointRateFromMotor({1.0, 2.0}), 0.1, 0.2);
-      sink += s.theta_rad + c.right.MotorTorqueFromJoint({s.leg_length_m, 1.0})[0];
+      const LegState s = LegStateFromPose(pose, Eigen::Vector2d(1.0, 2.0), 0.1, 0.2);
+      sink += s.theta_rad + s.leg_length_rate_mps;
     }
   }
   EXPECT_EQ(scope.count(), 0u);

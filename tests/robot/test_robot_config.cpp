@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <thread>
+#include <vector>
 
 #include "wheelleg/robot/robot_config.hpp"
 
@@ -17,24 +21,62 @@ std::string ReadFile(const std::string& path) {
   return ss.str();
 }
 
-// Writes the dm_balance preset with one textual edit and returns the loader's error.
-std::string ErrorWithEdit(const std::string& from, const std::string& to) {
-  std::string text = ReadFile("config/dm_balance.yaml");
+// A temp file name unique to this process, thread and call: tests (and ctest -j runs of the
+// same test) never share a file.
+std::string UniqueTempName(const std::string& stem) {
+  static std::atomic<unsigned> counter{0};
+  std::ostringstream name;
+  name << stem << "_" << ::getpid() << "_" << std::this_thread::get_id() << "_" << counter++
+       << ".yaml";
+  return name.str();
+}
+
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
   const auto pos = text.find(from);
   if (pos == std::string::npos) return "(edit target '" + from + "' not found)";
   text.replace(pos, from.size(), to);
-  const std::string path = (std::filesystem::temp_directory_path() / "wheelleg_bad_robot.yaml").string();
+  return text;
+}
+
+// Writes `text` to a temp file, loads it and returns the loader's error with the temp file's
+// name replaced by "bad.yaml".
+std::string FileError(const std::string& text) {
+  const std::string name = UniqueTempName("wheelleg_bad_robot");
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / name;
   std::ofstream(path) << text;
+  std::string result = "(no error)";
   try {
-    (void)LoadRobotConfig(path);
+    (void)LoadRobotConfig(path.string());
   } catch (const common::ConfigError& e) {
     // Report relative to the file name so expectations do not depend on the temp directory.
-    std::string msg = e.what();
-    const std::string name = "wheelleg_bad_robot.yaml";
+    const std::string msg = e.what();
     const auto at = msg.find(name);
-    return at == std::string::npos ? msg : "bad.yaml" + msg.substr(at + name.size());
+    result = at == std::string::npos ? msg : "bad.yaml" + msg.substr(at + name.size());
+  }
+  std::filesystem::remove(path);
+  return result;
+}
+
+// The preset with one textual edit, loaded from a file.
+std::string ErrorWithEdit(const std::string& from, const std::string& to,
+                          const std::string& preset = "config/dm_balance.yaml") {
+  const std::string text = Replace(ReadFile(preset), from, to);
+  if (text.rfind("(edit target", 0) == 0) return text;
+  return FileError(text);
+}
+
+// The same through LoadRobotConfigFromString.
+std::string TextError(const std::string& text) {
+  try {
+    (void)LoadRobotConfigFromString(text, "t.yaml");
+  } catch (const common::ConfigError& e) {
+    return e.what();
   }
   return "(no error)";
+}
+std::string TextErrorWithEdit(const std::string& from, const std::string& to,
+                              const std::string& preset = "config/dm_balance.yaml") {
+  return TextError(Replace(ReadFile(preset), from, to));
 }
 
 TEST(RobotConfig, BothPresetsLoadWithTheSeedNumbers) {
@@ -49,7 +91,8 @@ TEST(RobotConfig, BothPresetsLoadWithTheSeedNumbers) {
   EXPECT_DOUBLE_EQ(dm.lqr.q_diag[4], 300.0);
   EXPECT_DOUBLE_EQ(dm.lqr.r_diag[0], 20.0);
   const RobotConfig rm = LoadRobotConfig("config/rm_infantry.yaml");
-  EXPECT_NEAR(rm.dynamics.body_mass_kg + rm.dynamics.leg_mass_kg + rm.dynamics.wheel_mass_kg, 13.4, 1e-12);
+  EXPECT_NEAR(rm.dynamics.body_mass_kg + rm.dynamics.leg_mass_kg + rm.dynamics.wheel_mass_kg, 13.4,
+              1e-12);
 }
 
 TEST(RobotConfig, EachBadValueGivesItsClearError) {
@@ -61,13 +104,16 @@ TEST(RobotConfig, EachBadValueGivesItsClearError) {
             "bad.yaml: dynamics.wheel.radius_m = .nan: must be finite, allowed range (0, 1]");
   EXPECT_EQ(ErrorWithEdit("    com_offset_m: 0.011 ", "    com_offst_m: 0.011 "),
             "bad.yaml: dynamics.body.com_offset_m: missing required key");
-  EXPECT_EQ(ErrorWithEdit("  gravity_mps2: 9.8 ", "  gravity_mps2: 9.8\n  wheel_count: 2 "),
-            "bad.yaml: dynamics.wheel_count: unknown key (misspelled, or not used by this section)");
+  EXPECT_EQ(
+      ErrorWithEdit("  gravity_mps2: 9.8 ", "  gravity_mps2: 9.8\n  wheel_count: 2 "),
+      "bad.yaml: dynamics.wheel_count: unknown key (misspelled, or not used by this section)");
   EXPECT_EQ(ErrorWithEdit("leg_length_range_m: [0.065, 0.18]", "leg_length_range_m: [0.18, 0.065]"),
-            "bad.yaml: dynamics.leg_length_range_m = [0.18, 0.065]: the minimum must be below the maximum");
+            "bad.yaml: dynamics.leg_length_range_m = [0.18, 0.065]: the minimum must be below the "
+            "maximum");
   EXPECT_EQ(ErrorWithEdit("r: [20, 1]", "r: [20, 0]"),
             "bad.yaml: lqr.r[1] = 0: out of range, allowed (0, 1e+09]");
-  EXPECT_EQ(ErrorWithEdit("fit_degree: 3", "fit_degree: 3.5"), "bad.yaml: lqr.fit_degree = 3.5: must be an integer");
+  EXPECT_EQ(ErrorWithEdit("fit_degree: 3", "fit_degree: 3.5"),
+            "bad.yaml: lqr.fit_degree = 3.5: must be an integer");
   EXPECT_EQ(ErrorWithEdit("inertia: {model: solid_disk}", "inertia: {model: hollow}"),
             "bad.yaml: dynamics.wheel.inertia.model = hollow: must be one of: solid_disk, given");
   EXPECT_EQ(ErrorWithEdit("name: dm_balance", "name: dm_balance\nlimitz: {}"),
@@ -82,7 +128,8 @@ TEST(RobotConfig, LegRangeOutsideTheFiveBarReachIsRejected) {
   // With l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 the fully stretched vertical leg reaches at
   // most sqrt(0.215^2 - 0.04^2) = 0.2112 m (hand calculation: both link pairs in line, C above
   // the midpoint of AE), so 0.25 m cannot be reached.
-  const std::string e = ErrorWithEdit("leg_length_range_m: [0.065, 0.18]", "leg_length_range_m: [0.065, 0.25]");
+  const std::string e =
+      ErrorWithEdit("leg_length_range_m: [0.065, 0.18]", "leg_length_range_m: [0.065, 0.25]");
   EXPECT_EQ(e.rfind("bad.yaml: dynamics.leg_length_range_m = [0.065, 0.25]: ", 0), 0u) << e;
   EXPECT_NE(e.find("reach"), std::string::npos) << e;
 }
@@ -96,6 +143,185 @@ TEST(RobotConfig, ParamsValidateRejectsBadValuesProgrammatically) {
   } catch (const common::ConfigError& e) {
     EXPECT_STREQ(e.what(), "parameters: leg_mass_kg = nan: out of range, allowed (0, 200]");
   }
+}
+
+// Finding of issue 8: the tests shared one fixed temp file and failed under concurrent runs.
+// Many threads (standing in for concurrent ctest processes) each load their own edit.
+TEST(RobotConfig, ConcurrentLoadsOfEditedFilesDoNotInterfere) {
+  const std::vector<std::pair<std::string, std::string>> edits = {
+      {"l5_m: 0.08 ", "l5_m: -0.08 "},
+      {"r: [20, 1]", "r: [20, 0]"},
+      {"fit_degree: 3", "fit_degree: 3.5"},
+      {"  theta_max_rad: 0.8 ", "  theta_max_rad: 2.0 "}};
+  const std::vector<std::string> expected = {
+      "bad.yaml: five_bar.l5_m = -0.08: out of range, allowed (0, 2]",
+      "bad.yaml: lqr.r[1] = 0: out of range, allowed (0, 1e+09]",
+      "bad.yaml: lqr.fit_degree = 3.5: must be an integer",
+      "bad.yaml: limits.theta_max_rad = 2.0: out of range, allowed (0, 1.5]"};
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 8; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 6; ++i) {
+        const std::size_t k = static_cast<std::size_t>(t + i) % edits.size();
+        if (ErrorWithEdit(edits[k].first, edits[k].second) != expected[k]) ++wrong;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0);
+}
+
+// Finding of issue 8: `lqr`/`gains`/`mpc` loaded the file without validating `can:`.
+TEST(RobotConfig, TheCanSectionIsValidatedByTheOneLoader) {
+  EXPECT_EQ(ErrorWithEdit("left: {interface: can0, bitrate_bps: 1000000}",
+                          "left: {interface: can0, bitrate_bps: 5000000}"),
+            "bad.yaml: can.buses.left.bitrate_bps = 5000000: out of range, allowed [10000, "
+            "1e+06]");
+  EXPECT_EQ(ErrorWithEdit("bus: right, can_id: 0x06,", "bus: right, can_id: 0x05,"),
+            "bad.yaml: can.motors.right_wheel.can_id = 0x5: CAN id 0x5 on bus 'right' already "
+            "used by motor 'right_hip_back'");
+  EXPECT_EQ(ErrorWithEdit("can:\n  loop_rate_hz: 500", "can:\n  loop_rate_hz: 500\n  loop_hz: 1"),
+            "bad.yaml: can.loop_hz: unknown key (misspelled, or not used by this section)");
+  // The bus-load limit is part of loading (1 kHz: 81 % worst case on the DM buses).
+  EXPECT_NE(ErrorWithEdit("loop_rate_hz: 500", "loop_rate_hz: 1000").find("% load"),
+            std::string::npos);
+  EXPECT_NE(TextError("name: x\n").find("t.yaml: five_bar: missing required key"),
+            std::string::npos);
+}
+
+// Finding of issue 8: duplicate keys were silently accepted, the first one winning.
+TEST(RobotConfig, DuplicateKeysAnywhereAreRejected) {
+  EXPECT_EQ(ErrorWithEdit("  radius_m: 0.0603 ", "  radius_m: 0.0603\n    radius_m: 0.07 "),
+            "bad.yaml: dynamics.wheel.radius_m: duplicate key (lines 36 and 37): each key may "
+            "appear once");
+  EXPECT_NE(TextErrorWithEdit("name: dm_balance", "name: dm_balance\nname: other")
+                .find("t.yaml: name: duplicate key"),
+            std::string::npos);
+  EXPECT_NE(TextErrorWithEdit("  motors:\n", "  motors:\n    left_wheel: {}\n")
+                .find("t.yaml: can.motors.left_wheel: duplicate key"),
+            std::string::npos);
+}
+
+TEST(RobotConfig, LoadFromStringEqualsLoadFromFile) {
+  for (const char* file : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
+    const RobotConfig a = LoadRobotConfig(file);
+    const RobotConfig b = LoadRobotConfigFromString(ReadFile(file), file);
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.file, b.file);
+    EXPECT_EQ(a.dynamics.wheel_inertia_kgm2, b.dynamics.wheel_inertia_kgm2);
+    EXPECT_EQ(a.can.motors.size(), b.can.motors.size());
+    EXPECT_EQ(a.legs[1].names, b.legs[1].names);
+  }
+}
+
+// Malformed text of any kind is a ConfigError (never a crash, never a yaml-cpp exception):
+// every truncation of a preset, and deterministic byte corruptions of it.
+TEST(RobotConfig, MalformedTextIsAlwaysAConfigError) {
+  const std::string good = ReadFile("config/dm_balance.yaml");
+  std::vector<std::string> docs;
+  for (std::size_t n = 0; n < good.size(); n += 61) docs.push_back(good.substr(0, n));
+  std::uint64_t state = 12345;
+  const std::string noise = ":{}[],-?&*!|>'\"#% \n\t";
+  for (int i = 0; i < 120; ++i) {
+    std::string doc = good;
+    for (int k = 0; k < 3; ++k) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      const std::size_t at = (state >> 20) % doc.size();
+      doc[at] = noise[(state >> 40) % noise.size()];
+    }
+    docs.push_back(doc);
+  }
+  int errors = 0;
+  for (const auto& doc : docs) {
+    try {
+      (void)LoadRobotConfigFromString(doc, "fuzz.yaml");
+    } catch (const common::ConfigError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz.yaml: ", 0), 0u) << e.what();
+      ++errors;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "not a ConfigError: " << e.what() << "\n" << doc;
+    }
+  }
+  EXPECT_GT(errors, static_cast<int>(docs.size()) / 2);
+}
+
+TEST(RobotConfig, LegsMapEveryJointToItsCanMotor) {
+  for (const char* file : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
+    const RobotConfig c = LoadRobotConfig(file);
+    using kinematics::LegSide;
+    const std::pair<LegSide, std::string> sides[] = {{LegSide::kLeft, "left"},
+                                                     {LegSide::kRight, "right"}};
+    for (const auto& [side, prefix] : sides) {
+      // Joint 1 is the rear motor A, joint 4 the front motor E (docs/kinematics.md figure).
+      EXPECT_EQ(c.leg(side).name(LegJoint::kJoint1), prefix + "_hip_back");
+      EXPECT_EQ(c.leg(side).name(LegJoint::kJoint4), prefix + "_hip_front");
+      EXPECT_EQ(c.leg(side).name(LegJoint::kWheel), prefix + "_wheel");
+      for (LegJoint j : {LegJoint::kJoint1, LegJoint::kJoint4, LegJoint::kWheel}) {
+        EXPECT_EQ(c.motor(side, j).name, c.leg(side).name(j));
+      }
+    }
+    EXPECT_EQ(c.loop_period_s(), 0.002);  // 500 Hz in both presets
+  }
+}
+
+TEST(RobotConfig, LegsErrorsNameTheKeyAndTheMotor) {
+  EXPECT_EQ(ErrorWithEdit("joint4_motor: left_hip_front", "joint4_motor: left_hip_frnt"),
+            "bad.yaml: legs.left.joint4_motor = left_hip_frnt: no such motor in can.motors "
+            "(left_hip_front, left_hip_back, left_wheel, right_hip_front, right_hip_back, "
+            "right_wheel)");
+  // Used twice: the second use is named, and the motor left over drives nothing.
+  EXPECT_EQ(ErrorWithEdit("wheel_motor: right_wheel", "wheel_motor: left_wheel"),
+            "bad.yaml: legs.right.wheel_motor = left_wheel: motor already drives "
+            "legs.left.wheel_motor (each motor drives one joint)");
+  EXPECT_EQ(ErrorWithEdit("  left: {joint1_motor", "  left: {gear: 1, joint1_motor"),
+            "bad.yaml: legs.left.gear: unknown key (misspelled, or not used by this section)");
+  EXPECT_EQ(ErrorWithEdit("legs:", "legz:"), "bad.yaml: legs: missing required key");
+}
+
+TEST(RobotConfig, TorqueLimitsAreCheckedAcrossSections) {
+  // Hip motor clamp below the five-bar's joint bound (3 N*m).
+  EXPECT_EQ(ErrorWithEdit("bus: right, can_id: 0x05, master_id: 0x15,\n"
+                          "                     direction: -1, torque_limit_nm: 3.0",
+                          "bus: right, can_id: 0x05, master_id: 0x15,\n"
+                          "                     direction: -1, torque_limit_nm: 2.5"),
+            "bad.yaml: can.motors.right_hip_back.torque_limit_nm = 2.5: below "
+            "five_bar.joint_torque_max_nm = 3: the driver would clip one joint of a VMC command "
+            "the five-bar allows and turn the leg's force (raise torque_limit_nm or lower "
+            "joint_torque_max_nm)");
+  // Lumped wheel torque 2.2 N*m = 1.1 per wheel, above the wheels' 1 N*m clamp.
+  EXPECT_EQ(ErrorWithEdit("wheel_torque_max_nm: 2.0", "wheel_torque_max_nm: 2.2"),
+            "bad.yaml: limits.wheel_torque_max_nm = 2.2: the lumped wheel torque is shared "
+            "equally by the two wheels, 1.1 N*m each, above can.motors.left_wheel.torque_limit_nm "
+            "= 1");
+  // Lumped hip torque: 40 N*m is 20 N*m per leg; through J^T (|dphi0/dphi_i| about 0.35-0.5
+  // for the vertical leg, docs/robots.md) that is 7-10 N*m at a hip, far above the 3 N*m bound.
+  // Support force: (1.44 + 0.045) kg * 9.8 m/s^2 / 2 = 7.2765 N.
+  const std::string e = ErrorWithEdit("hip_torque_max_nm: 4.0", "hip_torque_max_nm: 40");
+  EXPECT_EQ(e.rfind("bad.yaml: limits.hip_torque_max_nm = 40: half of it per leg (20 N*m) with "
+                    "the static support force (body + legs) g / 2 = 7.276 N needs ",
+                    0),
+            0u)
+      << e;
+  EXPECT_NE(e.find("above five_bar.joint_torque_max_nm = 3"), std::string::npos) << e;
+  // The preset itself: 2 N*m per leg and (1.44 + 0.045) * 9.8 / 2 = 7.28 N fit the 3 N*m bound.
+  EXPECT_EQ(ErrorWithEdit("hip_torque_max_nm: 4.0", "hip_torque_max_nm: 4.0"), "(no error)");
+}
+
+TEST(RobotConfig, HipJointLimitsMustFitTheMotorsPositionRange) {
+  // Direction 1, zero offset 0: phi1 in [1.4, 3.7] is the motor angle [1.4, 3.7] (motor =
+  // (joint - offset) / direction), inside PMAX 12.5 but not inside a PMAX of 3.
+  EXPECT_EQ(ErrorWithEdit("bus: left, can_id: 0x02, master_id: 0x12,\n"
+                          "                    direction: 1, torque_limit_nm: 3.0, watchdog_s: "
+                          "0.01, comm_timeout_s: 0.1,\n"
+                          "                    position_max_rad: 12.5",
+                          "bus: left, can_id: 0x02, master_id: 0x12,\n"
+                          "                    direction: 1, torque_limit_nm: 3.0, watchdog_s: "
+                          "0.01, comm_timeout_s: 0.1,\n"
+                          "                    position_max_rad: 3.0"),
+            "bad.yaml: can.motors.left_hip_back.position_max_rad = 3: the joint limits "
+            "five_bar.phi1_limits_rad [1.4, 3.7] are motor angles [1.4, 3.7] rad (direction, "
+            "zero_offset_rad), outside the MIT position range +-3 rad");
 }
 
 }  // namespace

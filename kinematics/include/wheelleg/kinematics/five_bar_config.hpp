@@ -13,8 +13,10 @@
 ///     phi4_limits_rad: [min, max]   joint 4 (front motor E) limits, five-bar frame
 ///     joint_torque_max_nm: per hip motor, (0, 500]
 ///     singular_sin_min: optional, (0, 0.5], default 0.05 (see five_bar.hpp)
-///     left:  {joint1: {zero_offset_rad, direction: 1|-1}, joint4: {...}}
-///     right: {mirror: true}   or   {mirror: false, joint1: {...}, joint4: {...}}
+/// One geometry for both legs (the right leg is the left one's mirror image, both described in
+/// the five-bar frame of five_bar.hpp). No motor mounting here: which motor drives which joint
+/// is the robot file's `legs:` section, its sign and zero the drivers' `can:` motor `direction`
+/// and `zero_offset_rad` (leg_state.hpp).
 
 #include <string>
 #include <vector>
@@ -25,23 +27,15 @@
 
 namespace wheelleg::kinematics {
 
-/// Both legs: one geometry (the right leg is the left one's mirror image) and per-side mounting.
+/// Both legs: one geometry (the right leg is the left one's mirror image).
 struct FiveBarConfig {
   FiveBarParams params;
-  LegMounting left;
-  LegMounting right;
-  bool right_mirrored = true;         ///< right was derived from left by LegMounting::Mirrored()
   std::string source = "parameters";  ///< file it was read from (for error messages)
 
   /// Reads and validates a `five_bar:` section; calls Finish() on it and its sub-sections.
   /// Throws common::ConfigError naming file, key, value and allowed range, also when no joint
   /// configuration within the limits closes the linkage.
   static FiveBarConfig FromConfig(const common::ConfigSection& five_bar_section);
-
-  /// Mounting of one side.
-  [[nodiscard]] const LegMounting& mounting(LegSide side) const {
-    return side == LegSide::kLeft ? left : right;
-  }
 };
 
 /// Reachable virtual-leg length [m] in the assembly mode within the joint limits.

@@ -1,8 +1,8 @@
 #pragma once
 /// @file leg_state.hpp
 /// THE place that defines how the five-bar leg maps to the dynamics model's state
-/// (dynamics/include/wheelleg/dynamics/wheel_leg_model.hpp), how motor readings map to the
-/// five-bar joint angles, and the left/right mirroring. Figure and derivation: docs/kinematics.md.
+/// (dynamics/include/wheelleg/dynamics/wheel_leg_model.hpp). Figure and derivation:
+/// docs/kinematics.md.
 ///
 /// Frames. World side view seen from the robot's left: x forward, z up. The five-bar frame of
 /// five_bar.hpp is fixed to the body: x along A->E (forward), y down. With the body pitched by phi
@@ -21,17 +21,16 @@
 /// the hip motors deliver it through T = J^T (F, Tp). (The lumped model's Tp is the sum over both
 /// legs; each leg gets its share.)
 ///
-/// Motors. Each hip motor reports its own shaft angle q [rad] and speed [rad/s] in its own
-/// positive sense. The five-bar joint angle is
-///     phi = zero_offset_rad + direction * q,  dphi = direction * dq,  T_motor = direction * T_phi
-/// (the last from power T_motor dq = T_phi dphi). Joint 1 is the rear motor A (phi1), joint 4 the
-/// front motor E (phi4), on both sides.
-///
-/// Mirroring. Both legs use the five-bar frame seen from the robot's LEFT side. The right leg is
-/// the mirror image of the left one: the same motor, mounted on the other side, turns the other
-/// way when seen from the left, so a mirrored right joint has the left joint's zero_offset_rad
-/// and the opposite direction. This assumes both sides' encoder zeros were set at the same
-/// (mirror-image) pose; otherwise give the right side explicitly in the config.
+/// Motors. This module knows no motor. The five-bar joint angles phi1 (rear motor A) and phi4
+/// (front motor E) of BOTH legs are in this one five-bar frame; the drivers' `can:` motor
+/// `direction` and `zero_offset_rad` (drivers/can_config.hpp, the single owner of the
+/// motor-sense -> joint-sense mapping) turn each motor's own shaft angle into that joint angle,
+/// and the robot file's `legs:` section names which motor is joint 1, joint 4 and the wheel of
+/// each side (robot/robot_config.hpp, docs/robots.md). A right leg built as the mirror image of
+/// the left one therefore has the opposite `direction` in `can:`; nothing here flips it again.
+/// Physically, phi (any of phi0..phi4) increases when its link turns from pointing forward
+/// towards pointing down; in a drawing with forward to the right and up at the top (as above and
+/// in docs/kinematics.md) that is clockwise.
 
 #include <Eigen/Core>
 #include <numbers>
@@ -67,33 +66,5 @@ LegState LegStateFromPose(const FiveBarPose& pose, const Eigen::Vector2d& dq_rad
 
 /// Which leg.
 enum class LegSide { kLeft, kRight };
-
-/// Mounting of one hip motor: phi = zero_offset_rad + direction * q.
-struct JointMounting {
-  double zero_offset_rad = 0.0;
-  double direction = 1.0;  ///< +1 or -1
-};
-
-/// Mounting of the two hip motors of one leg.
-struct LegMounting {
-  JointMounting joint1;  ///< rear motor A -> phi1
-  JointMounting joint4;  ///< front motor E -> phi4
-
-  /// The mirror image (right from left): same offsets, opposite directions.
-  [[nodiscard]] LegMounting Mirrored() const noexcept;
-  /// Five-bar joint angles [rad] from motor angles (joint1, joint4) [rad].
-  [[nodiscard]] JointVector JointFromMotor(const Eigen::Vector2d& motor_angle_rad) const noexcept;
-  /// Motor angles [rad] that put the joints at q [rad].
-  [[nodiscard]] Eigen::Vector2d MotorFromJoint(const JointVector& q_rad) const noexcept;
-  /// Joint speeds [rad/s] from motor speeds [rad/s].
-  [[nodiscard]] Eigen::Vector2d JointRateFromMotor(
-      const Eigen::Vector2d& motor_speed_radps) const noexcept;
-  /// Motor torques [N*m] that produce the five-bar joint torques (T1, T2) [N*m].
-  [[nodiscard]] Eigen::Vector2d MotorTorqueFromJoint(
-      const Eigen::Vector2d& joint_torque_nm) const noexcept;
-  /// Five-bar joint torques [N*m] from measured motor torques [N*m].
-  [[nodiscard]] Eigen::Vector2d JointTorqueFromMotor(
-      const Eigen::Vector2d& motor_torque_nm) const noexcept;
-};
 
 }  // namespace wheelleg::kinematics

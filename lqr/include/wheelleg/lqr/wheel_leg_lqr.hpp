@@ -44,11 +44,12 @@ struct GainScheduleOptions {
 /// K(L0) sampled over [leg_length_min_m, leg_length_max_m] and fitted per entry:
 /// K_ij(L0) = sum_k coeffs[i][j][k] L0^k (k = 0..degree, ascending powers, L0 in metres).
 struct GainSchedule {
-  std::vector<double> leg_lengths_m;  ///< sample points (both ends included)
-  std::vector<WheelLegGain> gains;    ///< exact K at each sample
-  std::vector<double> worst_real_eig; ///< max Re(eig(A - BK)) (continuous) or max |eig| (discrete)
+  std::vector<double> leg_lengths_m;   ///< sample points (both ends included)
+  std::vector<WheelLegGain> gains;     ///< exact K at each sample
+  std::vector<double> worst_real_eig;  ///< max Re(eig(A - BK)) (continuous) or max |eig| (discrete)
   int degree = 3;
-  double dt_s = 0.0;
+  double dt_s = 0.0;           ///< design sample time (0: continuous-time CARE)
+  double loop_period_s = 0.0;  ///< period of the loop that will run it (0: not stated)
   /// coeffs[(i * 6 + j) * (degree + 1) + k].
   std::vector<double> coefficients;
   /// max over entries of max |fit - K| / max |K_ij| over the samples and the mid-points.
