@@ -39,6 +39,7 @@ int RunCheck(Args args, std::ostream& out, std::ostream& err) {
     j["robot"] = r.source;
     j["ok"] = r.ok();
     j["problems"] = r.problems;
+    j["warnings"] = r.warnings;
     if (r.config) {
       j["name"] = r.config->name;
       j["loop_rate_hz"] = r.config->can.loop_rate_hz;
@@ -91,6 +92,7 @@ int RunCheck(Args args, std::ostream& out, std::ostream& err) {
         }
       }
     }
+    for (const auto& w : r.warnings) out << "warning: " << w << "\n";
     if (r.ok()) {
       out << "OK: no problems found\n";
     } else {

@@ -38,8 +38,9 @@ class ProblemSink {
 };
 
 /// Validates the whole file; returns the config when every section parsed (cross-section
-/// problems are reported to the sink but still return the config). With `check_bus_load` the
-/// can: bus-load limit is part of the validation.
-std::optional<RobotConfig> Build(const common::ConfigSection& root, ProblemSink* sink);
+/// problems are reported to the sink but still return the config). With `check_bus_load` (and
+/// not collecting: the checker reports every bus itself) the bus-load limit is validated.
+std::optional<RobotConfig> Build(const common::ConfigSection& root, ProblemSink* sink,
+                                 bool check_bus_load = true);
 
 }  // namespace wheelleg::robot::internal

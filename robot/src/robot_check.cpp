@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <iomanip>
+#include <numbers>
 #include <sstream>
 
 #include "robot_build.hpp"
 #include "wheelleg/common/config_section.hpp"
+#include "wheelleg/kinematics/five_bar.hpp"
 #include "wheelleg/lqr/sampled_loop.hpp"
 
 namespace wheelleg::robot {
@@ -31,6 +34,59 @@ void CheckBusLoads(const RobotConfig& c, RobotCheckReport* r) {
           << " %: lower the rate or split the motors over more buses";
       r->problems.push_back(msg.str());
     }
+  }
+}
+
+// The operating region inside the five-bar workspace: every leg length of the range at every hip
+// angle |phi0 - pi/2| <= limits.theta_max_rad (the leg angle at an upright body) should have an
+// IK solution inside the joint limits, away from the knee singularity. A WARNING: theta_max_rad
+// is a planning bound of the lumped model, and short legs of both presets cannot swing that far.
+void CheckOperatingRegion(const RobotConfig& c, RobotCheckReport* r) {
+  const kinematics::FiveBar leg(c.five_bar.params);
+  const double lo = c.dynamics.leg_length_min_m, hi = c.dynamics.leg_length_max_m;
+  const double tmax = c.limits.theta_max_rad;
+  int bad = 0, total = 0;
+  double bad_l0 = 0.0, bad_theta = 0.0;
+  kinematics::FiveBarStatus bad_status = kinematics::FiveBarStatus::kOk;
+  constexpr int kL = 40, kT = 20;
+  for (int i = 0; i <= kL; ++i) {
+    for (int k = 0; k <= kT; ++k) {
+      const double l0 = lo + (hi - lo) * i / kL;
+      const double theta = -tmax + 2.0 * tmax * k / kT;
+      kinematics::JointVector q;
+      const auto st = leg.Inverse(l0, std::numbers::pi / 2.0 + theta, &q);
+      ++total;
+      if (st != kinematics::FiveBarStatus::kOk) {
+        if (bad++ == 0) {
+          bad_l0 = l0;
+          bad_theta = theta;
+          bad_status = st;
+        }
+      }
+    }
+  }
+  if (bad > 0) {
+    // The hip-angle range (phi0 - pi/2) the shortest leg does reach, for the message.
+    double a_min = 0.0, a_max = 0.0;
+    bool any = false;
+    for (int k = -400; k <= 400; ++k) {
+      const double alpha = 1.5 * k / 400.0;
+      kinematics::JointVector q;
+      if (leg.Inverse(lo, std::numbers::pi / 2.0 + alpha, &q) != kinematics::FiveBarStatus::kOk) {
+        continue;
+      }
+      a_min = any ? std::min(a_min, alpha) : alpha;
+      a_max = any ? std::max(a_max, alpha) : alpha;
+      any = true;
+    }
+    std::ostringstream msg;
+    msg << std::setprecision(3) << c.file << ": five_bar: " << bad << " of " << total
+        << " poses of the operating region (L0 in dynamics.leg_length_range_m, hip angle "
+        << "phi0 - pi/2 within +-limits.theta_max_rad = " << tmax
+        << " rad) are outside the joint limits or singular, e.g. L0 = " << bad_l0 << " m at "
+        << bad_theta << " rad: " << kinematics::ToString(bad_status);
+    if (any) msg << "; the shortest leg reaches hip angles [" << a_min << ", " << a_max << "] rad";
+    r->warnings.push_back(msg.str());
   }
 }
 
@@ -142,6 +198,7 @@ RobotCheckReport Check(
   r.config = internal::Build(*root, &sink);
   if (!r.config) return r;
   CheckBusLoads(*r.config, &r);
+  CheckOperatingRegion(*r.config, &r);
   CheckGains(*r.config, design, &r);
   return r;
 }

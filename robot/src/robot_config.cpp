@@ -229,7 +229,8 @@ void CrossChecks(const RobotConfig& c, ProblemSink* sink) {
 
 }  // namespace
 
-std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink) {
+std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
+                                 bool check_bus_load) {
   RobotConfig c;
   c.file = root.file();
   bool ok = true;
@@ -250,8 +251,9 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink) {
   ok &= sink->Stage([&] { c.lqr = lqr::LqrDesign::FromConfig(root.Section("lqr")); });
   bool can_ok = sink->Stage([&] {
     // Collecting: parse without the load limit and report every overloaded bus (robot_check).
-    c.can = sink->collecting() ? drivers::CanConfig::FromConfigUnchecked(root.Section("can"))
-                               : drivers::CanConfig::FromConfig(root.Section("can"));
+    c.can = sink->collecting() || !check_bus_load
+                ? drivers::CanConfig::FromConfigUnchecked(root.Section("can"))
+                : drivers::CanConfig::FromConfig(root.Section("can"));
   });
   std::array<LegMotors, 2> legs;
   bool legs_ok = sink->Stage([&] { legs = ReadLegNames(root.Section("legs")); });
@@ -289,15 +291,16 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink) {
 
 }  // namespace internal
 
-RobotConfig LoadRobotConfigFromString(const std::string& yaml_text,
-                                      const std::string& source_name) {
+RobotConfig LoadRobotConfigFromString(const std::string& yaml_text, const std::string& source_name,
+                                      const LoadOptions& options) {
   internal::ProblemSink sink(nullptr);
-  return *internal::Build(ConfigSection::FromString(yaml_text, source_name), &sink);
+  return *internal::Build(ConfigSection::FromString(yaml_text, source_name), &sink,
+                          options.check_bus_load);
 }
 
-RobotConfig LoadRobotConfig(const std::string& path) {
+RobotConfig LoadRobotConfig(const std::string& path, const LoadOptions& options) {
   internal::ProblemSink sink(nullptr);
-  return *internal::Build(ConfigSection::LoadFile(path), &sink);
+  return *internal::Build(ConfigSection::LoadFile(path), &sink, options.check_bus_load);
 }
 
 }  // namespace wheelleg::robot

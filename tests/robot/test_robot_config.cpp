@@ -183,9 +183,13 @@ TEST(RobotConfig, TheCanSectionIsValidatedByTheOneLoader) {
             "used by motor 'right_hip_back'");
   EXPECT_EQ(ErrorWithEdit("can:\n  loop_rate_hz: 500", "can:\n  loop_rate_hz: 500\n  loop_hz: 1"),
             "bad.yaml: can.loop_hz: unknown key (misspelled, or not used by this section)");
-  // The bus-load limit is part of loading (1 kHz: 81 % worst case on the DM buses).
-  EXPECT_NE(ErrorWithEdit("loop_rate_hz: 500", "loop_rate_hz: 1000").find("% load"),
-            std::string::npos);
+  // The bus-load limit is part of loading (1 kHz: 81 % worst case on the DM buses) unless the
+  // caller reports the load itself (`can budget`).
+  const std::string fast =
+      Replace(ReadFile("config/dm_balance.yaml"), "loop_rate_hz: 500", "loop_rate_hz: 1000");
+  EXPECT_NE(TextError(fast).find("81 % load"), std::string::npos) << TextError(fast);
+  EXPECT_EQ(LoadRobotConfigFromString(fast, "t.yaml", {.check_bus_load = false}).can.loop_rate_hz,
+            1000.0);
   EXPECT_NE(TextError("name: x\n").find("t.yaml: five_bar: missing required key"),
             std::string::npos);
 }

@@ -4,7 +4,9 @@
 /// section 4.2, eqs. 4.2.1-4.2.17, with the errata of docs/kinematics.md). Derivation, figure and
 /// sign conventions: docs/kinematics.md.
 ///
-/// Five-bar frame (one per leg, seen from the robot's LEFT side for both legs):
+/// Five-bar frame (one per leg, the same frame for both legs; drawn below with forward to the
+/// right, i.e. as seen from the robot's right side; physically an angle increases when its link
+/// turns from pointing forward towards pointing down):
 ///   origin at the rear hip motor A; x along A->E, pointing FORWARD; y pointing DOWN, towards the
 ///   wheel. Every angle is measured from +x towards +y (clockwise in the usual side view with x to
 ///   the right and z up). E (front hip motor) is at (l5, 0).

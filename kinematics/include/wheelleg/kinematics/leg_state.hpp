@@ -4,7 +4,8 @@
 /// (dynamics/include/wheelleg/dynamics/wheel_leg_model.hpp). Figure and derivation:
 /// docs/kinematics.md.
 ///
-/// Frames. World side view seen from the robot's left: x forward, z up. The five-bar frame of
+/// Frames. World side view drawn with x forward to the right and z up (the view from the robot's
+/// right side; docs/kinematics.md section 1). The five-bar frame of
 /// five_bar.hpp is fixed to the body: x along A->E (forward), y down. With the body pitched by phi
 /// (> 0 nose-up, counter-clockwise in this view), the virtual leg C - M = L0 (cos phi0, sin phi0)
 /// in the five-bar frame is, in the world,

@@ -8,6 +8,8 @@
 ///     lqr.fit_degree), evaluated AS FITTED on a 1 mm grid of the leg-length range and on every
 ///     sample: the spectral radius of the sampled loop Ad - Bd K(L0) must be below 1 at every
 ///     leg length, and its delay margin (lqr/sampled_loop.hpp) is reported per leg length.
+///   - warning: the operating region (leg-length range x hip angle within +-theta_max_rad) inside
+///     the five-bar workspace within the joint limits.
 /// Within one section only its first problem is reported (a section's parser stops there);
 /// every section, every cross-section check and every bus is still checked.
 
@@ -36,6 +38,9 @@ struct GainMarginSample {
 struct RobotCheckReport {
   std::string source;
   std::vector<std::string> problems;  ///< every problem found, one complete message each
+  /// Findings that do not make the file wrong (exit code unchanged): poses of the operating
+  /// region (leg range x hip angle within +-limits.theta_max_rad) the five-bar cannot take.
+  std::vector<std::string> warnings;
   std::optional<RobotConfig> config;  ///< when every section parsed
   std::vector<drivers::BusLoad> bus_loads;
   double max_bus_load = 0.0;

@@ -87,12 +87,18 @@ struct RobotConfig {
 /// The motor's own-sense torque [N*m] that gives the joint torque `joint_nm`.
 [[nodiscard]] double MotorTorqueFromJoint(const drivers::MotorConfig& m, double joint_nm) noexcept;
 
+struct LoadOptions {
+  /// Reject a bus above can.max_bus_load (false: for `wheelleg can budget`, which reports it).
+  bool check_bus_load = true;
+};
+
 /// Loads and validates a robot file. Throws common::ConfigError naming file, key, value, range
 /// (the first problem found; `wheelleg check` lists all of them, see robot_check.hpp).
-RobotConfig LoadRobotConfig(const std::string& path);
+RobotConfig LoadRobotConfig(const std::string& path, const LoadOptions& options = {});
 
 /// The same from YAML text (`source_name` stands for the file in messages). Malformed YAML of
 /// any kind is a common::ConfigError, never another exception.
-RobotConfig LoadRobotConfigFromString(const std::string& yaml_text, const std::string& source_name);
+RobotConfig LoadRobotConfigFromString(const std::string& yaml_text, const std::string& source_name,
+                                      const LoadOptions& options = {});
 
 }  // namespace wheelleg::robot
