@@ -115,14 +115,12 @@ void CheckGains(const RobotConfig& c, GainDesign design, RobotCheckReport* r) {
   opt.step_m = c.lqr.schedule_step_m;
   opt.dt_s = design == GainDesign::kLoopRate ? period : 0.0;
   const lqr::GainScheduleResult res = lqr::ComputeGainSchedule(model, c.lqr, opt);
-  const std::string what =
-      std::string("the exported LQR gain schedule (") +
-      (design == GainDesign::kLoopRate ? "DARE at the loop period " : "continuous-time CARE, ") +
-      (design == GainDesign::kLoopRate ? FormatNumber(period) + " s" : std::string("")) +
-      (design == GainDesign::kLoopRate
-           ? ""
-           : "held over the loop period " + FormatNumber(period) + " s") +
-      ", degree-" + std::to_string(opt.degree) + " fit)";
+  const std::string design_text =
+      design == GainDesign::kLoopRate
+          ? "DARE at the loop period " + FormatNumber(period) + " s"
+          : "continuous-time CARE, held over the loop period " + FormatNumber(period) + " s";
+  const std::string what = "the exported LQR gain schedule (" + design_text + ", degree-" +
+                           std::to_string(opt.degree) + " fit)";
   if (!res.ok) {
     r->problems.push_back(c.file + ": lqr: " + what + " cannot be designed: " + res.message);
     return;
