@@ -22,6 +22,7 @@
 #include "wheelleg/drivers/candump_log.hpp"
 #include "wheelleg/drivers/dm_codec.hpp"
 #include "wheelleg/drivers/socketcan.hpp"
+#include "wheelleg/robot/robot_config.hpp"
 
 namespace wheelleg::apps {
 namespace {
@@ -39,12 +40,10 @@ const char* kUsage =
     "See wheelleg can <action> --help.\n";
 
 /// Loads the robot file's `can` section; the other top-level sections belong to other modules.
-common::ConfigSection LoadCanSection(const std::string& path) {
-  const common::ConfigSection root = common::ConfigSection::LoadFile(path);
-  for (const auto& key : root.Keys()) {
-    if (key != "can") root.MarkRead(key);
-  }
-  return root.Section("can");
+// The whole robot file is validated by the one loader (robot/), whatever the subcommand reads;
+// `can budget` reports an overloaded bus instead of refusing the file.
+CanConfig LoadCan(const std::string& path, bool check_bus_load = true) {
+  return robot::LoadRobotConfig(path, {.check_bus_load = check_bus_load}).can;
 }
 
 std::string Percent(double fraction) {
@@ -61,7 +60,7 @@ int RunBudget(Args args, std::ostream& out, std::ostream& err) {
                  {{"robot", "FILE", "robot YAML with a can: section", "", true},
                   {"json", "", "machine-readable output", "", false}});
   if (!cl.Parse(args, out)) return 0;
-  const CanConfig config = CanConfig::FromConfigUnchecked(LoadCanSection(cl.Get("robot")));
+  const CanConfig config = LoadCan(cl.Get("robot"), /*check_bus_load=*/false);
   const auto loads = config.ComputeBusLoads();
   bool over = false;
   nlohmann::json j;
@@ -216,7 +215,7 @@ int RunDecode(Args args, std::ostream& out, std::ostream& err) {
   if (!cl.Parse(rest, out)) return 0;
   if (file.empty())
     throw UsageError("missing the candump log FILE (wheelleg can decode FILE --robot R)");
-  drivers::FrameDecoder decoder(CanConfig::FromConfig(LoadCanSection(cl.Get("robot"))));
+  drivers::FrameDecoder decoder(LoadCan(cl.Get("robot")));
   LineReader in(file);
   if (!in.ok()) {
     err << "wheelleg can decode: cannot open '" << Escaped(file) << "': " << in.error() << "\n";
@@ -300,7 +299,7 @@ DmTarget ResolveDm(const CommandLine& cl) {
   DmTarget t;
   const std::string motor = cl.Get("motor");
   std::optional<CanConfig> config;
-  if (cl.Has("robot")) config = CanConfig::FromConfig(LoadCanSection(cl.Get("robot")));
+  if (cl.Has("robot")) config = LoadCan(cl.Get("robot"));
   if (motor.rfind("dm:", 0) == 0) {
     t.can_id = static_cast<std::uint32_t>(
         ParseNumber(motor.substr(3), "--motor dm:N", common::Range::Closed(1, 0x7FE)));

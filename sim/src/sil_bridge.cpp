@@ -71,12 +71,14 @@ class SilBridge::CommandTap final : public drivers::VirtualBusNode {
   std::vector<std::int64_t> arrival_ns_;
 };
 
-MotorJointMap PresetMotorJointMap() {
+MotorJointMap MotorJointMapOf(const robot::RobotConfig& robot) {
   MotorJointMap map;
-  const char* sides[2] = {"left", "right"};
+  const kinematics::LegSide sides[2] = {kinematics::LegSide::kLeft, kinematics::LegSide::kRight};
   for (int s = 0; s < 2; ++s) {
-    const std::string p = sides[s];
-    map[s] = {p + "_hip_back", p + "_hip_front", p + "_wheel"};
+    const robot::LegMotors& leg = robot.leg(sides[s]);
+    map[s] = {leg.names[static_cast<std::size_t>(robot::LegJoint::kJoint1)],
+              leg.names[static_cast<std::size_t>(robot::LegJoint::kJoint4)],
+              leg.names[static_cast<std::size_t>(robot::LegJoint::kWheel)]};
   }
   return map;
 }

@@ -43,3 +43,8 @@ wheelleg_robot_cli_test(lqr_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
   lqr --robot tests/robot/data/dm_broken_can.yaml --leg-length 0.1)
 wheelleg_robot_cli_test(gains_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
   gains --robot tests/robot/data/dm_broken_can.yaml)
+# ... and so do the `can` tools (issue 8: `can budget` accepted a broken dynamics: section).
+wheelleg_robot_cli_test(can_budget_cli_broken_dynamics "dynamics.gravity_mps2 = -9.8"
+  can budget --robot tests/robot/data/dm_broken_dynamics.yaml)
+wheelleg_robot_cli_exit_test(can_budget_cli_broken_dynamics_exit 1
+  can budget --robot tests/robot/data/dm_broken_dynamics.yaml)

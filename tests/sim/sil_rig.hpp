@@ -43,12 +43,12 @@ struct SilRig {
       : robot(robot::LoadRobotConfig(preset)),
         can(std::move(can_config)),
         plant(MujocoPlant::Generated(robot)),
-        bridge(&plant, can, PresetMotorJointMap(), options) {
+        bridge(&plant, can, MotorJointMapOf(robot), options) {
     for (const auto& b : can.buses) {
       buses.push_back(std::make_unique<drivers::MotorBus>(b.name, can.MotorsOnBus(b.name),
                                                           &bridge.port(b.name)));
     }
-    const MotorJointMap map = PresetMotorJointMap();
+    const MotorJointMap map = MotorJointMapOf(robot);
     for (int side = 0; side < 2; ++side) {
       refs[side][0] = Ref(map[side].rear_hip);
       refs[side][1] = Ref(map[side].front_hip);

@@ -567,23 +567,23 @@ TEST(SilBridge, BadMotorMapOrRateIsAConfigErrorNamingIt) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  MotorJointMap map = PresetMotorJointMap();
+  MotorJointMap map = MotorJointMapOf(robot);
   map[kRight].wheel = "right_wheeel";
   expect_error(can, map, "right.wheel = 'right_wheeel': no such motor");
-  map = PresetMotorJointMap();
+  map = MotorJointMapOf(robot);
   map[kLeft].front_hip = "left_hip_back";
   expect_error(can, map, "left.front_hip = 'left_hip_back': motor mapped twice");
   drivers::CanConfig slow = can;
   slow.loop_rate_hz = 300.0;  // 3.33 plant steps
-  expect_error(slow, PresetMotorJointMap(), "loop_rate_hz = 300");
+  expect_error(slow, MotorJointMapOf(robot), "loop_rate_hz = 300");
   drivers::CanConfig extra = can;
   extra.motors.push_back(extra.motors.back());
   extra.motors.back().name = "spare";
   extra.motors.back().command_id = 0x09;
   extra.motors.back().feedback_id = 0x19;
-  expect_error(extra, PresetMotorJointMap(), "'spare' drives no joint");
+  expect_error(extra, MotorJointMapOf(robot), "'spare' drives no joint");
   // The preset map itself is accepted.
-  EXPECT_NO_THROW(SilBridge(&plant, can, PresetMotorJointMap()));
+  EXPECT_NO_THROW(SilBridge(&plant, can, MotorJointMapOf(robot)));
 }
 
 }  // namespace

@@ -6,7 +6,7 @@
 /// the drivers' emulators (DM MIT, DJI C620, LK) on an in-process drivers::VirtualCanNetwork, and
 /// the bridge moves their shafts with the plant and applies their output torques to it.
 ///
-///     SilBridge bridge(&plant, can_config, PresetMotorJointMap(), options);
+///     SilBridge bridge(&plant, can_config, MotorJointMapOf(robot), options);
 ///     drivers::MotorBus bus(name, can_config.MotorsOnBus(name), &bridge.port(name));  // per bus
 ///     for (;;) {
 ///       bridge.BeginStep();                       // bus events, plant Step1, shafts, IMU, torques
@@ -22,7 +22,7 @@
 /// bridge applies exactly the inverse, motor = (joint - zero_offset_rad) / direction, and gives
 /// the emulator the OUTPUT-shaft motion (the C620 emulator multiplies by its gear ratio itself).
 /// Which motor drives which joint is a MotorJointMap (motor names per side and joint), until the
-/// robot file names them (PresetMotorJointMap fills it from the presets' names).
+/// robot file names them (MotorJointMapOf reads it from the robot file's `legs:`).
 ///
 /// Timing model (bus time = the bridge's clock, now_ns() = steps * plant dt, from 0). Everything
 /// on the bus is rounded to the nearest plant step: an event in [t_k - dt/2, t_k + dt/2) acts as
@@ -80,9 +80,9 @@ struct SideMotorNames {
 /// Indexed by side (kLeft, kRight of mjcf_model.hpp).
 using MotorJointMap = std::array<SideMotorNames, 2>;
 
-/// The presets' names (config/*.yaml `can: motors:`): <side>_hip_back (rear, A),
-/// <side>_hip_front (front, E), <side>_wheel. Replace by the robot file's mapping when it has one.
-MotorJointMap PresetMotorJointMap();
+/// The robot file's mapping (`legs:`, robot_config.hpp: the one place that names which motor
+/// drives which joint).
+MotorJointMap MotorJointMapOf(const robot::RobotConfig& robot);
 
 struct SilBridgeOptions {
   drivers::EmulatorOptions emulator;  ///< DM/LK reply latency, temperature
