@@ -32,7 +32,7 @@ log=$(mktemp)
 # The config files are read relative to the working directory: run the binary from the
 # source root inside the VM too (copied in with --extra).
 bash "$VM" --no-install -t 300 --test-timeout 240 -e WHEELLEG_REQUIRE_VCAN=1 \
-  -e WHEELLEG_SOURCE_DIR="$ROOT" ${CLI:+-e WHEELLEG_CLI="$CLI" -x "$CLI"}   -x "$ROOT/config" "$BIN" -- --gtest_color=no 2>&1 | tee "$log"
+  -e WHEELLEG_SOURCE_DIR="$ROOT" ${CLI:+-e WHEELLEG_CLI="$CLI" -x "$CLI"}   -x "$ROOT/config" -x "$ROOT/tests/drivers/data" "$BIN" -- --gtest_color=no 2>&1 | tee "$log"
 rc=${PIPESTATUS[0]}
 if [ "$rc" = 125 ]; then
   reason=$(grep -m1 -iE "can-vm: (error|die|fatal)|missing|failed" "$log" || tail -1 "$log")

@@ -67,28 +67,38 @@ TEST(CanCli, BudgetOfBothPresets) {
   EXPECT_NE(text.out.find("40.5 % worst case"), std::string::npos) << text.out;
 }
 
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A preset with one line of it replaced (every command loads the whole file, so a test file must
+// be a whole robot file apart from the defect under test).
+std::string PresetWith(const std::string& preset, const std::string& from, const std::string& to) {
+  std::string y = ReadFile(preset);
+  const auto at = y.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) y.replace(at, from.size(), to);
+  return y;
+}
+
 TEST(CanCli, BudgetReportsAnOverloadedBus) {
-  std::string y =
-      "name: x\ndynamics: {}\ncan:\n  loop_rate_hz: 1000\n  buses: {a: {interface: can0, "
-      "bitrate_bps: 1000000}}\n  motors:\n";
-  for (int i = 1; i <= 4; ++i) {
-    y += "    m" + std::to_string(i) +
-         ": {protocol: dm_mit, model: DM-J4310-2EC, bus: a, can_id: " + std::to_string(i) +
-         ", master_id: " + std::to_string(16 + i) +
-         ", direction: 1, torque_limit_nm: 3, watchdog_s: 0.01, comm_timeout_s: 0.1, "
-         "position_max_rad: 12.5, "
-         "velocity_max_radps: 30, torque_max_nm: 10}\n";
-  }
+  // dm_balance at 1 kHz: 3 commands + 3 replies per cycle and bus = 6000 frames/s of 135 bits
+  // (worst-case stuffing) = 810 kbit/s on a 1 Mbit/s bus = 81.0 % (by hand).
+  const std::string y =
+      PresetWith("config/dm_balance.yaml", "loop_rate_hz: 500", "loop_rate_hz: 1000");
   const std::string path = WriteTemp("overloaded.yaml", y);
   const Result r = RunCli("can budget --robot " + path);
   EXPECT_EQ(r.rc, 1);
-  EXPECT_NE(r.out.find("108.0 % worst case  OVERLOADED"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("81.0 % worst case  OVERLOADED"), std::string::npos) << r.out;
   EXPECT_NE(r.err.find("above 80.0 %"), std::string::npos) << r.err;
   // Loading it for decoding (or anything else) fails with the configuration error.
   const Result d = RunCli("can decode tests/drivers/data/rm_infantry_bringup.log --robot " + path);
   EXPECT_EQ(d.rc, 1);
   EXPECT_NE(d.err.find("configuration error"), std::string::npos) << d.err;
-  EXPECT_NE(d.err.find("108 %"), std::string::npos) << d.err;
+  EXPECT_NE(d.err.find("81 %"), std::string::npos) << d.err;
   EXPECT_TRUE(d.out.empty());
 }
 
@@ -193,7 +203,8 @@ TEST(CanCli, DecodeErrorOutputIsBoundedAndEscaped) {
   text += std::string(5000, 'A') + "\n";
   text += "(2.0) can0 201#1FFF01F4FC182800\n";
   const std::string path = WriteTemp("noise.log", text);
-  const Result r = RunCli("can decode " + path + " --robot config/rm_infantry.yaml");
+  const Result r =
+      RunCli("can decode " + path + " --robot tests/drivers/data/rm_infantry_c620.yaml");
   EXPECT_EQ(r.rc, 1);
   EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "raw bytes echoed to the terminal";
   EXPECT_EQ(r.err.find('\x07'), std::string::npos);
@@ -231,9 +242,9 @@ TEST(CanCli, ConfigurationErrorsNameFileAndKey) {
   const Result missing = RunCli("can budget --robot /nonexistent/robot.yaml");
   EXPECT_EQ(missing.rc, 1);
   EXPECT_NE(missing.err.find("/nonexistent/robot.yaml"), std::string::npos) << missing.err;
-  const std::string path = WriteTemp("badkey.yaml",
-                                     "can:\n  loop_rate_hz: 50000\n  buses: {a: {interface: can0, "
-                                     "bitrate_bps: 1000000}}\n  motors: {}\n");
+  const std::string path = WriteTemp(
+      "badkey.yaml",
+      PresetWith("config/dm_balance.yaml", "loop_rate_hz: 500", "loop_rate_hz: 50000"));
   const Result r = RunCli("can budget --robot " + path);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("can.loop_rate_hz = 50000"), std::string::npos) << r.err;

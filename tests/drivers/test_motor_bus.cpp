@@ -461,16 +461,31 @@ TEST(MotorBus, CommandTimeoutMakesTheMotorsLimp) {
 }
 
 TEST(MotorBus, DjiAndLkCommandsTimeOutToo) {
-  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
-  rig.BringUp();
-  auto [wb, wi] = rig.Motor("left_wheel");
-  ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
-  rig.Cycle();
-  auto& c620 = static_cast<C620Emulator&>(rig.Emulator("left_wheel"));
-  EXPECT_EQ(c620.current_raw(), 8192);  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw
-  rig.CycleN(6);
-  EXPECT_EQ(c620.current_raw(), 0);
-  EXPECT_TRUE(wb->state(wi).command_timed_out);
+  {  // DJI C620 (the former rm_infantry wheel layout, kept as test data)
+    Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
+    rig.BringUp();
+    auto [wb, wi] = rig.Motor("left_wheel");
+    ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
+    rig.Cycle();
+    auto& c620 = static_cast<C620Emulator&>(rig.Emulator("left_wheel"));
+    EXPECT_EQ(c620.current_raw(), 8192);  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw
+    rig.CycleN(6);
+    EXPECT_EQ(c620.current_raw(), 0);
+    EXPECT_TRUE(wb->state(wi).command_timed_out);
+  }
+  {  // LK MF9025 hub wheels (config/rm_infantry.yaml)
+    Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
+    rig.BringUp();
+    auto [wb, wi] = rig.Motor("left_wheel");
+    ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
+    rig.Cycle();
+    const auto& lk = rig.Emulator("left_wheel");
+    // 3 N*m / 0.635 N*m/A = 4.724 A = 586.4 LSB of 33/4096 A: within one LSB (0.0051 N*m).
+    EXPECT_NEAR(lk.applied_torque_nm(), 3.0, 0.635 * 33.0 / 4096.0);
+    rig.CycleN(6);
+    EXPECT_EQ(lk.applied_torque_nm(), 0.0);
+    EXPECT_TRUE(wb->state(wi).command_timed_out);
+  }
 }
 
 // A transport that always has another frame (a babbling node, a feedback flood) and whose
