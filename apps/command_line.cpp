@@ -1,7 +1,12 @@
 #include "command_line.hpp"
 
 #include <cmath>
+#include <exception>
+#include <nlohmann/json.hpp>
 #include <sstream>
+#include <streambuf>
+
+#include "wheelleg/common/config_section.hpp"
 
 namespace wheelleg::apps {
 
@@ -15,7 +20,8 @@ bool CommandLine::Parse(std::span<const std::string> args, std::ostream& out) {
       out << Help();
       return false;
     }
-    if (a.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + a + "' (flags start with --)");
+    if (a.rfind("--", 0) != 0)
+      throw UsageError("unexpected argument '" + a + "' (flags start with --)");
     std::string name = a.substr(2);
     std::string value;
     bool has_inline_value = false;
@@ -36,7 +42,8 @@ bool CommandLine::Parse(std::span<const std::string> args, std::ostream& out) {
       continue;
     }
     if (!has_inline_value) {
-      if (i + 1 >= args.size()) throw UsageError("flag --" + name + " needs a value " + spec->value_name);
+      if (i + 1 >= args.size())
+        throw UsageError("flag --" + name + " needs a value " + spec->value_name);
       value = args[++i];
     }
     values_[name] = value;
@@ -85,10 +92,11 @@ double CommandLine::NumberOr(const std::string& name, double fallback,
 }
 
 long CommandLine::Integer(const std::string& name, long min_value, long max_value) const {
-  const double v = ParseNumber(Get(name), "--" + name,
-                               common::Range::Closed(static_cast<double>(min_value),
-                                                     static_cast<double>(max_value)));
-  if (std::floor(v) != v) throw UsageError("--" + name + " = " + Get(name) + ": must be an integer");
+  const double v = ParseNumber(
+      Get(name), "--" + name,
+      common::Range::Closed(static_cast<double>(min_value), static_cast<double>(max_value)));
+  if (std::floor(v) != v)
+    throw UsageError("--" + name + " = " + Get(name) + ": must be an integer");
   return static_cast<long>(v);
 }
 
@@ -104,7 +112,8 @@ std::vector<double> CommandLine::Numbers(const std::string& name, std::size_t co
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    out.push_back(ParseNumber(item, "--" + name + " item " + std::to_string(out.size() + 1), range));
+    out.push_back(
+        ParseNumber(item, "--" + name + " item " + std::to_string(out.size() + 1), range));
   }
   if (out.empty() || (count != 0 && out.size() != count)) {
     throw UsageError("--" + name + " = '" + text + "': expected " +
@@ -139,6 +148,130 @@ std::string CommandLine::Help() const {
   }
   os << "  --help                        this text\n";
   return os.str();
+}
+
+std::string_view ToString(ErrorKind kind) noexcept {
+  switch (kind) {
+    case ErrorKind::kUsage:
+      return "usage";
+    case ErrorKind::kConfig:
+      return "config";
+    case ErrorKind::kRuntime:
+      return "runtime";
+  }
+  return "runtime";
+}
+
+bool WantsJson(std::span<const std::string> args) {
+  for (const auto& a : args) {
+    if (a == "--json") return true;
+  }
+  return false;
+}
+
+namespace {
+
+nlohmann::ordered_json ErrorObject(ErrorKind kind, const std::string& message, int exit_code) {
+  nlohmann::ordered_json e;
+  e["kind"] = std::string(ToString(kind));
+  e["message"] = message;
+  e["exit_code"] = exit_code;
+  return e;
+}
+
+// Writes everything to two stream buffers (the real stderr and a copy kept for the JSON error).
+class TeeBuf : public std::streambuf {
+ public:
+  TeeBuf(std::streambuf* a, std::streambuf* b) : a_(a), b_(b) {}
+
+ protected:
+  int overflow(int c) override {
+    if (c == traits_type::eof()) return traits_type::not_eof(c);
+    const char ch = traits_type::to_char_type(c);
+    a_->sputc(ch);
+    b_->sputc(ch);
+    return c;
+  }
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    a_->sputn(s, n);
+    b_->sputn(s, n);
+    return n;
+  }
+  int sync() override { return a_->pubsync() | b_->pubsync(); }
+
+ private:
+  std::streambuf* a_;
+  std::streambuf* b_;
+};
+
+std::string Trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+std::string ErrorJson(ErrorKind kind, const std::string& message, int exit_code) {
+  nlohmann::ordered_json j;
+  j["error"] = ErrorObject(kind, message, exit_code);
+  return j.dump();
+}
+
+int RunSubcommand(const Subcommand& command, std::span<const std::string> args, std::ostream& out,
+                  std::ostream& err) {
+  const bool json = WantsJson(args);
+  std::ostringstream held_out;
+  std::ostringstream err_copy;
+  TeeBuf tee(err.rdbuf(), err_copy.rdbuf());
+  std::ostream tee_err(&tee);
+  std::ostream& run_out = json ? static_cast<std::ostream&>(held_out) : out;
+  std::ostream& run_err = json ? tee_err : err;
+
+  const std::string prefix = "wheelleg " + command.name + ": ";
+  int code = 0;
+  ErrorKind kind = ErrorKind::kRuntime;
+  std::string message;
+  try {
+    code = command.run(args, run_out, run_err);
+    if (code != 0) {
+      kind = code == 2 ? ErrorKind::kUsage : ErrorKind::kRuntime;
+      message = Trimmed(err_copy.str());
+      if (message.empty()) message = "failed with exit code " + std::to_string(code);
+    }
+  } catch (const UsageError& e) {
+    err << prefix << e.what() << "\n";
+    code = 2;
+    kind = ErrorKind::kUsage;
+    message = e.what();
+  } catch (const common::ConfigError& e) {
+    err << prefix << "configuration error: " << e.what() << "\n";
+    code = 1;
+    kind = ErrorKind::kConfig;
+    message = e.what();
+  } catch (const std::exception& e) {
+    err << prefix << "error: " << e.what() << "\n";
+    code = 1;
+    kind = ErrorKind::kRuntime;
+    message = e.what();
+  } catch (...) {
+    err << prefix << "error: unknown exception\n";
+    code = 1;
+    kind = ErrorKind::kRuntime;
+    message = "unknown exception";
+  }
+  run_err.flush();
+  if (!json) return code;
+  const std::string text = held_out.str();
+  if (code == 0) {
+    out << text;
+    return code;
+  }
+  // The subcommand's own output (e.g. a result object with a failed status, or the frames
+  // decoded before a malformed line) stays; the error object is always the last line.
+  out << text;
+  if (!text.empty() && text.back() != '\n') out << "\n";
+  out << ErrorJson(kind, message, code) << "\n";
+  return code;
 }
 
 }  // namespace wheelleg::apps

@@ -9,6 +9,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "wheelleg/common/range.hpp"
@@ -23,8 +24,8 @@ class UsageError : public std::runtime_error {
 
 /// One flag of a subcommand. `takes_value` false makes a boolean switch (--json).
 struct FlagSpec {
-  std::string name;          ///< without the leading "--"
-  std::string value_name;    ///< e.g. "FILE", "L_M"; empty for a switch
+  std::string name;        ///< without the leading "--"
+  std::string value_name;  ///< e.g. "FILE", "L_M"; empty for a switch
   std::string help;
   std::string default_text;  ///< shown in --help; empty: required or no default
   bool required = false;
@@ -76,5 +77,35 @@ struct Subcommand {
   std::string summary;
   std::function<int(std::span<const std::string>, std::ostream&, std::ostream&)> run;
 };
+
+/// What went wrong, for the JSON error object: a CLI mistake (exit 2), a bad configuration file
+/// (common::ConfigError, exit 1) or a failure while running (any other exception, or a
+/// subcommand returning a non-zero code itself).
+enum class ErrorKind { kUsage, kConfig, kRuntime };
+
+/// "usage", "config", "runtime".
+[[nodiscard]] std::string_view ToString(ErrorKind kind) noexcept;
+
+/// True if `args` contains the switch --json.
+[[nodiscard]] bool WantsJson(std::span<const std::string> args);
+
+/// The error object printed on stdout with --json:
+/// {"error": {"kind": "usage|config|runtime", "message": "...", "exit_code": N}}.
+[[nodiscard]] std::string ErrorJson(ErrorKind kind, const std::string& message, int exit_code);
+
+/// Runs `command` on `args` (the arguments after the subcommand word) with the error policy of
+/// every subcommand:
+/// - UsageError: "wheelleg NAME: message" on `err`, exit 2; common::ConfigError: "wheelleg NAME:
+///   configuration error: message", exit 1; any other exception: "wheelleg NAME: error: message",
+///   exit 1; a non-zero code returned by the subcommand is kept (its message is what it wrote on
+///   `err`).
+/// - With --json, the subcommand's stdout is held back until it ends. On success it is written
+///   unchanged. On failure it is written (a result object with a failed status, the frames
+///   decoded before a malformed line, ...) followed by one line holding the object of ErrorJson:
+///   the last line of stdout is always {"error": {"kind": ..., "message": ..., "exit_code": N}}.
+///   For an error returned by the subcommand (no exception), the message is what it wrote on
+///   `err`.
+int RunSubcommand(const Subcommand& command, std::span<const std::string> args, std::ostream& out,
+                  std::ostream& err);
 
 }  // namespace wheelleg::apps

@@ -5,7 +5,6 @@
 
 #include "command_line.hpp"
 #include "commands.hpp"
-#include "wheelleg/common/config_section.hpp"
 
 namespace wheelleg::apps {
 namespace {
@@ -23,27 +22,26 @@ std::vector<Subcommand> AllSubcommands() {
 int Main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 1, argv + argc);
   const auto commands = AllSubcommands();
-  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
     std::cout << "usage: wheelleg <subcommand> [flags]   (wheelleg <subcommand> --help)\n\n";
     for (const auto& c : commands) std::cout << "  " << c.name << "\t" << c.summary << "\n";
-    return args.empty() ? 2 : 0;
+    return 0;
   }
   for (const auto& c : commands) {
-    if (c.name != args[0]) continue;
-    try {
-      return c.run(std::span<const std::string>(args).subspan(1), std::cout, std::cerr);
-    } catch (const UsageError& e) {
-      std::cerr << "wheelleg " << c.name << ": " << e.what() << "\n";
-      return 2;
-    } catch (const common::ConfigError& e) {
-      std::cerr << "wheelleg " << c.name << ": configuration error: " << e.what() << "\n";
-      return 1;
-    } catch (const std::exception& e) {
-      std::cerr << "wheelleg " << c.name << ": error: " << e.what() << "\n";
-      return 1;
+    if (!args.empty() && c.name == args[0]) {
+      return RunSubcommand(c, std::span<const std::string>(args).subspan(1), std::cout, std::cerr);
     }
   }
-  std::cerr << "wheelleg: unknown subcommand '" << args[0] << "' (see wheelleg --help)\n";
+  std::string message;
+  if (args.empty() || args[0].rfind("--", 0) == 0) {
+    message = "missing subcommand (";
+    for (const auto& c : commands) message += (&c == &commands.front() ? "" : ", ") + c.name;
+    message += "; see wheelleg --help)";
+  } else {
+    message = "unknown subcommand '" + args[0] + "' (see wheelleg --help)";
+  }
+  std::cerr << "wheelleg: " << message << "\n";
+  if (WantsJson(args)) std::cout << ErrorJson(ErrorKind::kUsage, message, 2) << "\n";
   return 2;
 }
 
