@@ -46,13 +46,19 @@ if(WHEELLEG_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
+# Robot presets, so installed tools and consumers have the seed's robot files.
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wheelleg/config)
+
+
 include(CMakePackageConfigHelpers)
 install(EXPORT wheellegTargets NAMESPACE wheelleg:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)
+set(WHEELLEG_INSTALL_CONFIGDIR ${CMAKE_INSTALL_DATADIR}/wheelleg/config)
 configure_package_config_file(cmake/wheellegConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg
+  PATH_VARS WHEELLEG_INSTALL_CONFIGDIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wheellegConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfig.cmake
-  ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfigVersion.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/wheellegConfigVersion.cmake cmake/FindWheellegMpcDeps.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wheelleg)
