@@ -6,6 +6,8 @@ option(WHEELLEG_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WHEELLEG_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(WHEELLEG_WERROR "Treat warnings as errors" OFF)
 option(WHEELLEG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(WHEELLEG_FUZZ
+  "Build only the libFuzzer targets (fuzz/) and the libraries they need, instrumented; clang only" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,6 +15,23 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+if(WHEELLEG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "WHEELLEG_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(WHEELLEG_SANITIZE)
+    message(FATAL_ERROR "WHEELLEG_FUZZ already builds with ASan + UBSan: leave WHEELLEG_SANITIZE off")
+  endif()
+  # No tests, benchmarks, apps or mpc. Coverage + ASan + UBSan go on the libraries that hold the
+  # decoders and readers (WHEELLEG_FUZZ_INSTRUMENTED, below); dynamics and lqr (Eigen-heavy,
+  # very slow to compile instrumented) are linked plain.
+  set(WHEELLEG_BUILD_TESTS OFF)
+  set(WHEELLEG_BUILD_BENCH OFF)
+  set(WHEELLEG_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -32,8 +51,15 @@ add_subdirectory(drivers)
 add_subdirectory(kinematics)
 add_subdirectory(lqr)
 add_subdirectory(robot)
-add_subdirectory(mpc)
-add_subdirectory(apps)
+if(WHEELLEG_FUZZ)
+  foreach(t wheelleg_common wheelleg_drivers wheelleg_kinematics wheelleg_robot)
+    target_compile_options(${t} PRIVATE ${WHEELLEG_FUZZ_FLAGS})
+  endforeach()
+  add_subdirectory(fuzz)
+else()
+  add_subdirectory(mpc)
+  add_subdirectory(apps)
+endif()
 
 if(WHEELLEG_BUILD_TESTS)
   find_package(GTest REQUIRED)                # libgtest-dev, libgmock-dev

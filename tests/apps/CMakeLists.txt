@@ -7,3 +7,17 @@ wheelleg_add_test(test_cli_json_errors SOURCES test_cli_json_errors.cpp
   DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(test_cli_json_errors PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_cli_json_errors wheelleg)
+
+# README.md: every command of its ```sh blocks runs as written (readme_commands.sh has the rules).
+add_executable(can_emulator can_emulator.cpp)
+target_link_libraries(can_emulator PRIVATE wheelleg::drivers)
+wheelleg_set_warnings(can_emulator)
+add_test(NAME readme_commands
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_commands.sh host ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:wheelleg>)
+set_tests_properties(readme_commands PROPERTIES LABELS "readme;no_sanitizer" TIMEOUT 300)
+add_test(NAME readme_can_commands_vm
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_commands.sh vm ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:wheelleg> $<TARGET_FILE:can_emulator>)
+set_tests_properties(readme_can_commands_vm PROPERTIES
+  LABELS "readme;vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 400)
