@@ -125,7 +125,7 @@ std::vector<double> CommandLine::Numbers(const std::string& name, std::size_t co
 
 std::string CommandLine::Choice(const std::string& name, const std::vector<std::string>& allowed,
                                 const std::string& fallback) const {
-  const std::string v = GetOr(name, fallback);
+  std::string v = GetOr(name, fallback);
   for (const auto& a : allowed) {
     if (a == v) return v;
   }

@@ -1,11 +1,12 @@
 #pragma once
 // Runs the real `wheelleg` binary and captures its exit code, stdout and stderr.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace wheelleg::testing {
 

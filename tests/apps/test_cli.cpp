@@ -16,7 +16,8 @@ using testing::RunCli;
 Eigen::MatrixXd FromJson(const nlohmann::json& j) {
   Eigen::MatrixXd m(j.size(), j[0].size());
   for (std::size_t r = 0; r < j.size(); ++r) {
-    for (std::size_t c = 0; c < j[r].size(); ++c) m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c];
+    for (std::size_t c = 0; c < j[r].size(); ++c)
+      m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c];
   }
   return m;
 }
@@ -32,15 +33,16 @@ TEST(CliLqr, CartPoleReproducesSeedSection13) {
 
 TEST(CliLqr, DmBalanceMatchesIndependentLagrangianAtAnyLegLength) {
   for (double l0 : {0.065, 0.1, 0.14, 0.18}) {
-    const auto r = RunCli("lqr --robot config/dm_balance.yaml --leg-length " + std::to_string(l0) + " --json");
+    const auto r =
+        RunCli("lqr --robot config/dm_balance.yaml --leg-length " + std::to_string(l0) + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     dynamics::WheelLegStateMatrix a;
     dynamics::WheelLegInputMatrix b;
     testing::LagrangianLinearization(testing::SeedGetKLengthPhysical(l0), &a, &b);
-    const lqr::RiccatiResult ref =
-        lqr::SolveCare(a, b, Eigen::Matrix<double, 6, 1>(1, 0.07, 10, 5, 300, 0.6).asDiagonal().toDenseMatrix(),
-                       Eigen::Vector2d(20, 1).asDiagonal().toDenseMatrix());
+    const lqr::RiccatiResult ref = lqr::SolveCare(
+        a, b, Eigen::Matrix<double, 6, 1>(1, 0.07, 10, 5, 300, 0.6).asDiagonal().toDenseMatrix(),
+        Eigen::Vector2d(20, 1).asDiagonal().toDenseMatrix());
     ASSERT_TRUE(ref.ok());
     EXPECT_LE((FromJson(j["A"]) - a).norm(), 1e-9 * a.norm());
     EXPECT_LE((FromJson(j["B"]) - b).norm(), 1e-9 * b.norm());
@@ -50,7 +52,9 @@ TEST(CliLqr, DmBalanceMatchesIndependentLagrangianAtAnyLegLength) {
 }
 
 TEST(CliLqr, CustomWeightsAndDiscreteDesign) {
-  const auto r = RunCli("lqr --robot config/dm_balance.yaml --leg-length 0.14 --q 1,0.07,10,5,300,0.6 --r 20,1 --dt 0.001 --json");
+  const auto r = RunCli(
+      "lqr --robot config/dm_balance.yaml --leg-length 0.14 --q 1,0.07,10,5,300,0.6 --r 20,1 --dt "
+      "0.001 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["time"], "discrete");
@@ -64,13 +68,18 @@ TEST(CliLqr, BadFlagsNameTheFlag) {
   const Case cases[] = {
       {"lqr --model cart-pole --bogus 1", "unknown flag --bogus"},
       {"lqr --model planet", "--model = 'planet': must be one of cart-pole|two-wheel"},
-      {"lqr --robot config/dm_balance.yaml --leg-length 0.5", "--leg-length = 0.5: outside the robot's leg range [0.065, 0.18] m"},
+      {"lqr --robot config/dm_balance.yaml --leg-length 0.5",
+       "--leg-length = 0.5: outside the robot's leg range [0.065, 0.18] m"},
       {"lqr --robot config/dm_balance.yaml --leg-length abc", "--leg-length = 'abc': not a number"},
-      {"lqr --robot config/dm_balance.yaml --leg-length 0.1 --q 1,2,3", "--q = '1,2,3': expected 6 comma-separated numbers, got 3"},
-      {"lqr --robot config/dm_balance.yaml --leg-length 0.1 --r 20,-1", "--r item 2 = -1: out of range"},
+      {"lqr --robot config/dm_balance.yaml --leg-length 0.1 --q 1,2,3",
+       "--q = '1,2,3': expected 6 comma-separated numbers, got 3"},
+      {"lqr --robot config/dm_balance.yaml --leg-length 0.1 --r 20,-1",
+       "--r item 2 = -1: out of range"},
       {"lqr --robot config/dm_balance.yaml", "missing required flag --leg-length"},
-      {"lqr --model cart-pole --robot config/dm_balance.yaml", "give exactly one of --model and --robot"},
-      {"lqr --robot /nonexistent.yaml --leg-length 0.1", "/nonexistent.yaml: cannot open the configuration file"},
+      {"lqr --model cart-pole --robot config/dm_balance.yaml",
+       "give exactly one of --model and --robot"},
+      {"lqr --robot /nonexistent.yaml --leg-length 0.1",
+       "/nonexistent.yaml: cannot open the configuration file"},
       {"frobnicate", "unknown subcommand 'frobnicate'"},
   };
   for (const auto& c : cases) {
@@ -90,10 +99,12 @@ TEST(CliLqr, HelpListsFlags) {
 }
 
 TEST(CliGains, WritesJsonHeaderAndPlot) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("wheelleg_gains_" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("wheelleg_gains_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  const auto r = RunCli("gains --robot config/rm_infantry.yaml --out " + (dir / "g.json").string() + " --header " +
-                        (dir / "g.h").string() + " --plot " + (dir / "g.png").string() + " --degree 3");
+  const auto r = RunCli("gains --robot config/rm_infantry.yaml --out " + (dir / "g.json").string() +
+                        " --header " + (dir / "g.h").string() + " --plot " +
+                        (dir / "g.png").string() + " --degree 3");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("max relative error"), std::string::npos);
   const auto j = nlohmann::json::parse(std::ifstream(dir / "g.json"));
