@@ -25,8 +25,8 @@ if(WHEELLEG_FUZZ)
     message(FATAL_ERROR "WHEELLEG_FUZZ already builds with ASan + UBSan: leave WHEELLEG_SANITIZE off")
   endif()
   # No tests, benchmarks, apps or mpc. Coverage + ASan + UBSan go on the libraries that hold the
-  # decoders and readers (WHEELLEG_FUZZ_INSTRUMENTED, below); dynamics and lqr (Eigen-heavy,
-  # very slow to compile instrumented) are linked plain.
+  # decoders and readers (the foreach below); kinematics, dynamics and lqr (math: Eigen-heavy,
+  # slow to compile instrumented, and the five-bar checks of a robot file scan grids) are plain.
   set(WHEELLEG_BUILD_TESTS OFF)
   set(WHEELLEG_BUILD_BENCH OFF)
   set(WHEELLEG_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined
@@ -52,7 +52,7 @@ add_subdirectory(kinematics)
 add_subdirectory(lqr)
 add_subdirectory(robot)
 if(WHEELLEG_FUZZ)
-  foreach(t wheelleg_common wheelleg_drivers wheelleg_kinematics wheelleg_robot)
+  foreach(t wheelleg_common wheelleg_drivers wheelleg_robot)
     target_compile_options(${t} PRIVATE ${WHEELLEG_FUZZ_FLAGS})
   endforeach()
   add_subdirectory(fuzz)
