@@ -266,11 +266,28 @@ int RunSubcommand(const Subcommand& command, std::span<const std::string> args, 
     out << text;
     return code;
   }
-  // The subcommand's own output (e.g. a result object with a failed status, or the frames
-  // decoded before a malformed line) stays; the error object is always the last line.
-  out << text;
-  if (!text.empty() && text.back() != '\n') out << "\n";
-  out << ErrorJson(kind, message, code) << "\n";
+  // One JSON object (a result with a failed status): "error" is added to it, on one line.
+  // Anything else (nothing, one object per line, text): the error object follows on its own line.
+  nlohmann::ordered_json whole;
+  bool single_object = false;
+  try {
+    whole = nlohmann::ordered_json::parse(text);
+    single_object = whole.is_object();
+  } catch (const nlohmann::json::exception&) {
+    single_object = false;
+  }
+  if (single_object) {
+    nlohmann::ordered_json e;
+    e["kind"] = std::string(ToString(kind));
+    e["message"] = message;
+    e["exit_code"] = code;
+    whole["error"] = e;
+    out << whole.dump() << "\n";
+  } else {
+    out << text;
+    if (!text.empty() && text.back() != '\n') out << "\n";
+    out << ErrorJson(kind, message, code) << "\n";
+  }
   return code;
 }
 

@@ -83,14 +83,11 @@ TEST(CliJsonErrors, Leg) {
   ExpectJsonError({"leg --json", "usage", 2, "fk"});
   ExpectJsonError({"leg fk --robot /nonexistent.yaml --phi1 2.3 --phi4 0.84 --json", "config", 1,
                    "/nonexistent.yaml"});
-  // A result object that reports failure stays, the error object follows on the last line.
+  // A result object that reports failure: the error is added to that same object (one line).
   const std::string args = "leg ik --robot config/dm_balance.yaml --length 0.3 --angle 1.57 --json";
   ExpectJsonError({args, "runtime", 1, "unreachable"});
   const auto r = RunCli(args);
-  std::string result = r.out;
-  result.pop_back();
-  result.erase(result.rfind('\n'));
-  const nlohmann::json j = nlohmann::json::parse(result);
+  const nlohmann::json j = nlohmann::json::parse(r.out);  // one object, nothing else
   EXPECT_EQ(j.value("status", ""), "unreachable");
   EXPECT_DOUBLE_EQ(j.value("L0", 0.0), 0.3);
 }
@@ -108,6 +105,7 @@ TEST(CliJsonErrors, Can) {
   {
     std::ofstream f(log);
     f << "(1700000000.000000) can0 011#0180007FF7FF1A1B\n"
+      << "(1700000000.000100) can0 011#0180007FF7FF1A1B\n"
       << "this is not a candump line\n";
   }
   const std::string args = "can decode " + log.string() + " --robot config/dm_balance.yaml --json";
@@ -116,7 +114,7 @@ TEST(CliJsonErrors, Can) {
   const nlohmann::json first = nlohmann::json::parse(r.out.substr(0, r.out.find('\n')));
   EXPECT_EQ(first.value("motor", ""), "left_hip_front");
   EXPECT_FALSE(first.contains("error"));
-  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 2) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 3) << r.out;  // 2 frames + error
   std::filesystem::remove(log);
 }
 
