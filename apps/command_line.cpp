@@ -266,7 +266,7 @@ int RunSubcommand(const Subcommand& command, std::span<const std::string> args, 
     out << text;
     return code;
   }
-  // One JSON object (a result with a failed status): "error" is added to it, on one line.
+  // One JSON object (a result with a failed status): "error" is added to it.
   // Anything else (nothing, one object per line, text): the error object follows on its own line.
   nlohmann::ordered_json whole;
   bool single_object = false;
@@ -282,7 +282,9 @@ int RunSubcommand(const Subcommand& command, std::span<const std::string> args, 
     e["message"] = message;
     e["exit_code"] = code;
     whole["error"] = e;
-    out << whole.dump() << "\n";
+    // Keep the subcommand's layout (indented if it was printed over several lines).
+    const bool indented = text.find('\n') + 1 < text.size();
+    out << (indented ? whole.dump(2) : whole.dump()) << "\n";
   } else {
     out << text;
     if (!text.empty() && text.back() != '\n') out << "\n";

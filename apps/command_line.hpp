@@ -100,11 +100,11 @@ enum class ErrorKind { kUsage, kConfig, kRuntime };
 ///   exit 1; a non-zero code returned by the subcommand is kept (its message is what it wrote on
 ///   `err`).
 /// - With --json, the subcommand's stdout is held back until it ends. On success it is written
-///   unchanged. On failure the last line of stdout is always a JSON object with the key "error"
-///   ({"kind": "usage|config|runtime", "message": ..., "exit_code": N}): if the subcommand had
-///   written exactly one JSON object (a result with a failed status), "error" is added to it and
-///   it is printed on one line; otherwise (nothing, one object per line, text) its output is kept
-///   and the object {"error": ...} follows on its own line. For an error returned by the
+///   unchanged. On failure stdout carries {"kind": "usage|config|runtime", "message": ...,
+///   "exit_code": N} under the key "error": if the subcommand had written exactly one JSON
+///   object (a result with a failed status), "error" is added to that object (same layout, stdout
+///   stays one JSON document); otherwise (nothing, one object per line, text) its output is kept
+///   and the line {"error": {...}} follows as the last line. For an error returned by the
 ///   subcommand (no exception), the message is what it wrote on `err`.
 int RunSubcommand(const Subcommand& command, std::span<const std::string> args, std::ostream& out,
                   std::ostream& err);

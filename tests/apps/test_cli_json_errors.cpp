@@ -24,25 +24,24 @@ struct Case {
   std::string message_part;  // a part of the message the human-readable stderr also shows
 };
 
-// The last non-empty line of `out`, parsed; fails the test if it is not JSON.
-nlohmann::json LastLine(const std::string& out, const std::string& args) {
+// stdout as one JSON document if it is one (a result object with "error" added), else its last
+// non-empty line; fails the test if that is not JSON.
+nlohmann::json ErrorCarrier(const std::string& out, const std::string& args) {
+  const nlohmann::json whole = nlohmann::json::parse(out, nullptr, false);
+  if (!whole.is_discarded()) return whole;
   std::string text = out;
   while (!text.empty() && text.back() == '\n') text.pop_back();
   const std::size_t nl = text.rfind('\n');
   const std::string last = nl == std::string::npos ? text : text.substr(nl + 1);
-  try {
-    return nlohmann::json::parse(last);
-  } catch (const nlohmann::json::exception& e) {
-    ADD_FAILURE() << args << ": last stdout line is not JSON (" << e.what() << "): '" << last
-                  << "'";
-    return nlohmann::json();
-  }
+  const nlohmann::json j = nlohmann::json::parse(last, nullptr, false);
+  if (j.is_discarded()) ADD_FAILURE() << args << ": last stdout line is not JSON: '" << last << "'";
+  return j;
 }
 
 void ExpectJsonError(const Case& c) {
   const auto r = RunCli(c.args);
   EXPECT_EQ(r.exit_code, c.exit_code) << c.args << "\n" << r.err;
-  const nlohmann::json j = LastLine(r.out, c.args);
+  const nlohmann::json j = ErrorCarrier(r.out, c.args);
   ASSERT_TRUE(j.is_object() && j.contains("error")) << c.args << "\nstdout: " << r.out;
   const nlohmann::json& e = j["error"];
   ASSERT_TRUE(e.is_object()) << c.args;
@@ -83,7 +82,7 @@ TEST(CliJsonErrors, Leg) {
   ExpectJsonError({"leg --json", "usage", 2, "fk"});
   ExpectJsonError({"leg fk --robot /nonexistent.yaml --phi1 2.3 --phi4 0.84 --json", "config", 1,
                    "/nonexistent.yaml"});
-  // A result object that reports failure: the error is added to that same object (one line).
+  // A result object that reports failure: the error is added to that same object.
   const std::string args = "leg ik --robot config/dm_balance.yaml --length 0.3 --angle 1.57 --json";
   ExpectJsonError({args, "runtime", 1, "unreachable"});
   const auto r = RunCli(args);
