@@ -133,7 +133,9 @@ case "$MODE" in
     [ "$n" -gt 0 ] || { echo "FAIL: no README command uses --bus"; exit 1; }
     self=$(cd "$(dirname "$0")" && pwd)/$(basename "$0")
     log=$(mktemp)
-    bash "$VM" --no-install -q -t 300 --test-timeout 240 -n "can0 can1" \
+    # TCG unless told otherwise: on this project's build host /dev/kvm exists but KVM fails
+    # ("KVM internal error ... emulation failure") and the VM hangs; TCG boots in ~13 s.
+    CANVM_ACCEL=${CANVM_ACCEL:-tcg} bash "$VM" --no-install -t 300 --test-timeout 240 -n "can0 can1" \
       -x "$ROOT/README.md" -x "$ROOT/config" -x "$CLI" -x "$EMULATOR" \
       "$self" -- guest "$ROOT" "$CLI" "$EMULATOR" >"$log" 2>&1
     rc=$?
@@ -173,6 +175,7 @@ case "$MODE" in
     kill "$emu"
     wait "$emu"
     echo "$n CAN commands run against the emulator"
+    [ "$n" -gt 0 ] || bad "no README command uses --bus"
     exit "$fail"
     ;;
   *) echo "unknown mode $MODE"; exit 2 ;;
