@@ -22,24 +22,27 @@ Eigen::MatrixXd DiagonalFlag(const CommandLine& cl, const std::string& name, Eig
 }  // namespace
 
 int RunLqr(Args args, std::ostream& out, std::ostream& err) {
-  CommandLine cl("wheelleg lqr (--model cart-pole|two-wheel | --robot FILE --leg-length L) [flags]",
-                 "LQR gain u = -K x of a seed model: the cart-pole (seed 001 section 1.3), the\n"
-                 "two-wheel robot (seed 001 section 2.1 script numbers, balance + yaw, 6 states), or\n"
-                 "the wheel-leg robot of a robot file linearized at one leg length. Prints A, B, K, the\n"
-                 "Riccati solution P and the closed-loop eigenvalues.",
-                 {{"model", "NAME", "cart-pole or two-wheel (instead of --robot)", "", false},
-                  {"robot", "FILE", "robot file, e.g. config/dm_balance.yaml", "", false},
-                  {"leg-length", "L_M", "virtual leg length L0 in metres (with --robot)", "", false},
-                  {"q", "Q1,...", "diagonal of Q", "the seed's / the robot file's", false},
-                  {"r", "R1,...", "diagonal of R", "the seed's / the robot file's", false},
-                  {"dt", "S", "discrete-time design at this sample time (ZOH)", "continuous", false},
-                  {"json", "", "machine-readable result on stdout", "", false}});
+  CommandLine cl(
+      "wheelleg lqr (--model cart-pole|two-wheel | --robot FILE --leg-length L) [flags]",
+      "LQR gain u = -K x of a seed model: the cart-pole (seed 001 section 1.3), the\n"
+      "two-wheel robot (seed 001 section 2.1 script numbers, balance + yaw, 6 states), or\n"
+      "the wheel-leg robot of a robot file linearized at one leg length. Prints A, B, K, the\n"
+      "Riccati solution P and the closed-loop eigenvalues.",
+      {{"model", "NAME", "cart-pole or two-wheel (instead of --robot)", "", false},
+       {"robot", "FILE", "robot file, e.g. config/dm_balance.yaml", "", false},
+       {"leg-length", "L_M", "virtual leg length L0 in metres (with --robot)", "", false},
+       {"q", "Q1,...", "diagonal of Q", "the seed's / the robot file's", false},
+       {"r", "R1,...", "diagonal of R", "the seed's / the robot file's", false},
+       {"dt", "S", "discrete-time design at this sample time (ZOH)", "continuous", false},
+       {"json", "", "machine-readable result on stdout", "", false}});
   if (!cl.Parse(args, out)) return 0;
-  if (cl.Has("model") == cl.Has("robot")) throw UsageError("give exactly one of --model and --robot");
+  if (cl.Has("model") == cl.Has("robot"))
+    throw UsageError("give exactly one of --model and --robot");
   const double dt = cl.NumberOr("dt", 0.0, common::Range::Positive(1.0));
   Eigen::MatrixXd a, b, q, r;
   std::string title;
-  auto weights = [&](Eigen::Index n, Eigen::Index m, const Eigen::VectorXd& q0, const Eigen::VectorXd& r0) {
+  auto weights = [&](Eigen::Index n, Eigen::Index m, const Eigen::VectorXd& q0,
+                     const Eigen::VectorXd& r0) {
     q = DiagonalFlag(cl, "q", n, q0, common::Range::NonNegative());
     r = DiagonalFlag(cl, "r", m, r0, common::Range::Positive());
   };
@@ -69,7 +72,8 @@ int RunLqr(Args args, std::ostream& out, std::ostream& err) {
     const robot::RobotConfig cfg = robot::LoadRobotConfig(cl.Get("robot"));
     const double l0 = cl.Number("leg-length", common::Range::Positive(5.0));
     if (l0 < cfg.dynamics.leg_length_min_m || l0 > cfg.dynamics.leg_length_max_m) {
-      throw UsageError("--leg-length = " + common::FormatNumber(l0) + ": outside the robot's leg range [" +
+      throw UsageError("--leg-length = " + common::FormatNumber(l0) +
+                       ": outside the robot's leg range [" +
                        common::FormatNumber(cfg.dynamics.leg_length_min_m) + ", " +
                        common::FormatNumber(cfg.dynamics.leg_length_max_m) + "] m");
     }
@@ -113,7 +117,10 @@ int RunLqr(Args args, std::ostream& out, std::ostream& err) {
     }
     out << j.dump(2) << "\n";
   } else {
-    out << title << "\n" << (dt > 0 ? "discrete-time LQR, dt = " + common::FormatNumber(dt) + " s" : "continuous-time LQR") << "\n";
+    out << title << "\n"
+        << (dt > 0 ? "discrete-time LQR, dt = " + common::FormatNumber(dt) + " s"
+                   : "continuous-time LQR")
+        << "\n";
     PrintMatrix(out, "A", a);
     PrintMatrix(out, "B", b);
     if (dt > 0) {

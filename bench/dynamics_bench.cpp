@@ -1,9 +1,9 @@
 // Model evaluation cost: f, its Jacobians and its second derivatives (per call).
 #include <benchmark/benchmark.h>
 
+#include "bench_robot.hpp"
 #include "wheelleg/dynamics/cart_pole_model.hpp"
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
-#include "bench_robot.hpp"
 
 namespace {
 

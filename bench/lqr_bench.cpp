@@ -1,8 +1,8 @@
 // LQR design cost: one CARE / DARE solve of the wheel-leg model and a whole gain schedule.
 #include <benchmark/benchmark.h>
 
-#include "wheelleg/lqr/wheel_leg_lqr.hpp"
 #include "bench_robot.hpp"
+#include "wheelleg/lqr/wheel_leg_lqr.hpp"
 
 namespace {
 
@@ -18,7 +18,8 @@ BENCHMARK(BM_CareWheelLeg)->Unit(benchmark::kMicrosecond);
 
 void BM_DareWheelLeg1ms(benchmark::State& st) {
   const dynamics::WheelLegModel model(Config().dynamics);
-  for (auto _ : st) benchmark::DoNotOptimize(lqr::DesignWheelLegLqr(model, 0.12, Config().lqr, 0.001));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(lqr::DesignWheelLegLqr(model, 0.12, Config().lqr, 0.001));
 }
 BENCHMARK(BM_DareWheelLeg1ms)->Unit(benchmark::kMicrosecond);
 
@@ -32,7 +33,8 @@ BENCHMARK(BM_GainScheduleCubic)->Unit(benchmark::kMillisecond);
 
 void BM_GainScheduleEvaluate(benchmark::State& st) {
   const dynamics::WheelLegModel model(Config().dynamics);
-  const lqr::GainSchedule s = lqr::ComputeGainSchedule(model, Config().lqr, {0.005, 3, 0.0}).schedule;
+  const lqr::GainSchedule s =
+      lqr::ComputeGainSchedule(model, Config().lqr, {0.005, 3, 0.0}).schedule;
   double l0 = 0.1;
   for (auto _ : st) {
     benchmark::DoNotOptimize(s.Evaluate(l0));

@@ -7,7 +7,9 @@ namespace wheelleg::dynamics {
 
 void CartPoleParams::Validate() const {
   const common::Range r = common::Range::Positive(1e4);
-  auto check = [&](const char* name, double v) { common::RequireInRange("cart-pole parameters", name, v, r); };
+  auto check = [&](const char* name, double v) {
+    common::RequireInRange("cart-pole parameters", name, v, r);
+  };
   check("cart_mass_kg", cart_mass_kg);
   check("pole_mass_kg", pole_mass_kg);
   check("pole_half_length_m", pole_half_length_m);

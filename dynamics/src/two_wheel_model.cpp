@@ -21,7 +21,9 @@ TwoWheelParams TwoWheelParams::Seed001() {
 
 void TwoWheelParams::Validate() const {
   const common::Range r = common::Range::Positive(1e4);
-  auto check = [&](const char* name, double v) { common::RequireInRange("two-wheel parameters", name, v, r); };
+  auto check = [&](const char* name, double v) {
+    common::RequireInRange("two-wheel parameters", name, v, r);
+  };
   check("body_mass_kg", body_mass_kg);
   check("wheel_mass_kg", wheel_mass_kg);
   check("wheel_radius_m", wheel_radius_m);

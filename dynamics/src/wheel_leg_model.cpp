@@ -66,7 +66,8 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
   bi.Finish();
   body.Finish();
 
-  const std::vector<double> range = s.Numbers("leg_length_range_m", 2, Range::Positive(kMaxLengthM));
+  const std::vector<double> range =
+      s.Numbers("leg_length_range_m", 2, Range::Positive(kMaxLengthM));
   if (!(range[0] < range[1])) {
     s.Fail("leg_length_range_m", "[" + FormatNumber(range[0]) + ", " + FormatNumber(range[1]) + "]",
            "the minimum must be below the maximum");
@@ -109,9 +110,7 @@ WheelLegLimits WheelLegLimits::FromConfig(const ConfigSection& s) {
   return l;
 }
 
-WheelLegModel::WheelLegModel(const WheelLegParams& params) : params_(params) {
-  params_.Validate();
-}
+WheelLegModel::WheelLegModel(const WheelLegParams& params) : params_(params) { params_.Validate(); }
 
 WheelLegPhysical WheelLegModel::PhysicalAt(double leg_length_m) const {
   WheelLegPhysical p;
@@ -124,8 +123,10 @@ WheelLegPhysical WheelLegModel::PhysicalAt(double leg_length_m) const {
   p.M = params_.body_mass_kg;
   p.Iw = params_.wheel_inertia_kgm2;
   p.Ip = params_.leg_inertia_model == LegInertiaModel::kRodWithWidth
-             ? p.mp * (leg_length_m * leg_length_m +
-                       params_.leg_inertia_width_m * params_.leg_inertia_width_m) / 12.0
+             ? p.mp *
+                   (leg_length_m * leg_length_m +
+                    params_.leg_inertia_width_m * params_.leg_inertia_width_m) /
+                   12.0
              : params_.leg_inertia_kgm2;
   p.IM = params_.body_inertia_kgm2;
   p.g = params_.gravity_mps2;
@@ -137,8 +138,8 @@ void WheelLegModel::Dynamics(const WheelLegState& x, const WheelLegInput& u, dou
   Evaluate(PhysicalAt(leg_length_m), x.data(), u.data(), xdot->data());
 }
 
-void WheelLegModel::Jacobians(const WheelLegState& x, const WheelLegInput& u,
-                              double leg_length_m, WheelLegState* xdot, WheelLegStateMatrix* fx,
+void WheelLegModel::Jacobians(const WheelLegState& x, const WheelLegInput& u, double leg_length_m,
+                              WheelLegState* xdot, WheelLegStateMatrix* fx,
                               WheelLegInputMatrix* fu) const {
   const WheelLegPhysical p = PhysicalAt(leg_length_m);
   auto f = [&p](const auto* xs, const auto* us, auto* out) { Evaluate(p, xs, us, out); };

@@ -29,15 +29,20 @@ std::string CheckInputs(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
                         const MatrixXd& r) {
   const Eigen::Index n = a.rows(), m = b.cols();
   if (n == 0 || a.cols() != n) return "A must be square and non-empty, got " + Shape(a);
-  if (b.rows() != n || m == 0) return "B must be " + std::to_string(n) + "xm (m > 0), got " + Shape(b);
-  if (q.rows() != n || q.cols() != n) return "Q must be " + std::to_string(n) + "x" + std::to_string(n) + ", got " + Shape(q);
-  if (r.rows() != m || r.cols() != m) return "R must be " + std::to_string(m) + "x" + std::to_string(m) + ", got " + Shape(r);
+  if (b.rows() != n || m == 0)
+    return "B must be " + std::to_string(n) + "xm (m > 0), got " + Shape(b);
+  if (q.rows() != n || q.cols() != n)
+    return "Q must be " + std::to_string(n) + "x" + std::to_string(n) + ", got " + Shape(q);
+  if (r.rows() != m || r.cols() != m)
+    return "R must be " + std::to_string(m) + "x" + std::to_string(m) + ", got " + Shape(r);
   if (!a.allFinite()) return "A has a NaN or infinite entry";
   if (!b.allFinite()) return "B has a NaN or infinite entry";
   if (!q.allFinite()) return "Q has a NaN or infinite entry";
   if (!r.allFinite()) return "R has a NaN or infinite entry";
-  if ((q - q.transpose()).norm() > kSymmetryTol * std::max(1.0, q.norm())) return "Q is not symmetric";
-  if ((r - r.transpose()).norm() > kSymmetryTol * std::max(1.0, r.norm())) return "R is not symmetric";
+  if ((q - q.transpose()).norm() > kSymmetryTol * std::max(1.0, q.norm()))
+    return "Q is not symmetric";
+  if ((r - r.transpose()).norm() > kSymmetryTol * std::max(1.0, r.norm()))
+    return "R is not symmetric";
   const Eigen::VectorXd qe = Eigen::SelfAdjointEigenSolver<MatrixXd>(q).eigenvalues();
   if (qe.minCoeff() < -1e-12 * std::max(1.0, q.norm())) {
     std::ostringstream os;
@@ -63,8 +68,7 @@ std::string CheckStabilizable(const MatrixXd& a, const MatrixXd& b, bool discret
     const bool unstable = discrete ? std::abs(lambda) >= 1.0 - 1e-12 : lambda.real() >= -1e-12;
     if (!unstable) continue;
     Eigen::MatrixXcd pbh(n, n + b.cols());
-    pbh.leftCols(n) = a.cast<std::complex<double>>() -
-                      lambda * Eigen::MatrixXcd::Identity(n, n);
+    pbh.leftCols(n) = a.cast<std::complex<double>>() - lambda * Eigen::MatrixXcd::Identity(n, n);
     pbh.rightCols(b.cols()) = b.cast<std::complex<double>>();
     const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXcd>(pbh).singularValues();
     if (sv[n - 1] <= 1e-10 * scale) {
@@ -113,7 +117,8 @@ MatrixXd Residual(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, const
                   const MatrixXd& p, bool discrete) {
   if (discrete) {
     const MatrixXd bpa = b.transpose() * p * a;
-    return a.transpose() * p * a - p - bpa.transpose() * (r + b.transpose() * p * b).ldlt().solve(bpa) + q;
+    return a.transpose() * p * a - p -
+           bpa.transpose() * (r + b.transpose() * p * b).ldlt().solve(bpa) + q;
   }
   return a.transpose() * p + p * a - p * b * r.ldlt().solve(b.transpose() * p) + q;
 }
@@ -158,7 +163,8 @@ RiccatiResult Finish(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q, co
   if (res.relative_residual > kResidualTol) {
     res.status = RiccatiStatus::kInaccurate;
     std::ostringstream os;
-    os << "Riccati residual " << res.relative_residual << " relative to |P| exceeds " << kResidualTol;
+    os << "Riccati residual " << res.relative_residual << " relative to |P| exceeds "
+       << kResidualTol;
     res.message = os.str();
     return res;
   }
@@ -177,19 +183,26 @@ RiccatiResult Failure(RiccatiStatus status, std::string message) {
 
 const char* ToString(RiccatiStatus status) {
   switch (status) {
-    case RiccatiStatus::kOk: return "ok";
-    case RiccatiStatus::kInvalidInput: return "invalid input";
-    case RiccatiStatus::kNotStabilizable: return "not stabilizable";
-    case RiccatiStatus::kNoSolution: return "no solution";
-    case RiccatiStatus::kInaccurate: return "inaccurate";
+    case RiccatiStatus::kOk:
+      return "ok";
+    case RiccatiStatus::kInvalidInput:
+      return "invalid input";
+    case RiccatiStatus::kNotStabilizable:
+      return "not stabilizable";
+    case RiccatiStatus::kNoSolution:
+      return "no solution";
+    case RiccatiStatus::kInaccurate:
+      return "inaccurate";
   }
   return "?";
 }
 
 RiccatiResult SolveCare(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
                         const MatrixXd& r) {
-  if (std::string e = CheckInputs(a, b, q, r); !e.empty()) return Failure(RiccatiStatus::kInvalidInput, e);
-  if (std::string e = CheckStabilizable(a, b, false); !e.empty()) return Failure(RiccatiStatus::kNotStabilizable, e);
+  if (std::string e = CheckInputs(a, b, q, r); !e.empty())
+    return Failure(RiccatiStatus::kInvalidInput, e);
+  if (std::string e = CheckStabilizable(a, b, false); !e.empty())
+    return Failure(RiccatiStatus::kNotStabilizable, e);
   const Eigen::Index n = a.rows();
   const MatrixXd g = b * r.ldlt().solve(b.transpose());
   MatrixXd z(2 * n, 2 * n);
@@ -219,8 +232,10 @@ RiccatiResult SolveCare(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
 
 RiccatiResult SolveDare(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
                         const MatrixXd& r) {
-  if (std::string e = CheckInputs(a, b, q, r); !e.empty()) return Failure(RiccatiStatus::kInvalidInput, e);
-  if (std::string e = CheckStabilizable(a, b, true); !e.empty()) return Failure(RiccatiStatus::kNotStabilizable, e);
+  if (std::string e = CheckInputs(a, b, q, r); !e.empty())
+    return Failure(RiccatiStatus::kInvalidInput, e);
+  if (std::string e = CheckStabilizable(a, b, true); !e.empty())
+    return Failure(RiccatiStatus::kNotStabilizable, e);
   const Eigen::Index n = a.rows();
   const MatrixXd id = MatrixXd::Identity(n, n);
   // Structure-preserving doubling: H_k -> P.
@@ -235,14 +250,14 @@ RiccatiResult SolveDare(const MatrixXd& a, const MatrixXd& b, const MatrixXd& q,
     ak = ak * w_a;
     const double change = (h_next - hk).norm();
     hk = 0.5 * (h_next + h_next.transpose());
-    if (!hk.allFinite()) return Failure(RiccatiStatus::kNoSolution, "the doubling iteration diverged");
+    if (!hk.allFinite())
+      return Failure(RiccatiStatus::kNoSolution, "the doubling iteration diverged");
     if (change <= 1e-14 * std::max(1.0, hk.norm())) break;
   }
   return Finish(a, b, q, r, hk, it + 1, true);
 }
 
-void DiscretizeZoh(const MatrixXd& a, const MatrixXd& b, double dt_s, MatrixXd* ad,
-                   MatrixXd* bd) {
+void DiscretizeZoh(const MatrixXd& a, const MatrixXd& b, double dt_s, MatrixXd* ad, MatrixXd* bd) {
   const Eigen::Index n = a.rows(), m = b.cols();
   MatrixXd aug = MatrixXd::Zero(n + m, n + m);
   aug.topLeftCorner(n, n) = a * dt_s;

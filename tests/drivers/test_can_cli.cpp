@@ -104,7 +104,8 @@ TEST(CanCli, BudgetReportsAnOverloadedBus) {
 
 TEST(CanCli, DecodeJsonLines) {
   const Result r = RunCli(
-      "can decode tests/drivers/data/rm_infantry_bringup.log --robot tests/drivers/data/rm_infantry_c620.yaml "
+      "can decode tests/drivers/data/rm_infantry_bringup.log --robot "
+      "tests/drivers/data/rm_infantry_c620.yaml "
       "--json");
   EXPECT_EQ(r.rc, 0) << r.err;
   std::istringstream lines(r.out);
@@ -140,7 +141,8 @@ TEST(CanCli, DecodeJsonLines) {
 TEST(CanCli, DecodeReportsMalformedLinesWithLineNumbers) {
   const std::string path =
       WriteTemp("bad.log", "(1.0) can0 201#1FFF01F4FC182800\n(2.0) can0 201#1FF\n");
-  const Result r = RunCli("can decode " + path + " --robot tests/drivers/data/rm_infantry_c620.yaml");
+  const Result r =
+      RunCli("can decode " + path + " --robot tests/drivers/data/rm_infantry_c620.yaml");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find(path + ":2: data '1FF' has an odd number of hex digits"), std::string::npos)
       << r.err;
@@ -242,9 +244,9 @@ TEST(CanCli, ConfigurationErrorsNameFileAndKey) {
   const Result missing = RunCli("can budget --robot /nonexistent/robot.yaml");
   EXPECT_EQ(missing.rc, 1);
   EXPECT_NE(missing.err.find("/nonexistent/robot.yaml"), std::string::npos) << missing.err;
-  const std::string path = WriteTemp(
-      "badkey.yaml",
-      PresetWith("config/dm_balance.yaml", "loop_rate_hz: 500", "loop_rate_hz: 50000"));
+  const std::string path =
+      WriteTemp("badkey.yaml",
+                PresetWith("config/dm_balance.yaml", "loop_rate_hz: 500", "loop_rate_hz: 50000"));
   const Result r = RunCli("can budget --robot " + path);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("can.loop_rate_hz = 50000"), std::string::npos) << r.err;

@@ -41,9 +41,10 @@ TEST(CanConfig, PresetBusLoadsByHand) {
     EXPECT_NEAR(l.load_nominal, 0.333, 1e-12);
     EXPECT_NEAR(l.load_worst_case, 0.405, 1e-12);
   }
-  // rm_infantry_c620 (the former rm_infantry bus), per bus: 2 DM x 2 x 500 = 2000, one 0x200 group frame x 500, C620 feedback
-  // 1000/s: 3500 frames/s -> 38.85 % nominal, 47.25 % worst case.
-  for (const auto& l : LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml").ComputeBusLoads()) {
+  // rm_infantry_c620 (the former rm_infantry bus), per bus: 2 DM x 2 x 500 = 2000, one 0x200 group
+  // frame x 500, C620 feedback 1000/s: 3500 frames/s -> 38.85 % nominal, 47.25 % worst case.
+  for (const auto& l :
+       LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml").ComputeBusLoads()) {
     EXPECT_DOUBLE_EQ(l.frames_per_s, 3500.0);
     EXPECT_DOUBLE_EQ(l.tx_frames_per_s, 1500.0);
     EXPECT_NEAR(l.load_nominal, 0.3885, 1e-12);

@@ -418,7 +418,8 @@ class VcanBridge : public VirtualBusNode {
 TEST_F(SocketCan, EmulatorsInTheLoopOverVcan) {
   // rm_infantry_c620's left bus (2 DM8009 + 1 C620) emulated behind vcan0; the unchanged MotorBus
   // drives it over a real SocketCAN socket at 500 Hz.
-  const CanConfig config = test::LoadCanConfig(SourcePath("tests/drivers/data/rm_infantry_c620.yaml"));
+  const CanConfig config =
+      test::LoadCanConfig(SourcePath("tests/drivers/data/rm_infantry_c620.yaml"));
   VcanBridge bridge(config, "left");
   // The TCG guest on a shared host stalls for up to ~25 ms (the flood test prints it), more
   // than the presets' 10 ms watchdog and 8 ms command timeout, which the host tests check

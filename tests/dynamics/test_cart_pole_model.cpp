@@ -31,7 +31,8 @@ TEST(CartPoleModel, EquilibriumSymmetryAndDerivatives) {
   testing::SampleGenerator gen(3);
   std::vector<Eigen::VectorXd> samples;
   for (int i = 0; i < 150; ++i) {
-    samples.push_back(gen.Uniform(Eigen::VectorXd::Constant(5, -2.0), Eigen::VectorXd::Constant(5, 2.0)));
+    samples.push_back(
+        gen.Uniform(Eigen::VectorXd::Constant(5, -2.0), Eigen::VectorXd::Constant(5, 2.0)));
     CartPoleState f1, f2;
     model.Dynamics(samples.back().head<4>(), samples.back().tail<1>(), &f1);
     model.Dynamics(-samples.back().head<4>(), -samples.back().tail<1>(), &f2);

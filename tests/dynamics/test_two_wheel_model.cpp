@@ -51,7 +51,7 @@ TEST(TwoWheelModel, DecoupledSubsystems) {
   model.BalanceSubsystem(false, &a, &b29);
   model.BalanceSubsystem(true, &a, &b30);
   EXPECT_EQ((a - a6.topLeftCorner<4, 4>()).norm(), 0.0);
-  EXPECT_NEAR(b29(1), b6(1, 0), 1e-15);  // eq. (29): B_2 = B21 with T_bal = T_L + T_R
+  EXPECT_NEAR(b29(1), b6(1, 0), 1e-15);      // eq. (29): B_2 = B21 with T_bal = T_L + T_R
   EXPECT_NEAR(b30(1), 2 * b6(1, 0), 1e-15);  // eq. (30): 2 B_2 with T_L = T_R
   Eigen::Matrix2d as;
   Eigen::Matrix<double, 2, 1> bs;
@@ -66,7 +66,8 @@ TEST(TwoWheelModel, DerivativesAndSymmetry) {
   testing::SampleGenerator gen(5);
   std::vector<Eigen::VectorXd> samples;
   for (int i = 0; i < 150; ++i) {
-    samples.push_back(gen.Uniform(Eigen::VectorXd::Constant(8, -1.5), Eigen::VectorXd::Constant(8, 1.5)));
+    samples.push_back(
+        gen.Uniform(Eigen::VectorXd::Constant(8, -1.5), Eigen::VectorXd::Constant(8, 1.5)));
     TwoWheelState f1, f2;
     model.Dynamics(samples.back().head<6>(), samples.back().tail<2>(), &f1);
     model.Dynamics(-samples.back().head<6>(), -samples.back().tail<2>(), &f2);

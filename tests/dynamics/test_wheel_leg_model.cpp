@@ -100,7 +100,8 @@ struct Lagrangian {
   }
   double Potential(const Eigen::Vector3d& q) const {
     const double H = p.L + p.LM;
-    return p.mp * p.g * p.L * std::cos(q[0]) + p.M * p.g * (H * std::cos(q[0]) + p.l * std::cos(q[2]));
+    return p.mp * p.g * p.L * std::cos(q[0]) +
+           p.M * p.g * (H * std::cos(q[0]) + p.l * std::cos(q[2]));
   }
   // Mass matrix by polarization of the kinetic energy (exact: KE is quadratic in v).
   Eigen::Matrix3d MassMatrix(const Eigen::Vector3d& q) const {
@@ -183,8 +184,8 @@ TEST(WheelLegModel, ClosedFormMatchesIndependentLagrangian) {
     WheelLegState f;
     model.Dynamics(s.x, s.u, s.leg_length_m, &f);
     const Lagrangian lag{model.PhysicalAt(s.leg_length_m)};
-    const Eigen::Vector3d a = lag.Accelerations({s.x[0], s.x[2], s.x[4]},
-                                                {s.x[1], s.x[3], s.x[5]}, s.u);
+    const Eigen::Vector3d a =
+        lag.Accelerations({s.x[0], s.x[2], s.x[4]}, {s.x[1], s.x[3], s.x[5]}, s.u);
     const Eigen::Vector3d mine(f[1], f[3], f[5]);
     // Finite differences of the energy: agreement to ~1e-6 relative.
     EXPECT_LE((mine - a).norm(), 1e-6 * std::max(1.0, a.norm())) << "sample " << i;

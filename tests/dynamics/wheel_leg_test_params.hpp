@@ -10,15 +10,15 @@ namespace wheelleg::testing {
 inline dynamics::WheelLegParams SeedGetKLengthParams() {
   dynamics::WheelLegParams p;
   p.gravity_mps2 = 9.8;
-  p.wheel_radius_m = 0.0603;                         // R1
-  p.wheel_mass_kg = 0.6;                             // mw1
+  p.wheel_radius_m = 0.0603;                           // R1
+  p.wheel_mass_kg = 0.6;                               // mw1
   p.wheel_inertia_kgm2 = 0.5 * 0.6 * 0.0603 * 0.0603;  // Iw1 = 0.5 mw1 R1^2
-  p.leg_mass_kg = 0.045;                             // mp1
-  p.leg_com_ratio = 0.5;                             // L1 = LM1 = leg_length / 2
+  p.leg_mass_kg = 0.045;                               // mp1
+  p.leg_com_ratio = 0.5;                               // L1 = LM1 = leg_length / 2
   p.leg_inertia_model = dynamics::LegInertiaModel::kRodWithWidth;
-  p.leg_inertia_width_m = 0.048;                     // Ip1 = mp1((L1+LM1)^2 + 0.048^2)/12
-  p.body_mass_kg = 1.44;                             // M1
-  p.body_com_offset_m = 0.011;                       // l1
+  p.leg_inertia_width_m = 0.048;  // Ip1 = mp1((L1+LM1)^2 + 0.048^2)/12
+  p.body_mass_kg = 1.44;          // M1
+  p.body_com_offset_m = 0.011;    // l1
   p.body_inertia_kgm2 = 1.44 * (0.135 * 0.135 + 0.066 * 0.066) / 12.0;  // IM1
   p.leg_length_min_m = 0.065;
   p.leg_length_max_m = 0.18;
@@ -57,7 +57,7 @@ inline void LagrangianLinearization(const dynamics::WheelLegPhysical& p,
   const double H = p.L + p.LM, s1 = p.mp * p.L + p.M * H;
   Eigen::Matrix3d m0;
   m0 << p.mp * p.L * p.L + p.Ip + p.M * H * H, s1, -p.M * H * p.l,  //
-      s1, p.mw + p.Iw / (p.R * p.R) + p.mp + p.M, -p.M * p.l,      //
+      s1, p.mw + p.Iw / (p.R * p.R) + p.mp + p.M, -p.M * p.l,       //
       -p.M * H * p.l, -p.M * p.l, p.M * p.l * p.l + p.IM;
   const Eigen::Matrix3d kg = Eigen::Vector3d(s1 * p.g, 0, p.M * p.g * p.l).asDiagonal();
   Eigen::Matrix<double, 3, 2> g;

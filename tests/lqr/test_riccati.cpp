@@ -11,7 +11,8 @@ namespace {
 using Eigen::MatrixXd;
 
 MatrixXd M(std::initializer_list<std::initializer_list<double>> rows) {
-  MatrixXd m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows.begin()->size()));
+  MatrixXd m(static_cast<Eigen::Index>(rows.size()),
+             static_cast<Eigen::Index>(rows.begin()->size()));
   Eigen::Index i = 0;
   for (const auto& r : rows) {
     Eigen::Index j = 0;
@@ -28,8 +29,9 @@ TEST(Care, CartPoleReproducesSeedMatlabOutput) {
   Eigen::Matrix4d a;
   Eigen::Matrix<double, 4, 1> b;
   model.SeedLinearization(&a, &b);
-  const RiccatiResult r = SolveCare(a, b, Eigen::Vector4d(100, 100, 10, 10).asDiagonal().toDenseMatrix(),
-                                    MatrixXd::Identity(1, 1));
+  const RiccatiResult r =
+      SolveCare(a, b, Eigen::Vector4d(100, 100, 10, 10).asDiagonal().toDenseMatrix(),
+                MatrixXd::Identity(1, 1));
   ASSERT_TRUE(r.ok()) << r.message;
   const double expected[4] = {-10.0000, -92.8749, -12.5438, -24.0854};
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(r.K(0, i), expected[i], 0.5e-4) << "K(" << i << ")";
@@ -105,8 +107,10 @@ TEST(Riccati, BadInputsGiveClearStatus) {
   expect(SolveCare(a, b, q, M({{0}})), RiccatiStatus::kInvalidInput, "R is not positive definite");
   expect(SolveCare(a, b, M({{1, 0}, {0, -1}}), r), RiccatiStatus::kInvalidInput,
          "Q is not positive semidefinite");
-  expect(SolveCare(a, b, M({{1, 2}, {0, 1}}), r), RiccatiStatus::kInvalidInput, "Q is not symmetric");
-  expect(SolveCare(a, M({{0, 1}, {1, 0}, {0, 0}}), q, r), RiccatiStatus::kInvalidInput, "B must be 2xm");
+  expect(SolveCare(a, b, M({{1, 2}, {0, 1}}), r), RiccatiStatus::kInvalidInput,
+         "Q is not symmetric");
+  expect(SolveCare(a, M({{0, 1}, {1, 0}, {0, 0}}), q, r), RiccatiStatus::kInvalidInput,
+         "B must be 2xm");
   expect(SolveCare(M({{0, 1}}), b, q, r), RiccatiStatus::kInvalidInput, "A must be square");
   expect(SolveCare(a, b, q, M({{1, 0}, {0, 1}})), RiccatiStatus::kInvalidInput, "R must be 1x1");
   MatrixXd a_nan = a;

@@ -94,8 +94,10 @@ TEST(GainSchedule, CubicFitOfSeedRobot) {
   EXPECT_LT(s.max_relative_fit_error, 0.02);
   EXPECT_GT(s.max_relative_fit_error, 0.0);
   // A quintic fits strictly better than a cubic, a linear fit strictly worse.
-  const double e5 = ComputeGainSchedule(model, cfg.lqr, {0.005, 5, 0.0}).schedule.max_relative_fit_error;
-  const double e1 = ComputeGainSchedule(model, cfg.lqr, {0.005, 1, 0.0}).schedule.max_relative_fit_error;
+  const double e5 =
+      ComputeGainSchedule(model, cfg.lqr, {0.005, 5, 0.0}).schedule.max_relative_fit_error;
+  const double e1 =
+      ComputeGainSchedule(model, cfg.lqr, {0.005, 1, 0.0}).schedule.max_relative_fit_error;
   EXPECT_LT(e5, s.max_relative_fit_error);
   EXPECT_GT(e1, s.max_relative_fit_error);
   // The fit evaluated at a sample is near the exact gain there.
@@ -103,7 +105,8 @@ TEST(GainSchedule, CubicFitOfSeedRobot) {
     const WheelLegGain k = s.Evaluate(s.leg_lengths_m[i]);
     for (int r = 0; r < 2; ++r) {
       for (int c = 0; c < 6; ++c) {
-        EXPECT_NEAR(k(r, c), s.gains[i](r, c), 0.02 * s.gains[i].row(r).cwiseAbs().maxCoeff() + 1e-9);
+        EXPECT_NEAR(k(r, c), s.gains[i](r, c),
+                    0.02 * s.gains[i].row(r).cwiseAbs().maxCoeff() + 1e-9);
       }
     }
   }
@@ -114,7 +117,8 @@ TEST(GainSchedule, BadOptionsAreReported) {
   const dynamics::WheelLegModel model(cfg.dynamics);
   GainScheduleResult r = ComputeGainSchedule(model, cfg.lqr, {0.1, 3, 0.0});
   EXPECT_FALSE(r.ok);
-  EXPECT_NE(r.message.find("fewer than the 4 a degree-3 fit needs"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("fewer than the 4 a degree-3 fit needs"), std::string::npos)
+      << r.message;
   r = ComputeGainSchedule(model, cfg.lqr, {-1.0, 3, 0.0});
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("step must be a positive"), std::string::npos);
@@ -125,17 +129,18 @@ TEST(GainSchedule, CHeaderCompilesAndAgreesWithTheSchedule) {
   const GainScheduleResult res =
       ComputeGainSchedule(dynamics::WheelLegModel(cfg.dynamics), cfg.lqr, {0.005, 3, 0.0});
   ASSERT_TRUE(res.ok);
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("wheelleg_header_test_" + std::to_string(::getpid()));
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("wheelleg_header_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "gains.h") << GainScheduleToCHeader(res.schedule, cfg.lqr, cfg.name);
-  std::ofstream(dir / "main.c") << "#include <stdio.h>\n#include \"gains.h\"\n"
-                                   "int main(void) { float k[2][6]; wheelleg_gain_eval(0.1234f, k);\n"
-                                   "  for (int i = 0; i < 2; ++i) for (int j = 0; j < 6; ++j) printf(\"%.9g\\n\", k[i][j]);\n"
-                                   "  return 0; }\n";
-  const std::string cmd = "cc -std=c99 -Wall -Werror -pedantic -o " + (dir / "prog").string() + " " +
-                          (dir / "main.c").string() + " && " + (dir / "prog").string() + " > " +
-                          (dir / "out.txt").string();
+  std::ofstream(dir / "main.c")
+      << "#include <stdio.h>\n#include \"gains.h\"\n"
+         "int main(void) { float k[2][6]; wheelleg_gain_eval(0.1234f, k);\n"
+         "  for (int i = 0; i < 2; ++i) for (int j = 0; j < 6; ++j) printf(\"%.9g\\n\", k[i][j]);\n"
+         "  return 0; }\n";
+  const std::string cmd = "cc -std=c99 -Wall -Werror -pedantic -o " + (dir / "prog").string() +
+                          " " + (dir / "main.c").string() + " && " + (dir / "prog").string() +
+                          " > " + (dir / "out.txt").string();
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(dir / "out.txt");
   const WheelLegGain k = res.schedule.Evaluate(0.1234);
@@ -146,10 +151,12 @@ TEST(GainSchedule, CHeaderCompilesAndAgreesWithTheSchedule) {
       EXPECT_NEAR(v, k(i, j), 1e-5 * std::max(1.0, std::abs(k(i, j))));  // float precision
     }
   }
-  const nlohmann::json j = nlohmann::json::parse(GainScheduleToJson(res.schedule, cfg.lqr, cfg.name));
+  const nlohmann::json j =
+      nlohmann::json::parse(GainScheduleToJson(res.schedule, cfg.lqr, cfg.name));
   EXPECT_EQ(j["degree"], 3);
   EXPECT_EQ(j["samples"].size(), res.schedule.leg_lengths_m.size());
-  EXPECT_DOUBLE_EQ(j["coefficients"][1][4][2].get<double>(), res.schedule.coefficients[(1 * 6 + 4) * 4 + 2]);
+  EXPECT_DOUBLE_EQ(j["coefficients"][1][4][2].get<double>(),
+                   res.schedule.coefficients[(1 * 6 + 4) * 4 + 2]);
   std::filesystem::remove_all(dir);
 }
 

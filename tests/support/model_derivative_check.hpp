@@ -29,9 +29,12 @@ DerivativeErrors CheckModelDerivatives(const F& f, const J& jac, const H& hess,
     e.jacobian = std::max(e.jacobian, MaxScaledError(jac(z), CentralDifferenceJacobian(f, z)));
     const auto hs = hess(z);
     for (int r = 0; r < NX; ++r) {
-      auto grad = [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(jac(zz).row(r).transpose()); };
+      auto grad = [&](const Eigen::VectorXd& zz) {
+        return Eigen::VectorXd(jac(zz).row(r).transpose());
+      };
       e.hessian = std::max(e.hessian, MaxScaledError(hs[r], CentralDifferenceOfGradient(grad, z)));
-      e.asymmetry = std::max(e.asymmetry, (hs[r] - hs[r].transpose()).norm() / (1.0 + hs[r].norm()));
+      e.asymmetry =
+          std::max(e.asymmetry, (hs[r] - hs[r].transpose()).norm() / (1.0 + hs[r].norm()));
     }
   }
   return e;

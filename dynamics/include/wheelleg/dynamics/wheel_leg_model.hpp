@@ -66,18 +66,18 @@ enum class LegInertiaModel {
 /// Physical parameters of the robot, validated. Masses and inertias are lumped over both sides.
 struct WheelLegParams {
   double gravity_mps2 = 9.8;
-  double wheel_radius_m = 0.0;          ///< R
-  double wheel_mass_kg = 0.0;           ///< mw
-  double wheel_inertia_kgm2 = 0.0;      ///< Iw (about the axle)
-  double leg_mass_kg = 0.0;             ///< mp
-  double leg_com_ratio = 0.5;           ///< L / L0: 0 at the axle, 1 at the hip
+  double wheel_radius_m = 0.0;      ///< R
+  double wheel_mass_kg = 0.0;       ///< mw
+  double wheel_inertia_kgm2 = 0.0;  ///< Iw (about the axle)
+  double leg_mass_kg = 0.0;         ///< mp
+  double leg_com_ratio = 0.5;       ///< L / L0: 0 at the axle, 1 at the hip
   LegInertiaModel leg_inertia_model = LegInertiaModel::kRodWithWidth;
-  double leg_inertia_width_m = 0.0;     ///< w, for kRodWithWidth
-  double leg_inertia_kgm2 = 0.0;        ///< Ip, for kGiven
-  double body_mass_kg = 0.0;            ///< M
-  double body_com_offset_m = 0.0;       ///< l: hip to body CoM
-  double body_inertia_kgm2 = 0.0;       ///< IM (about the body CoM)
-  double leg_length_min_m = 0.0;        ///< usable virtual-leg range
+  double leg_inertia_width_m = 0.0;  ///< w, for kRodWithWidth
+  double leg_inertia_kgm2 = 0.0;     ///< Ip, for kGiven
+  double body_mass_kg = 0.0;         ///< M
+  double body_com_offset_m = 0.0;    ///< l: hip to body CoM
+  double body_inertia_kgm2 = 0.0;    ///< IM (about the body CoM)
+  double leg_length_min_m = 0.0;     ///< usable virtual-leg range
   double leg_length_max_m = 0.0;
 
   /// Reads the `dynamics:` section (see config/dm_balance.yaml). Throws common::ConfigError
@@ -151,7 +151,7 @@ void WheelLegModel::Evaluate(const WheelLegPhysical& p, const S* x, const S* u, 
   const S& dph = x[5];
   const S& T = u[0];
   const S& Tp = u[1];
-  const double H = p.L + p.LM;          // wheel axle to hip
+  const double H = p.L + p.LM;            // wheel axle to hip
   const double a = p.mp * p.L + p.M * H;  // first moment of leg + body about the axle
   const S sth = sin(th), cth = cos(th), sph = sin(ph), cph = cos(ph);
   const S sa = sin(th + ph), ca = cos(th + ph);

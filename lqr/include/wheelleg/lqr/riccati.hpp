@@ -31,11 +31,11 @@ const char* ToString(RiccatiStatus status);
 
 struct RiccatiResult {
   RiccatiStatus status = RiccatiStatus::kNoSolution;
-  std::string message;                      ///< what is wrong, when status != kOk
-  Eigen::MatrixXd K;                        ///< gain, u = -K x (nu x nx)
-  Eigen::MatrixXd P;                        ///< stabilizing solution (nx x nx, symmetric)
-  Eigen::VectorXcd closed_loop_eigenvalues; ///< of A - B K
-  double relative_residual = 0.0;           ///< ||residual||_F / max(1, ||P||_F)
+  std::string message;                       ///< what is wrong, when status != kOk
+  Eigen::MatrixXd K;                         ///< gain, u = -K x (nu x nx)
+  Eigen::MatrixXd P;                         ///< stabilizing solution (nx x nx, symmetric)
+  Eigen::VectorXcd closed_loop_eigenvalues;  ///< of A - B K
+  double relative_residual = 0.0;            ///< ||residual||_F / max(1, ||P||_F)
   int iterations = 0;
   [[nodiscard]] bool ok() const { return status == RiccatiStatus::kOk; }
 };
