@@ -386,9 +386,10 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
         {"timeout_raw", drivers::DmRegister::kTimeout},
         {"control_mode", drivers::DmRegister::kControlMode}};
     bool all = true;
-    for (const auto& [key, rid] : regs) {
+    for (const auto& [key, reg] : regs) {
+      const auto rid = static_cast<std::uint8_t>(reg);  // a lambda cannot capture a binding (C++20)
       drivers::CanFrame f;
-      (void)drivers::EncodeDmRegisterRead(t.can_id, static_cast<std::uint8_t>(rid), &f);
+      (void)drivers::EncodeDmRegisterRead(t.can_id, rid, &f);
       send(f);
       drivers::CanFrame r;
       const bool ok = wait_reply(
@@ -396,7 +397,7 @@ int RunDmTool(const std::string& action, Args args, std::ostream& out, std::ostr
             drivers::DmRegisterReply rep;
             return drivers::LooksLikeDmRegisterReply(c, t.can_id) &&
                    drivers::DecodeDmRegisterReply(c, &rep) == drivers::DecodeStatus::kOk &&
-                   rep.rid == static_cast<std::uint8_t>(rid);
+                   rep.rid == rid;
           },
           &r);
       if (!ok) {
@@ -474,7 +475,7 @@ int RunCan(Args args, std::ostream& out, std::ostream& err) {
     out << kUsage;
     return args.empty() ? 2 : 0;
   }
-  const std::string action = args[0];
+  const std::string& action = args[0];
   const Args rest = args.subspan(1);
   if (action == "budget") return RunBudget(rest, out, err);
   if (action == "decode") return RunDecode(rest, out, err);

@@ -90,7 +90,7 @@ std::optional<LogFrame> ParseCandumpLine(const std::string& line, std::string* e
   if (id_text.size() == 8) {
     f.error = (id & 0x20000000u) != 0;
     f.extended = !f.error;
-    f.id = id & (f.error ? 0x1FFFFFFFu : 0x1FFFFFFFu);
+    f.id = id & 0x1FFFFFFFu;  // 29 identifier bits; for an error frame, the error classes
   } else {
     if (id > 0x7FF) return fail("standard identifier '" + id_text + "' above 0x7FF");
     f.id = id;

@@ -44,7 +44,7 @@ EncodeStatus EncodeC620Group(std::uint32_t group_id, const std::array<std::int16
   *frame = CanFrame{};
   frame->id = group_id;
   frame->dlc = 8;
-  for (int slot = 0; slot < 4; ++slot) {
+  for (std::size_t slot = 0; slot < 4; ++slot) {
     const auto u = static_cast<std::uint16_t>(current_raw[slot]);
     frame->data[2 * slot] = static_cast<std::uint8_t>(u >> 8);
     frame->data[2 * slot + 1] = static_cast<std::uint8_t>(u & 0xFF);
@@ -54,8 +54,9 @@ EncodeStatus EncodeC620Group(std::uint32_t group_id, const std::array<std::int16
 
 std::int16_t C620GroupSlot(const CanFrame& frame, int slot) noexcept {
   if (slot < 0 || slot > 3) return 0;
+  const auto i = static_cast<std::size_t>(slot) * 2;
   return static_cast<std::int16_t>(
-      static_cast<std::uint16_t>((frame.data[2 * slot] << 8) | frame.data[2 * slot + 1]));
+      static_cast<std::uint16_t>((frame.data[i] << 8) | frame.data[i + 1]));
 }
 
 DecodeStatus DecodeC620Feedback(const CanFrame& frame, C620Feedback* feedback) noexcept {

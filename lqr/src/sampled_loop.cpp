@@ -49,7 +49,7 @@ double SampledLoopSpectralRadius(const MatrixXd& a, const MatrixXd& b, const Mat
   }
   const Eigen::VectorXcd eig = phi.eigenvalues();
   double rho = 0.0;
-  for (Eigen::Index i = 0; i < eig.size(); ++i) rho = std::max(rho, std::abs(eig[i]));
+  for (Eigen::Index i = 0; i < eig.size(); ++i) rho = std::max<double>(rho, std::abs(eig[i]));
   return std::isfinite(rho) ? rho : kInf;
 }
 
@@ -60,7 +60,9 @@ SampledLoopMargin SampledLoopMarginOf(const MatrixXd& a, const MatrixXd& b, cons
   if (!(out.spectral_radius < 1.0)) return out;
   const double step = period_s / 8.0;
   double stable = 0.0;
-  for (double tau = step; tau <= max_delay_s + 1e-15; tau += step) {
+  const auto num_steps = static_cast<int>(std::floor(max_delay_s / step + 1e-9));
+  for (int i = 1; i <= num_steps; ++i) {
+    const double tau = i * step;
     if (SampledLoopSpectralRadius(a, b, k, period_s, tau) < 1.0) {
       stable = tau;
       continue;

@@ -31,6 +31,7 @@ constexpr RowBlock kSimpsonInterpolation = {
 int Blocks(CollocationScheme scheme, const RowBlock** blocks) {
   if (scheme == CollocationScheme::kTrapezoidal) {
     blocks[0] = &kTrapezoidal;
+    blocks[1] = &kTrapezoidal;  // not used (one block); set so that no slot is ever undefined
     return 1;
   }
   blocks[0] = &kSimpsonCollocation;

@@ -14,7 +14,7 @@ namespace wheelleg::runtime {
 namespace {
 
 static_assert(std::is_trivially_copyable_v<CycleRecord>);
-#define WHEELLEG_COUNT_FIELD(name, unit, type) +1
+#define WHEELLEG_COUNT_FIELD(name, unit, type) +1  // NOLINT(bugprone-macro-parentheses): a term
 constexpr std::size_t kCycleFieldCount = 0 WHEELLEG_CYCLE_FIELDS(WHEELLEG_COUNT_FIELD);
 #undef WHEELLEG_COUNT_FIELD
 static_assert(sizeof(CycleRecord) == 8 * kCycleFieldCount, "every field is 8 bytes, no padding");
