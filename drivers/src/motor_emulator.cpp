@@ -141,6 +141,7 @@ void DmMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   if (frame.id != config_.command_id) return;
   ++frames_received_;
   last_command_ns_ = now_ns;
+  command_arrival_ns_ = now_ns;
   const bool faulted = IsFault(status_);
   DmSpecial code{};
   if (IsDmSpecial(frame, &code)) {
@@ -182,9 +183,10 @@ C620Emulator::C620Emulator(VirtualBus* bus, MotorConfig config, EmulatorOptions 
   next_stream_ns_ = bus_->now_ns() + period_ns_;
 }
 
-void C620Emulator::OnFrame(const CanFrame& frame, std::int64_t /*now_ns*/) noexcept {
+void C620Emulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcept {
   if (frame.error || frame.extended || frame.id != config_.command_id || frame.dlc != 8) return;
   ++frames_received_;
+  command_arrival_ns_ = now_ns;
   const std::int16_t raw = C620GroupSlot(frame, DjiCommandSlot(config_.device_id));
   current_raw_ = std::clamp<std::int16_t>(raw, -kC620CurrentMaxRaw, kC620CurrentMaxRaw);
 }
@@ -229,6 +231,7 @@ double LkMotorEmulator::applied_torque_nm() const noexcept {
 void LkMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcept {
   if (frame.error || frame.extended || frame.id != config_.command_id || frame.dlc != 8) return;
   ++frames_received_;
+  command_arrival_ns_ = now_ns;
   const std::uint8_t cmd = frame.data[0];
   CanFrame r;
   r.id = config_.command_id;

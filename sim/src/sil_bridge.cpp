@@ -36,41 +36,6 @@ double& TorqueOf(JointTorques& t, int side, JointSlot slot) {
 
 }  // namespace
 
-/// A silent node on one bus: the arrival time of the last frame per command identifier. An LK
-/// motor replies on its command identifier too; a reply only re-reads an output that is already
-/// current, so it changes nothing.
-class SilBridge::CommandTap final : public drivers::VirtualBusNode {
- public:
-  explicit CommandTap(drivers::VirtualBus* bus) : bus_(bus) { bus_->Attach(this); }
-  ~CommandTap() override { bus_->Detach(this); }
-  CommandTap(const CommandTap&) = delete;
-  CommandTap& operator=(const CommandTap&) = delete;
-
-  /// Slot of `id` (added at construction time).
-  std::size_t Slot(std::uint32_t id) {
-    for (std::size_t i = 0; i < ids_.size(); ++i) {
-      if (ids_[i] == id) return i;
-    }
-    ids_.push_back(id);
-    arrival_ns_.push_back(INT64_MIN);
-    return ids_.size() - 1;
-  }
-  void OnFrame(const drivers::CanFrame& frame, std::int64_t now_ns) noexcept override {
-    if (frame.error || frame.extended || frame.remote) return;
-    for (std::size_t i = 0; i < ids_.size(); ++i) {
-      if (ids_[i] == frame.id) arrival_ns_[i] = now_ns;
-    }
-  }
-  [[nodiscard]] std::int64_t arrival_ns(std::size_t slot) const noexcept {
-    return arrival_ns_[slot];
-  }
-
- private:
-  drivers::VirtualBus* bus_;
-  std::vector<std::uint32_t> ids_;
-  std::vector<std::int64_t> arrival_ns_;
-};
-
 MotorJointMap MotorJointMapOf(const robot::RobotConfig& robot) {
   MotorJointMap map;
   const kinematics::LegSide sides[2] = {kinematics::LegSide::kLeft, kinematics::LegSide::kRight};
@@ -110,7 +75,6 @@ SilBridge::SilBridge(MujocoPlant* plant, drivers::CanConfig can, const MotorJoin
     drivers::VirtualCanPort& port = network_.Find(b.name)->AddPort("sil_host");
     port.SetFilters(drivers::MotorBus::FeedbackIds(can_.MotorsOnBus(b.name)));
     ports_.push_back(&port);
-    taps_.push_back(std::make_unique<CommandTap>(network_.Find(b.name)));
   }
 
   // The joint map: every name once, every configured motor mapped.
@@ -138,10 +102,7 @@ SilBridge::SilBridge(MujocoPlant* plant, drivers::CanConfig can, const MotorJoin
       if (std::abs(std::abs(m.direction) - 1.0) > 1e-12) {
         throw common::ConfigError(where + ": direction must be +1 or -1");
       }
-      std::size_t bus_index = 0;
-      while (can_.buses[bus_index].name != m.bus) ++bus_index;  // validated by CanConfig
-      CommandTap* tap = taps_[bus_index].get();
-      links_.push_back({emulators_[found].get(), side, slot, tap, tap->Slot(m.command_id)});
+      links_.push_back({emulators_[found].get(), side, slot});
     }
   }
   for (std::size_t i = 0; i < emulators_.size(); ++i) {
@@ -234,7 +195,10 @@ SimStatus SilBridge::EndStep() noexcept {
   network_.AdvanceTo(half - 1);
   bool changed = false;
   for (const Link& l : links_) {
-    const std::int64_t a = l.tap->arrival_ns(l.tap_slot);
+    // The emulator's own record: a listener on the bus would also time an LK motor's reply,
+    // which shares the command identifier and (behind the DM replies) lands in the second half
+    // of the step, so the command would act one step late.
+    const std::int64_t a = l.emulator->command_arrival_ns();
     if (a >= t && a < half) {
       TorqueOf(emulator_torques_, l.side, l.slot) =
           MotorToJointTorque(l.emulator->config(), l.emulator->applied_torque_nm());

@@ -366,6 +366,45 @@ can:
   EXPECT_FALSE(lk.running());
 }
 
+// The emulator's command arrival time is that of the host's command frame only: an LK motor's
+// reply shares the command identifier 0x140 + ID and reaches every other node (here a listener)
+// later, but it is never the command (the SIL bridge times the torque from this stamp).
+TEST(MotorEmulator, CommandArrivalIsTheCommandsNotTheReplyOnTheSameId) {
+  Rig rig(test::CanConfigFromYaml(R"(
+can:
+  loop_rate_hz: 500
+  buses: {a: {interface: can0, bitrate_bps: 1000000}}
+  motors:
+    wheel: {protocol: lk_tech, model: MF9025, bus: a, motor_id: 1, direction: 1,
+            torque_constant_nm_per_a: 1.0, amps_per_lsb: 0.008056640625, iq_limit_raw: 2000,
+            torque_limit_nm: 10, watchdog_s: 0.01}
+)"));
+  struct Listener final : VirtualBusNode {
+    void OnFrame(const CanFrame& f, std::int64_t now_ns) noexcept override {
+      if (f.id == 0x141) last_ns = now_ns;
+    }
+    std::int64_t last_ns = INT64_MIN;
+  } listener;
+  VirtualBus* bus = rig.network.Find("a");
+  bus->Attach(&listener);
+  auto& lk = rig.Emulator("wheel");
+  EXPECT_EQ(lk.command_arrival_ns(), INT64_MIN);
+  rig.BringUp();
+  auto [motor_bus, i] = rig.Motor("wheel");
+  ASSERT_EQ(motor_bus->state(i).lifecycle, Lifecycle::kActive);
+  bus->AdvanceTo(bus->now_ns() + 1'000'000);  // idle wire
+  const std::int64_t sent_ns = bus->now_ns();
+  ASSERT_EQ(motor_bus->SetTorque(i, 1.0), CommandStatus::kOk);
+  (void)motor_bus->Cycle(sent_ns + 1'000'000);  // command out, reply in
+  // Hand: one 8-byte standard frame on an idle 1 Mbit/s wire, then the 50 us reply latency and a
+  // second frame time for the reply.
+  const std::int64_t frame_ns = FrameBitsNominal(8) * 1000;
+  EXPECT_EQ(lk.command_arrival_ns(), sent_ns + frame_ns);
+  EXPECT_EQ(listener.last_ns, sent_ns + frame_ns + 50'000 + frame_ns);  // the reply, 0x141 too
+  EXPECT_EQ(motor_bus->state(i).last_feedback_ns, listener.last_ns);
+  bus->Detach(&listener);
+}
+
 TEST(MotorBus, CycleAndSetTorqueAllocateNothing) {
   Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
   rig.BringUp();

@@ -267,52 +267,61 @@ can:
 }
 
 // (b) Zero-order hold at the CAN rate, commands acting from the step they were sent in (nearest
-// step), feedback of the step in which the cycle started.
+// step), feedback of the step in which the cycle started; every motor kind (DM hips, the C620 or
+// LK wheel). An LK motor replies on its command identifier: the reply (in the second half of the
+// step on rm_infantry's bus, behind the two DM replies) must not count as the command's arrival.
 TEST(SilBridge, TorquesChangeOnlyEveryCanCycleAndFeedbackIsThatOfTheCycleStep) {
   for (const char* preset : kPresets) {
-    SCOPED_TRACE(preset);
-    auto rig = std::make_unique<SilRig>(preset);
-    ASSERT_TRUE(rig->BringUp());
-    const int p = rig->bridge.steps_per_cycle();
-    // Robot file: can.loop_rate_hz = 500 with the plant's 1 ms step.
-    ASSERT_EQ(rig->can.loop_rate_hz, 500.0);
-    ASSERT_EQ(p, 2);
-    const testing::MotorRef ref = rig->refs[kLeft][1];  // left front hip
-    const drivers::MotorConfig& m = rig->Config(kLeft, 1);
-    const double lsb = 2.0 * m.dm_limits.torque_max_nm / 4095.0;
-    const Resolution res = FeedbackResolution(m);
-    std::vector<double> commanded, applied;
-    std::vector<double> truth_pos;
-    int cycles = 0, discriminating = 0;
-    for (int k = 0; k < 200; ++k) {
-      // A different command every cycle: a ramp through +-0.5 of the limit.
-      const double cmd = 0.5 * m.torque_limit_nm * std::sin(0.07 * cycles);
-      ASSERT_TRUE(rig->Step([&] { (void)rig->Bus(ref).SetTorque(ref.motor, cmd); }));
-      applied.push_back(rig->bridge.applied_torques()[kLeft].hip_front_nm);
-      commanded.push_back(k % p == 0 ? cmd : commanded.back());
-      truth_pos.push_back(rig->bridge.sensors().legs[kLeft].phi4_rad);
-      if (k % p == 0) {
-        ++cycles;
-        const drivers::MotorState& st = rig->Bus(ref).state(ref.motor);
-        const std::int64_t t_k = rig->bridge.now_ns() - rig->bridge.step_ns();  // after EndStep
-        // Received within the cycle step, carrying the state of that step.
-        EXPECT_GT(st.last_feedback_ns, t_k - 1);
-        EXPECT_LE(st.last_feedback_ns, t_k + rig->bridge.step_ns());
-        EXPECT_NEAR(st.position_rad, truth_pos[k], res.position_rad) << "k = " << k;
-        if (k >= 1 && std::abs(truth_pos[k] - truth_pos[k - 1]) > 2.0 * res.position_rad) {
-          ++discriminating;  // here a one-step-older sample would have failed the check above
+    for (int slot : {1, 2}) {  // left front hip, left wheel
+      SCOPED_TRACE(std::string(preset) + " " + kSlotNames[slot]);
+      auto rig = std::make_unique<SilRig>(preset);
+      ASSERT_TRUE(rig->BringUp());
+      const int p = rig->bridge.steps_per_cycle();
+      // Robot file: can.loop_rate_hz = 500 with the plant's 1 ms step.
+      ASSERT_EQ(rig->can.loop_rate_hz, 500.0);
+      ASSERT_EQ(p, 2);
+      const testing::MotorRef ref = rig->refs[kLeft][slot];
+      const drivers::MotorConfig& m = rig->Config(kLeft, slot);
+      const double lsb = TorqueLsb(m);
+      const Resolution res = FeedbackResolution(m);
+      std::vector<double> commanded, applied;
+      std::vector<double> truth_pos;
+      int cycles = 0, discriminating = 0;
+      for (int k = 0; k < 200; ++k) {
+        // A different command every cycle: a ramp through +-0.5 of the limit.
+        const double cmd = 0.5 * m.torque_limit_nm * std::sin(0.07 * cycles);
+        ASSERT_TRUE(rig->Step([&] { (void)rig->Bus(ref).SetTorque(ref.motor, cmd); }));
+        applied.push_back(JointTorque(rig->bridge.applied_torques(), kLeft, slot));
+        commanded.push_back(k % p == 0 ? cmd : commanded.back());
+        truth_pos.push_back(JointPosition(rig->bridge.sensors(), kLeft, slot));
+        if (k % p == 0) {
+          ++cycles;
+          const drivers::MotorState& st = rig->Bus(ref).state(ref.motor);
+          const std::int64_t t_k = rig->bridge.now_ns() - rig->bridge.step_ns();  // after EndStep
+          // Received within the cycle step, carrying the state of that step.
+          EXPECT_GT(st.last_feedback_ns, t_k - 1);
+          EXPECT_LE(st.last_feedback_ns, t_k + rig->bridge.step_ns());
+          EXPECT_NEAR(PositionError(st.position_rad, truth_pos[k], res.position_period_rad), 0.0,
+                      res.position_rad)
+              << "k = " << k;
+          if (k >= 1 && std::abs(truth_pos[k] - truth_pos[k - 1]) > 2.0 * res.position_rad) {
+            ++discriminating;  // here a one-step-older sample would have failed the check above
+          }
         }
       }
-    }
-    EXPECT_GT(discriminating, 20);
-    // Step k's torque: the command sent in the last cycle step <= k (the frames arrive in the
-    // first half of the step: nearest-step rounding), held in between.
-    for (int k = p; k < static_cast<int>(applied.size()); ++k) {
-      const int last_cycle = (k / p) * p;
-      EXPECT_NEAR(applied[k], commanded[last_cycle], 1.01 * lsb) << "k = " << k;
-      if (k % p != 0) {
-        EXPECT_EQ(applied[k], applied[k - 1]) << "torque changed inside a CAN cycle, k = " << k;
+      EXPECT_GT(discriminating, 20);
+      // Step k's torque: the command sent in the last cycle step <= k (the frames arrive in the
+      // first half of the step: nearest-step rounding), held in between.
+      int late = 0;
+      for (int k = p; k < static_cast<int>(applied.size()); ++k) {
+        const int last_cycle = (k / p) * p;
+        if (std::abs(applied[k] - commanded[last_cycle]) > 1.01 * lsb) ++late;
+        EXPECT_NEAR(applied[k], commanded[last_cycle], 1.01 * lsb) << "k = " << k;
+        if (k % p != 0) {
+          EXPECT_EQ(applied[k], applied[k - 1]) << "torque changed inside a CAN cycle, k = " << k;
+        }
       }
+      EXPECT_EQ(late, 0);
     }
   }
 }

@@ -54,6 +54,11 @@ class MotorEmulator : public VirtualBusNode {
   void SetSilent(bool silent) noexcept { silent_ = silent; }
   [[nodiscard]] const MotorConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  /// Bus time [ns] at which the last frame on this motor's command identifier (DJI: its group
+  /// frame) reached it from another node; INT64_MIN before the first. The motor's own replies
+  /// never count (a node does not receive its own frames), also where they share the command
+  /// identifier (LK 0x140 + ID). The SIL bridge times the command's effect from it.
+  [[nodiscard]] std::int64_t command_arrival_ns() const noexcept { return command_arrival_ns_; }
 
   [[nodiscard]] std::int64_t NextWakeNs() const noexcept override;
   void OnWake(std::int64_t now_ns) noexcept override;
@@ -71,6 +76,7 @@ class MotorEmulator : public VirtualBusNode {
   double velocity_radps_ = 0.0;
   bool silent_ = false;
   std::uint64_t frames_received_ = 0;
+  std::int64_t command_arrival_ns_ = INT64_MIN;
 
  private:
   struct Queued {

@@ -34,8 +34,9 @@
 ///   C620: current * torque constant; LK: iq * scale) becomes the plant's joint torque for the
 ///   step [t_k, t_k+1], clamped at the actuator limits.
 /// - The controller's Cycle() (if any) runs; EndStep() runs the network to t_k + dt/2 and, for
-///   each motor whose command frame arrived in [t_k, t_k + dt/2) (seen by a listening node on
-///   each bus), takes the emulator's new output for this same step; then plant Step2. A command
+///   each motor whose command frame arrived in [t_k, t_k + dt/2) (the emulator's
+///   command_arrival_ns(): an LK reply on the same identifier does not count), takes the
+///   emulator's new output for this same step; then plant Step2. A command
 ///   arriving later in the step acts from step k+1 on. Torques are held between commands
 ///   (zero-order hold): at can.loop_rate_hz = 500 and the 1 ms plant step they change every
 ///   2nd step only; with <= 4 frames per bus at 1 Mbit/s the commands arrive within 0.45 ms, so
@@ -162,13 +163,10 @@ class SilBridge {
   }
 
  private:
-  class CommandTap;  // listens on one bus, records when each command ID last arrived
   struct Link {
     drivers::MotorEmulator* emulator = nullptr;
     int side = 0;
     JointSlot slot = JointSlot::kRearHip;
-    CommandTap* tap = nullptr;
-    std::size_t tap_slot = 0;
   };
 
   MujocoPlant* plant_;
@@ -176,8 +174,7 @@ class SilBridge {
   drivers::VirtualCanNetwork network_;
   std::vector<std::unique_ptr<drivers::MotorEmulator>> emulators_;
   std::vector<Link> links_;
-  std::vector<drivers::VirtualCanPort*> ports_;    // parallel to can_.buses
-  std::vector<std::unique_ptr<CommandTap>> taps_;  // parallel to can_.buses
+  std::vector<drivers::VirtualCanPort*> ports_;  // parallel to can_.buses
   SimImu imu_;
   SensorReadings sensors_;
   JointTorques emulator_torques_{};
