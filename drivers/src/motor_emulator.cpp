@@ -72,10 +72,14 @@ double DmMotorEmulator::applied_torque_nm() const noexcept {
 }
 
 void DmMotorEmulator::SendState(std::int64_t now_ns) noexcept {
+  // The firmware reports the multi-turn position wrapped into [-PMAX, PMAX).
+  const double pmax = registers_.position_max_rad;
+  const double p = position_rad_ - zero_rad_;
+  const double wrapped = p - 2.0 * pmax * std::floor((p + pmax) / (2.0 * pmax));
   CanFrame f;
-  (void)EncodeDmFeedback(config_.feedback_id, config_.command_id, status_, registers_,
-                         position_rad_ - zero_rad_, velocity_radps_, applied_torque_nm(),
-                         options_.temperature_c, options_.temperature_c + 2.0, &f);
+  (void)EncodeDmFeedback(config_.feedback_id, config_.command_id, status_, registers_, wrapped,
+                         velocity_radps_, applied_torque_nm(), options_.temperature_c,
+                         options_.temperature_c + 2.0, &f);
   Reply(f, now_ns);
 }
 

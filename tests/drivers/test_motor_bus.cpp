@@ -338,6 +338,74 @@ TEST(MotorBus, DjiMultiTurnUnwrappingAcrossRotorWrap) {
               2 * 2 * std::numbers::pi / 8192 / 19.2032);
 }
 
+// DM MIT feedback positions live in [-PMAX, PMAX] (16 bits over +-PMAX) and the firmware wraps
+// them there (reference 1.3: teams set PMAX = pi to make multi-turn counting easy). A DM wheel
+// (dm_balance: DM-H6215 hub wheels, PMAX 12.5 rad) passes +-PMAX after two turns: MotorBus counts
+// the wraps (a jump by more than PMAX between two samples is one wrap of 2 PMAX). The frames are
+// made here by hand (the emulator is silenced): the shaft turns 6 turns forward, then back.
+TEST(MotorBus, DmPositionIsUnwrappedAcrossPlusMinusPmax) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  auto [bus, i] = rig.Motor("left_wheel");
+  ASSERT_EQ(bus->state(i).lifecycle, Lifecycle::kActive);
+  const MotorConfig& m = bus->config(i);
+  const double pmax = m.dm_limits.position_max_rad;
+  ASSERT_EQ(pmax, 12.5);
+  rig.Emulator("left_wheel").SetSilent(true);
+  VirtualBus* vbus = rig.network.Find(m.bus);
+  const double lsb = 2.0 * pmax / 65535.0;
+  auto feed = [&](double shaft_rad) {
+    // Firmware: wrapped into [-PMAX, PMAX) (hand), then 16 bits over +-PMAX.
+    const double wrapped = shaft_rad - 2.0 * pmax * std::floor((shaft_rad + pmax) / (2.0 * pmax));
+    CanFrame f;
+    ASSERT_EQ(EncodeDmFeedback(m.feedback_id, m.command_id, DmStatus::kEnabled, m.dm_limits,
+                               wrapped, 0.0, 0.0, 30.0, 30.0, &f),
+              EncodeStatus::kOk);
+    ASSERT_EQ(vbus->Transmit(f, nullptr), SendStatus::kOk);
+    rig.Cycle();
+  };
+  const double turns6 = 6.0 * 2.0 * std::numbers::pi;  // 37.7 rad: three wraps of 25 rad
+  const int steps = 300;                               // 0.126 rad per sample
+  double worst = 0.0;
+  for (int k = 0; k <= 2 * steps; ++k) {
+    const double shaft = k <= steps ? turns6 * k / steps : turns6 * (2 * steps - k) / steps;
+    feed(shaft);
+    ASSERT_EQ(bus->state(i).freshness, Freshness::kFresh);
+    // Joint = direction * motor + zero offset (MotorConfig).
+    const double expected = m.direction * shaft + m.zero_offset_rad;
+    worst = std::max(worst, std::abs(bus->state(i).position_rad - expected));
+  }
+  EXPECT_LT(worst, 1.01 * lsb);  // truncation: within one LSB everywhere, 6 turns out and back
+}
+
+// The emulated DM motor wraps its feedback position at +-PMAX as the firmware does (it saturated
+// before): a shaft at PMAX + 0.5 rad reads -PMAX + 0.5 rad.
+TEST(MotorEmulator, DmFeedbackPositionWrapsAtPmax) {
+  Rig rig(LoadCanConfig("config/dm_balance.yaml"));
+  rig.BringUp();
+  auto [bus, i] = rig.Motor("left_wheel");
+  const MotorConfig& m = bus->config(i);
+  const double pmax = m.dm_limits.position_max_rad;
+  const double lsb = 2.0 * pmax / 65535.0;
+  CanFrame f;
+  struct Grab final : VirtualBusNode {
+    void OnFrame(const CanFrame& frame, std::int64_t) noexcept override {
+      if (frame.id == id) last = frame;
+    }
+    std::uint32_t id = 0;
+    CanFrame last;
+  } grab;
+  grab.id = m.feedback_id;
+  VirtualBus* vbus = rig.network.Find(m.bus);
+  vbus->Attach(&grab);
+  rig.Emulator("left_wheel").SetShaftState(pmax + 0.5, 0.0);
+  rig.Cycle();
+  DmFeedback fb;
+  ASSERT_EQ(DecodeDmFeedback(grab.last, m.dm_limits, &fb), DecodeStatus::kOk);
+  EXPECT_NEAR(fb.position_rad, -pmax + 0.5, lsb);
+  vbus->Detach(&grab);
+}
+
 TEST(MotorBus, LkMotorTorqueAndReply) {
   Rig rig(test::CanConfigFromYaml(R"(
 can:
@@ -500,16 +568,35 @@ TEST(MotorBus, CommandTimeoutMakesTheMotorsLimp) {
 }
 
 TEST(MotorBus, DjiAndLkCommandsTimeOutToo) {
-  Rig rig(LoadCanConfig("config/rm_infantry.yaml"));
-  rig.BringUp();
-  auto [wb, wi] = rig.Motor("left_wheel");
-  ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
-  rig.Cycle();
-  auto& c620 = static_cast<C620Emulator&>(rig.Emulator("left_wheel"));
-  EXPECT_EQ(c620.current_raw(), 8192);  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw
-  rig.CycleN(6);
-  EXPECT_EQ(c620.current_raw(), 0);
-  EXPECT_TRUE(wb->state(wi).command_timed_out);
+  {
+    // C620 wheels: the former rm_infantry layout (config/rm_infantry.yaml now drives MF9025s; the
+    // cast below was undefined behaviour on an LK emulator since that change).
+    Rig rig(LoadCanConfig("tests/drivers/data/rm_infantry_c620.yaml"));
+    rig.BringUp();
+    auto [wb, wi] = rig.Motor("left_wheel");
+    ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
+    rig.Cycle();
+    auto& c620 = static_cast<C620Emulator&>(rig.Emulator("left_wheel"));
+    ASSERT_EQ(c620.config().protocol, Protocol::kDjiC620);
+    EXPECT_EQ(c620.current_raw(), 8192);  // 3 N*m / 0.3 N*m/A = 10 A = 8192 raw
+    rig.CycleN(6);
+    EXPECT_EQ(c620.current_raw(), 0);
+    EXPECT_TRUE(wb->state(wi).command_timed_out);
+  }
+  {
+    Rig rig(LoadCanConfig("config/rm_infantry.yaml"));  // MF9025 wheels (LK)
+    rig.BringUp();
+    auto [wb, wi] = rig.Motor("left_wheel");
+    ASSERT_EQ(wb->SetTorque(wi, 3.0), CommandStatus::kOk);
+    rig.Cycle();
+    MotorEmulator& lk = rig.Emulator("left_wheel");
+    ASSERT_EQ(lk.config().protocol, Protocol::kLkTech);
+    // Hand: 3 N*m / 0.635 N*m/A / (33/4096 A) = 586.4 -> 586 raw -> 2.998 N*m.
+    EXPECT_NEAR(lk.applied_torque_nm(), 586 * 33.0 / 4096.0 * 0.635, 1e-12);
+    rig.CycleN(6);
+    EXPECT_EQ(lk.applied_torque_nm(), 0.0);
+    EXPECT_TRUE(wb->state(wi).command_timed_out);
+  }
 }
 
 // A transport that always has another frame (a babbling node, a feedback flood) and whose

@@ -33,6 +33,13 @@
 /// controller on another thread hands torques over through its own lock-free mailbox and
 /// passes its command stamp to SetTorque(i, torque_nm, command_ns).
 ///
+/// Multi-turn positions: DJI and LK encoders are single-turn and DM MIT feedback positions wrap
+/// at +-PMAX (16 bits over +-PMAX; a DM wheel passes PMAX = 12.5 rad after two turns). MotorBus
+/// counts the wraps from the first sample on: a jump by more than half the range between two
+/// samples (DJI/LK: half a turn; DM: PMAX) is one wrap, so position_rad is continuous as long as
+/// the shaft moves less than that between two replies (DM8009 at VMAX 45 rad/s: 0.09 rad per
+/// 2 ms). A DM hip never gets near +-PMAX, so for it the count stays 0.
+///
 /// Register replies (DM, 0x33/0x55 on the MST_ID) are never decoded as motor state, whether a
 /// register operation is pending or not (a late duplicate reply would otherwise read as a
 /// shaft near -P_MAX, reference 1.4).
@@ -198,6 +205,10 @@ class MotorBus {
     MotorState state;
     double command_torque_nm = 0.0;
     EncoderUnwrapper unwrapper{kDjiEncoderCounts};
+    // DM: the firmware wraps the MIT feedback position at +-PMAX; turns counted here.
+    bool dm_seen = false;
+    double dm_last_rad = 0.0;         // last raw feedback position (motor frame)
+    double dm_wrap_offset_rad = 0.0;  // whole wraps of 2 PMAX counted so far
     std::array<RegisterOp, 4> registers{};
     std::size_t register_head = 0;
     std::size_t register_count = 0;

@@ -6,7 +6,8 @@
 /// - DmMotorEmulator: replies to every command after `reply_latency_ns` like a Damiao drive
 ///   (MIT law T = kp (p_des - p) + kd (v_des - v) + t_ff clamped to TMAX, enable/disable/zero/
 ///   clear-error, registers on 0x7FF incl. PMAX/VMAX/TMAX and the TIMEOUT watchdog, which
-///   moves it to status 0xD when commands stop).
+///   moves it to status 0xD when commands stop); the feedback position is the multi-turn shaft
+///   angle wrapped into [-PMAX, PMAX), as the firmware reports it (MotorBus counts the wraps).
 /// - C620Emulator: streams feedback at feedback_rate_hz (1 kHz), takes its current from the
 ///   group frame, saturates at +-16384 raw (20 A).
 /// - LkMotorEmulator: replies to 0xA1 / 0x9C / run / off / clear error on 0x140 + id.
