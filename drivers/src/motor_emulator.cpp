@@ -72,10 +72,14 @@ double DmMotorEmulator::applied_torque_nm() const noexcept {
 }
 
 void DmMotorEmulator::SendState(std::int64_t now_ns) noexcept {
+  // The firmware reports the multi-turn position wrapped into [-PMAX, PMAX).
+  const double pmax = registers_.position_max_rad;
+  const double p = position_rad_ - zero_rad_;
+  const double wrapped = p - 2.0 * pmax * std::floor((p + pmax) / (2.0 * pmax));
   CanFrame f;
-  (void)EncodeDmFeedback(config_.feedback_id, config_.command_id, status_, registers_,
-                         position_rad_ - zero_rad_, velocity_radps_, applied_torque_nm(),
-                         options_.temperature_c, options_.temperature_c + 2.0, &f);
+  (void)EncodeDmFeedback(config_.feedback_id, config_.command_id, status_, registers_, wrapped,
+                         velocity_radps_, applied_torque_nm(), options_.temperature_c,
+                         options_.temperature_c + 2.0, &f);
   Reply(f, now_ns);
 }
 
@@ -141,6 +145,7 @@ void DmMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexce
   if (frame.id != config_.command_id) return;
   ++frames_received_;
   last_command_ns_ = now_ns;
+  command_arrival_ns_ = now_ns;
   const bool faulted = IsFault(status_);
   DmSpecial code{};
   if (IsDmSpecial(frame, &code)) {
@@ -182,9 +187,10 @@ C620Emulator::C620Emulator(VirtualBus* bus, MotorConfig config, EmulatorOptions 
   next_stream_ns_ = bus_->now_ns() + period_ns_;
 }
 
-void C620Emulator::OnFrame(const CanFrame& frame, std::int64_t /*now_ns*/) noexcept {
+void C620Emulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcept {
   if (frame.error || frame.extended || frame.id != config_.command_id || frame.dlc != 8) return;
   ++frames_received_;
+  command_arrival_ns_ = now_ns;
   const std::int16_t raw = C620GroupSlot(frame, DjiCommandSlot(config_.device_id));
   current_raw_ = std::clamp<std::int16_t>(raw, -kC620CurrentMaxRaw, kC620CurrentMaxRaw);
 }
@@ -229,6 +235,7 @@ double LkMotorEmulator::applied_torque_nm() const noexcept {
 void LkMotorEmulator::OnFrame(const CanFrame& frame, std::int64_t now_ns) noexcept {
   if (frame.error || frame.extended || frame.id != config_.command_id || frame.dlc != 8) return;
   ++frames_received_;
+  command_arrival_ns_ = now_ns;
   const std::uint8_t cmd = frame.data[0];
   CanFrame r;
   r.id = config_.command_id;

@@ -6,7 +6,8 @@
 /// - DmMotorEmulator: replies to every command after `reply_latency_ns` like a Damiao drive
 ///   (MIT law T = kp (p_des - p) + kd (v_des - v) + t_ff clamped to TMAX, enable/disable/zero/
 ///   clear-error, registers on 0x7FF incl. PMAX/VMAX/TMAX and the TIMEOUT watchdog, which
-///   moves it to status 0xD when commands stop).
+///   moves it to status 0xD when commands stop); the feedback position is the multi-turn shaft
+///   angle wrapped into [-PMAX, PMAX), as the firmware reports it (MotorBus counts the wraps).
 /// - C620Emulator: streams feedback at feedback_rate_hz (1 kHz), takes its current from the
 ///   group frame, saturates at +-16384 raw (20 A).
 /// - LkMotorEmulator: replies to 0xA1 / 0x9C / run / off / clear error on 0x140 + id.
@@ -54,6 +55,11 @@ class MotorEmulator : public VirtualBusNode {
   void SetSilent(bool silent) noexcept { silent_ = silent; }
   [[nodiscard]] const MotorConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  /// Bus time [ns] at which the last frame on this motor's command identifier (DJI: its group
+  /// frame) reached it from another node; INT64_MIN before the first. The motor's own replies
+  /// never count (a node does not receive its own frames), also where they share the command
+  /// identifier (LK 0x140 + ID). The SIL bridge times the command's effect from it.
+  [[nodiscard]] std::int64_t command_arrival_ns() const noexcept { return command_arrival_ns_; }
 
   [[nodiscard]] std::int64_t NextWakeNs() const noexcept override;
   void OnWake(std::int64_t now_ns) noexcept override;
@@ -71,6 +77,7 @@ class MotorEmulator : public VirtualBusNode {
   double velocity_radps_ = 0.0;
   bool silent_ = false;
   std::uint64_t frames_received_ = 0;
+  std::int64_t command_arrival_ns_ = INT64_MIN;
 
  private:
   struct Queued {
