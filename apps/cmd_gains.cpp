@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include "command_line.hpp"
 #include "commands.hpp"
@@ -127,7 +128,7 @@ int RunGains(Args args, std::ostream& out, std::ostream& err) {
   if (cl.Has("json")) {
     out << json;
   } else {
-    double worst = -INFINITY;
+    double worst = -std::numeric_limits<double>::infinity();
     for (double e : s.worst_real_eig) worst = std::max(worst, e);
     out << "robot " << cfg.name << ": " << s.leg_lengths_m.size() << " LQR designs over L0 = ["
         << s.leg_lengths_m.front() << ", " << s.leg_lengths_m.back() << "] m ("

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -49,7 +50,7 @@ bool ParseDouble(const YAML::Node& node, double* out) {
     return true;
   }
   if (lower == "-.inf" || lower == "-inf") {
-    *out = -INFINITY;
+    *out = -std::numeric_limits<double>::infinity();
     return true;
   }
   try {
@@ -276,7 +277,7 @@ std::string ConfigSection::String(std::string_view key,
                                   const std::vector<std::string>& allowed) const {
   YAML::Node n = Get(key);
   if (!n.IsScalar()) Fail(key, NodeText(n), "must be a string");
-  const std::string v = n.Scalar();
+  std::string v = n.Scalar();
   if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
     std::string list;
     for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;

@@ -101,7 +101,7 @@ int ReadCarrier(const std::string& interface) noexcept {
   char path[64] = "/sys/class/net/";
   std::size_t len = std::strlen(path);
   if (len + interface.size() + sizeof "/carrier" > sizeof path) return -1;
-  std::memcpy(path + len, interface.data(), interface.size());
+  std::copy_n(interface.data(), interface.size(), path + len);
   len += interface.size();
   std::memcpy(path + len, "/carrier", sizeof "/carrier");
   const int fd = ::open(path, O_RDONLY | O_CLOEXEC);

@@ -50,7 +50,8 @@ double SampledLoopSpectralRadius(const MatrixXd& a, const MatrixXd& b, const Mat
   const Eigen::VectorXcd eig = phi.eigenvalues();
   double rho = 0.0;
   for (Eigen::Index i = 0; i < eig.size(); ++i) rho = std::max<double>(rho, std::abs(eig[i]));
-  return std::isfinite(rho) ? rho : kInf;
+  if (!std::isfinite(rho)) return kInf;
+  return rho;
 }
 
 SampledLoopMargin SampledLoopMarginOf(const MatrixXd& a, const MatrixXd& b, const MatrixXd& k,

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <complex>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -74,7 +75,7 @@ Eigen::VectorXd FitPolynomial(const std::vector<double>& x, const std::vector<do
 }
 
 double MaxEigenMeasure(const Eigen::VectorXcd& eig, bool discrete) {
-  double worst = -INFINITY;
+  double worst = -std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < eig.size(); ++i) {
     worst = std::max(worst, discrete ? std::abs(eig[i]) : eig[i].real());
   }
@@ -88,7 +89,8 @@ WheelLegGain GainSchedule::Evaluate(double leg_length_m) const {
   const int nc = degree + 1;
   for (int i = 0; i < 2; ++i) {
     for (int j = 0; j < 6; ++j) {
-      const double* c = &coefficients[static_cast<std::size_t>((i * 6 + j) * nc)];
+      const double* c =
+          &coefficients[static_cast<std::size_t>(i * 6 + j) * static_cast<std::size_t>(nc)];
       double v = c[degree];
       for (int p = degree - 1; p >= 0; --p) v = v * leg_length_m + c[p];
       k(i, j) = v;
@@ -160,14 +162,16 @@ GainScheduleResult ComputeGainSchedule(const dynamics::WheelLegModel& model,
     }
   }
   const int nc = options.degree + 1;
-  s.coefficients.assign(static_cast<std::size_t>(12 * nc), 0.0);
+  s.coefficients.assign(12 * static_cast<std::size_t>(nc), 0.0);
   for (int i = 0; i < 2; ++i) {
     for (int j = 0; j < 6; ++j) {
       std::vector<double> y;
+      y.reserve(s.gains.size());
       for (const auto& k : s.gains) y.push_back(k(i, j));
       const Eigen::VectorXd c = FitPolynomial(s.leg_lengths_m, y, options.degree, hi);
       for (int p = 0; p < nc; ++p)
-        s.coefficients[static_cast<std::size_t>((i * 6 + j) * nc + p)] = c[p];
+        s.coefficients[static_cast<std::size_t>(i * 6 + j) * static_cast<std::size_t>(nc) +
+                       static_cast<std::size_t>(p)] = c[p];
     }
   }
   s.max_relative_fit_error = 0.0;
@@ -233,6 +237,7 @@ std::string GainScheduleToJson(const GainSchedule& s, const LqrDesign& design,
     nlohmann::ordered_json k = nlohmann::ordered_json::array();
     for (int i = 0; i < 2; ++i) {
       std::vector<double> row;
+      row.reserve(6);
       for (int c = 0; c < 6; ++c) row.push_back(s.gains[t](i, c));
       k.push_back(row);
     }
@@ -287,7 +292,9 @@ std::string GainScheduleToCHeader(const GainSchedule& s, const LqrDesign& design
     for (int j = 0; j < 6; ++j) {
       os << "    {";
       for (int p = 0; p < nc; ++p) {
-        os << (p ? ", " : "") << s.coefficients[static_cast<std::size_t>((i * 6 + j) * nc + p)]
+        os << (p ? ", " : "")
+           << s.coefficients[static_cast<std::size_t>(i * 6 + j) * static_cast<std::size_t>(nc) +
+                             static_cast<std::size_t>(p)]
            << "f";
       }
       os << "}" << (j < 5 ? "," : "") << "  /* " << kInputNames[i] << " <- " << kStateNames[j]

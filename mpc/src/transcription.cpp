@@ -233,10 +233,11 @@ void Transcription::ObjectiveGradient(const double* w, double* gradient) const {
 }
 
 void Transcription::DefectBlock(const double* w, int k, int block, State* defect) const {
-  const RowBlock* blocks[2];
-  Blocks(options_.scheme, blocks);
-  const double h = intervals_s_[k];
+  const RowBlock* blocks[2] = {nullptr, nullptr};
+  const int num_blocks = Blocks(options_.scheme, blocks);
   defect->setZero();
+  if (block < 0 || block >= num_blocks) return;
+  const double h = intervals_s_[k];
   for (int t = 0; t < blocks[block]->num_terms; ++t) {
     const Term& term = blocks[block]->terms[t];
     const int point = stride_ * k + term.point_offset;
