@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "text_file.hpp"
+
 namespace {
 
 struct Result {
@@ -67,21 +69,10 @@ TEST(CanCli, BudgetOfBothPresets) {
   EXPECT_NE(text.out.find("40.5 % worst case"), std::string::npos) << text.out;
 }
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // A preset with one line of it replaced (every command loads the whole file, so a test file must
 // be a whole robot file apart from the defect under test).
 std::string PresetWith(const std::string& preset, const std::string& from, const std::string& to) {
-  std::string y = ReadFile(preset);
-  const auto at = y.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) y.replace(at, from.size(), to);
-  return y;
+  return wheelleg::testing::ReplaceFirst(wheelleg::testing::ReadTextFile(preset), from, to);
 }
 
 TEST(CanCli, BudgetReportsAnOverloadedBus) {

@@ -8,25 +8,12 @@
 #include <string>
 
 #include "kinematics_test_util.hpp"
+#include "text_file.hpp"
 
 namespace wheelleg::kinematics {
 namespace {
 
 using std::numbers::pi;
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
-}
 
 // Loads the five_bar section of `yaml`; returns the ConfigError message ("" if it loaded).
 std::string LoadError(const std::string& yaml) {
@@ -113,9 +100,9 @@ TEST(FiveBarConfigTest, UnreachableLegRangeIsAClearLoadError) {
     EXPECT_TRUE(Contains(m, "reaches L0 in [0.0544")) << m;
   }
   // Through the dynamics section: the message names that section's file and key path.
-  const std::string yaml =
-      Replace(ReadText("config/dm_balance.yaml"), "leg_length_range_m: [0.065, 0.18]",
-              "leg_length_range_m: [0.065, 0.25]");
+  const std::string yaml = testing::ReplaceFirst(testing::ReadTextFile("config/dm_balance.yaml"),
+                                                 "leg_length_range_m: [0.065, 0.18]",
+                                                 "leg_length_range_m: [0.065, 0.25]");
   const auto file = common::ConfigSection::FromString(yaml, "bad.yaml");
   const FiveBarConfig from_text = FiveBarConfig::FromConfig(file.Section("five_bar"));
   try {
@@ -137,7 +124,7 @@ struct BadCase {
 };
 
 TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
-  const std::string good = ReadText("config/dm_balance.yaml");
+  const std::string good = testing::ReadTextFile("config/dm_balance.yaml");
   ASSERT_EQ(LoadError(good), "");
   const BadCase cases[] = {
       {"l2_m: 0.14 ", "l2_m: -0.14 ", {"test.yaml", "five_bar.l2_m", "-0.14"}},
@@ -163,18 +150,19 @@ TEST(FiveBarConfigTest, EachBadValueNamesFileKeyAndValue) {
       {"l5_m: 0.08 ", "l5_m: 0.08\n  l6_m: 0.1 ", {"five_bar.l6_m"}},
   };
   for (const auto& bad : cases) {
-    const std::string message = LoadError(Replace(good, bad.from, bad.to));
+    const std::string message = LoadError(testing::ReplaceFirst(good, bad.from, bad.to));
     SCOPED_TRACE(bad.to);
     EXPECT_NE(message, "");
     for (const auto& part : bad.expected) EXPECT_TRUE(Contains(message, part)) << message;
   }
   // Optional key out of range.
-  const std::string with_sin = Replace(good, "l5_m: 0.08 ", "l5_m: 0.08\n  singular_sin_min: 0.9 ");
+  const std::string with_sin =
+      testing::ReplaceFirst(good, "l5_m: 0.08 ", "l5_m: 0.08\n  singular_sin_min: 0.9 ");
   EXPECT_TRUE(Contains(LoadError(with_sin), "five_bar.singular_sin_min")) << LoadError(with_sin);
   // Limits inside which the linkage never closes (links far too short for l5).
-  std::string never = Replace(good, "l2_m: 0.14 ", "l2_m: 0.01 ");
-  never = Replace(never, "l3_m: 0.14 ", "l3_m: 0.01 ");
-  never = Replace(never, "l5_m: 0.08 ", "l5_m: 0.5 ");
+  std::string never = testing::ReplaceFirst(good, "l2_m: 0.14 ", "l2_m: 0.01 ");
+  never = testing::ReplaceFirst(never, "l3_m: 0.14 ", "l3_m: 0.01 ");
+  never = testing::ReplaceFirst(never, "l5_m: 0.08 ", "l5_m: 0.5 ");
   EXPECT_TRUE(Contains(LoadError(never), "closes the linkage")) << LoadError(never);
 }
 

@@ -5,24 +5,11 @@
 #include <fstream>
 #include <sstream>
 
+#include "text_file.hpp"
 #include "wheelleg/robot/robot_check.hpp"
 
 namespace wheelleg::robot {
 namespace {
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const auto pos = text.find(from);
-  EXPECT_NE(pos, std::string::npos) << from;
-  if (pos != std::string::npos) text.replace(pos, from.size(), to);
-  return text;
-}
 
 std::string AllProblems(const RobotCheckReport& r) {
   std::string s;
@@ -75,13 +62,15 @@ TEST(RobotCheck, ContinuousTimeGainsAreUnstableAtTheLoopRateOfRmInfantry) {
 }
 
 TEST(RobotCheck, ListsEveryProblemNotOnlyTheFirst) {
-  std::string text = ReadFile("config/dm_balance.yaml");
-  text = Replace(text, "  l5_m: 0.08 ", "  l5_m: -0.08 ");          // five_bar
-  text = Replace(text, "    mass_kg: 0.6 ", "    mass_kg: -0.6 ");  // dynamics
+  std::string text = testing::ReadTextFile("config/dm_balance.yaml");
+  text = testing::ReplaceFirst(text, "  l5_m: 0.08 ", "  l5_m: -0.08 ");          // five_bar
+  text = testing::ReplaceFirst(text, "    mass_kg: 0.6 ", "    mass_kg: -0.6 ");  // dynamics
+  text = testing::ReplaceFirst(text, "name: dm_balance",
+                               "name: dm_balance\nextra: 1\nextra: 2");  // dup + unknown
+  text = testing::ReplaceFirst(text, "bus: right, can_id: 0x06,",
+                               "bus: right, can_id: 0x05,");  // CAN id
   text =
-      Replace(text, "name: dm_balance", "name: dm_balance\nextra: 1\nextra: 2");   // dup + unknown
-  text = Replace(text, "bus: right, can_id: 0x06,", "bus: right, can_id: 0x05,");  // CAN id
-  text = Replace(text, "joint4_motor: left_hip_front", "joint4_motor: nothing");   // legs
+      testing::ReplaceFirst(text, "joint4_motor: left_hip_front", "joint4_motor: nothing");  // legs
   const RobotCheckReport r = CheckRobotText(text, "bad.yaml");
   EXPECT_FALSE(r.ok());
   EXPECT_TRUE(HasProblem(r, "bad.yaml: extra: duplicate key (lines 5 and 6)")) << AllProblems(r);
@@ -98,9 +87,9 @@ TEST(RobotCheck, ListsEveryProblemNotOnlyTheFirst) {
 }
 
 TEST(RobotCheck, ReportsEveryOverloadedBusAndCrossSectionProblem) {
-  std::string text = ReadFile("config/dm_balance.yaml");
-  text = Replace(text, "loop_rate_hz: 500", "loop_rate_hz: 1000");
-  text = Replace(text, "wheel_torque_max_nm: 2.0", "wheel_torque_max_nm: 2.2");
+  std::string text = testing::ReadTextFile("config/dm_balance.yaml");
+  text = testing::ReplaceFirst(text, "loop_rate_hz: 500", "loop_rate_hz: 1000");
+  text = testing::ReplaceFirst(text, "wheel_torque_max_nm: 2.0", "wheel_torque_max_nm: 2.2");
   const RobotCheckReport r = CheckRobotText(text, "bad.yaml");
   // Hand: 1000 Hz x 6 frames per bus = 6000 frames/s x 135 bits / 1 Mbit/s = 81 % worst case.
   ASSERT_EQ(r.bus_loads.size(), 2u);

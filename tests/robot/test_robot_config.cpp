@@ -9,17 +9,11 @@
 #include <thread>
 #include <vector>
 
+#include "text_file.hpp"
 #include "wheelleg/robot/robot_config.hpp"
 
 namespace wheelleg::robot {
 namespace {
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
 
 // A temp file name unique to this process, thread and call: tests (and ctest -j runs of the
 // same test) never share a file.
@@ -29,13 +23,6 @@ std::string UniqueTempName(const std::string& stem) {
   name << stem << "_" << ::getpid() << "_" << std::this_thread::get_id() << "_" << counter++
        << ".yaml";
   return name.str();
-}
-
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const auto pos = text.find(from);
-  if (pos == std::string::npos) return "(edit target '" + from + "' not found)";
-  text.replace(pos, from.size(), to);
-  return text;
 }
 
 // Writes `text` to a temp file, loads it and returns the loader's error with the temp file's
@@ -60,7 +47,7 @@ std::string FileError(const std::string& text) {
 // The preset with one textual edit, loaded from a file.
 std::string ErrorWithEdit(const std::string& from, const std::string& to,
                           const std::string& preset = "config/dm_balance.yaml") {
-  const std::string text = Replace(ReadFile(preset), from, to);
+  const std::string text = testing::ReplaceFirst(testing::ReadTextFile(preset), from, to);
   if (text.rfind("(edit target", 0) == 0) return text;
   return FileError(text);
 }
@@ -76,7 +63,7 @@ std::string TextError(const std::string& text) {
 }
 std::string TextErrorWithEdit(const std::string& from, const std::string& to,
                               const std::string& preset = "config/dm_balance.yaml") {
-  return TextError(Replace(ReadFile(preset), from, to));
+  return TextError(testing::ReplaceFirst(testing::ReadTextFile(preset), from, to));
 }
 
 TEST(RobotConfig, BothPresetsLoadWithTheSeedNumbers) {
@@ -185,8 +172,8 @@ TEST(RobotConfig, TheCanSectionIsValidatedByTheOneLoader) {
             "bad.yaml: can.loop_hz: unknown key (misspelled, or not used by this section)");
   // The bus-load limit is part of loading (1 kHz: 81 % worst case on the DM buses) unless the
   // caller reports the load itself (`can budget`).
-  const std::string fast =
-      Replace(ReadFile("config/dm_balance.yaml"), "loop_rate_hz: 500", "loop_rate_hz: 1000");
+  const std::string fast = testing::ReplaceFirst(testing::ReadTextFile("config/dm_balance.yaml"),
+                                                 "loop_rate_hz: 500", "loop_rate_hz: 1000");
   EXPECT_NE(TextError(fast).find("81 % load"), std::string::npos) << TextError(fast);
   EXPECT_EQ(LoadRobotConfigFromString(fast, "t.yaml", {.check_bus_load = false}).can.loop_rate_hz,
             1000.0);
@@ -210,7 +197,7 @@ TEST(RobotConfig, DuplicateKeysAnywhereAreRejected) {
 TEST(RobotConfig, LoadFromStringEqualsLoadFromFile) {
   for (const char* file : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
     const RobotConfig a = LoadRobotConfig(file);
-    const RobotConfig b = LoadRobotConfigFromString(ReadFile(file), file);
+    const RobotConfig b = LoadRobotConfigFromString(testing::ReadTextFile(file), file);
     EXPECT_EQ(a.name, b.name);
     EXPECT_EQ(a.file, b.file);
     EXPECT_EQ(a.dynamics.wheel_inertia_kgm2, b.dynamics.wheel_inertia_kgm2);
@@ -222,7 +209,7 @@ TEST(RobotConfig, LoadFromStringEqualsLoadFromFile) {
 // Malformed text of any kind is a ConfigError (never a crash, never a yaml-cpp exception):
 // every truncation of a preset, and deterministic byte corruptions of it.
 TEST(RobotConfig, MalformedTextIsAlwaysAConfigError) {
-  const std::string good = ReadFile("config/dm_balance.yaml");
+  const std::string good = testing::ReadTextFile("config/dm_balance.yaml");
   std::vector<std::string> docs;
   for (std::size_t n = 0; n < good.size(); n += 61) docs.push_back(good.substr(0, n));
   std::uint64_t state = 12345;
