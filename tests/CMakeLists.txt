@@ -4,6 +4,20 @@ target_include_directories(wheelleg_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(wheelleg_test_support PUBLIC Eigen3::Eigen GTest::gtest)
 wheelleg_set_warnings(wheelleg_test_support)
 
+# A `wheelleg` command line run as the user runs it, from the source root: passes when its output
+# matches `regex` (wheelleg_cli_test) or when it exits with `code` (wheelleg_cli_exit_test).
+function(wheelleg_cli_test name regex)
+  add_test(NAME ${name} COMMAND $<TARGET_FILE:wheelleg> ${ARGN}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${regex}")
+endfunction()
+function(wheelleg_cli_exit_test name code)
+  string(JOIN " " args ${ARGN})
+  add_test(NAME ${name}
+    COMMAND sh -c "\"$<TARGET_FILE:wheelleg>\" ${args} >/dev/null 2>&1; test $? -eq ${code}"
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endfunction()
+
 add_subdirectory(common)
 add_subdirectory(dynamics)
 add_subdirectory(drivers)

@@ -2,49 +2,39 @@ wheelleg_add_test(test_robot SOURCES test_robot_config.cpp test_robot_check.cpp 
   DEPS wheelleg::robot wheelleg::drivers)
 target_include_directories(test_robot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../drivers)
 
-# `wheelleg check` and `wheelleg gains` as the user runs them (exit codes and messages).
-function(wheelleg_robot_cli_test name regex)
-  add_test(NAME ${name} COMMAND $<TARGET_FILE:wheelleg> ${ARGN}
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${regex}")
-endfunction()
-function(wheelleg_robot_cli_exit_test name code)
-  string(JOIN " " args ${ARGN})
-  add_test(NAME ${name}
-    COMMAND sh -c "\"$<TARGET_FILE:wheelleg>\" ${args} >/dev/null 2>&1; test $? -eq ${code}"
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-endfunction()
-wheelleg_robot_cli_test(check_cli_dm_ok "OK: no problems found" check --robot config/dm_balance.yaml)
-wheelleg_robot_cli_exit_test(check_cli_rm_ok_exit 0 check --robot config/rm_infantry.yaml)
+# `wheelleg check` and `wheelleg gains` as the user runs them (exit codes and messages):
+# wheelleg_cli_test / wheelleg_cli_exit_test of tests/CMakeLists.txt.
+wheelleg_cli_test(check_cli_dm_ok "OK: no problems found" check --robot config/dm_balance.yaml)
+wheelleg_cli_exit_test(check_cli_rm_ok_exit 0 check --robot config/rm_infantry.yaml)
 # Every problem of the file, one per line, exit 1.
-wheelleg_robot_cli_test(check_cli_all_problems
+wheelleg_cli_test(check_cli_all_problems
   "3 problems:.*name: duplicate key \\(lines 6 and 7\\).*five_bar.l5_m = -0.08.*can.motors.right_wheel.can_id = 0x5"
   check --robot tests/robot/data/dm_several_problems.yaml)
-wheelleg_robot_cli_exit_test(check_cli_all_problems_exit 1
+wheelleg_cli_exit_test(check_cli_all_problems_exit 1
   check --robot tests/robot/data/dm_several_problems.yaml)
-wheelleg_robot_cli_test(check_cli_json "\"ok\": true,.*\"gain_design\": \"dare_at_loop_period\".*\"spectral_radius\""
+wheelleg_cli_test(check_cli_json "\"ok\": true,.*\"gain_design\": \"dare_at_loop_period\".*\"spectral_radius\""
   check --robot config/rm_infantry.yaml --json)
 # The seed's continuous-time gains held over 2 ms: unstable at short legs (issue 8: 1.90).
-wheelleg_robot_cli_test(check_cli_continuous_unstable "0.1100 +1.905[0-9]* +0.00  UNSTABLE"
+wheelleg_cli_test(check_cli_continuous_unstable "0.1100 +1.905[0-9]* +0.00  UNSTABLE"
   check --robot config/rm_infantry.yaml --design continuous)
-wheelleg_robot_cli_exit_test(check_cli_continuous_exit 1
+wheelleg_cli_exit_test(check_cli_continuous_exit 1
   check --robot config/rm_infantry.yaml --design continuous)
-wheelleg_robot_cli_test(check_cli_missing_file "cannot open the configuration file"
+wheelleg_cli_test(check_cli_missing_file "cannot open the configuration file"
   check --robot /nonexistent.yaml)
 # `wheelleg gains` designs at the loop period by default and says so.
-wheelleg_robot_cli_test(gains_cli_loop_period "\"dt_s\": 0.002,.*\"loop_period_s\": 0.002"
+wheelleg_cli_test(gains_cli_loop_period "\"dt_s\": 0.002,.*\"loop_period_s\": 0.002"
   gains --robot config/rm_infantry.yaml --json)
-wheelleg_robot_cli_test(gains_cli_text_period "discrete DARE, dt = 0.002 s = the loop period"
+wheelleg_cli_test(gains_cli_text_period "discrete DARE, dt = 0.002 s = the loop period"
   gains --robot config/dm_balance.yaml)
-wheelleg_robot_cli_test(gains_cli_continuous "\"time\": \"continuous\",.*\"dt_s\": 0.0"
+wheelleg_cli_test(gains_cli_continuous "\"time\": \"continuous\",.*\"dt_s\": 0.0"
   gains --robot config/dm_balance.yaml --continuous --json)
 # Every command validates the whole file: `lqr` and `gains` refuse a broken can: section.
-wheelleg_robot_cli_test(lqr_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
+wheelleg_cli_test(lqr_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
   lqr --robot tests/robot/data/dm_broken_can.yaml --leg-length 0.1)
-wheelleg_robot_cli_test(gains_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
+wheelleg_cli_test(gains_cli_broken_can "can.motors.right_wheel.can_id = 0x5"
   gains --robot tests/robot/data/dm_broken_can.yaml)
 # ... and so do the `can` tools (issue 8: `can budget` accepted a broken dynamics: section).
-wheelleg_robot_cli_test(can_budget_cli_broken_dynamics "dynamics.gravity_mps2 = -9.8"
+wheelleg_cli_test(can_budget_cli_broken_dynamics "dynamics.gravity_mps2 = -9.8"
   can budget --robot tests/robot/data/dm_broken_dynamics.yaml)
-wheelleg_robot_cli_exit_test(can_budget_cli_broken_dynamics_exit 1
+wheelleg_cli_exit_test(can_budget_cli_broken_dynamics_exit 1
   can budget --robot tests/robot/data/dm_broken_dynamics.yaml)
