@@ -9,22 +9,12 @@
 #include <string>
 #include <vector>
 
-#include "wheelleg/common/config_section.hpp"
 #include "wheelleg/drivers/can_config.hpp"
 #include "wheelleg/drivers/motor_bus.hpp"
 #include "wheelleg/robot/robot_config.hpp"
 #include "wheelleg/sim/sil_bridge.hpp"
 
 namespace wheelleg::sim::testing {
-
-/// The `can:` section of a robot file (the robot loader ignores it; the drivers own it).
-inline drivers::CanConfig LoadCanSection(const std::string& path) {
-  const auto root = common::ConfigSection::LoadFile(path);
-  for (const auto& k : root.Keys()) {
-    if (k != "can") root.MarkRead(k);
-  }
-  return drivers::CanConfig::FromConfig(root.Section("can"));
-}
 
 /// Where a joint's motor lives: bus index and motor index on that MotorBus.
 struct MotorRef {
@@ -36,11 +26,18 @@ struct SilRig {
   /// `loop_rate_hz` > 0 replaces the robot file's can.loop_rate_hz.
   explicit SilRig(const std::string& preset, const SilBridgeOptions& options = {},
                   double loop_rate_hz = 0.0)
-      : SilRig(preset, WithRate(LoadCanSection(preset), loop_rate_hz), options) {}
+      : SilRig(robot::LoadRobotConfig(preset), loop_rate_hz, options) {}
   /// The preset's plant with another `can:` section.
   SilRig(const std::string& preset, drivers::CanConfig can_config,
          const SilBridgeOptions& options = {})
-      : robot(robot::LoadRobotConfig(preset)),
+      : SilRig(robot::LoadRobotConfig(preset), std::move(can_config), options) {}
+  /// The robot file's own `can:` section (the one loader's), at another rate if `loop_rate_hz` > 0.
+  SilRig(const robot::RobotConfig& robot_config, double loop_rate_hz,
+         const SilBridgeOptions& options)
+      : SilRig(robot_config, WithRate(robot_config.can, loop_rate_hz), options) {}
+  SilRig(robot::RobotConfig robot_config, drivers::CanConfig can_config,
+         const SilBridgeOptions& options)
+      : robot(std::move(robot_config)),
         can(std::move(can_config)),
         plant(MujocoPlant::Generated(robot)),
         bridge(&plant, can, MotorJointMapOf(robot), options) {

@@ -507,7 +507,7 @@ TEST(SilBridge, StepFunctionsAllocateNothing) {
 // Fault hooks: a silenced motor goes stale in the MotorBus after its watchdog and comes back; an
 // injected DM fault puts exactly that motor in kError and its torque off; bad names are refused.
 TEST(SilBridge, FaultHooksReachTheDriverAsOnHardware) {
-  auto rig = std::make_unique<SilRig>(kPresets[1]);  // DM hips, C620 wheels
+  auto rig = std::make_unique<SilRig>(kPresets[1]);  // DM hips, LK MF9025 wheels
   ASSERT_TRUE(rig->BringUp());
   const testing::MotorRef wheel = rig->refs[kLeft][2];
   const testing::MotorRef hip = rig->refs[kRight][1];
@@ -565,7 +565,7 @@ TEST(SilBridge, FaultHooksReachTheDriverAsOnHardware) {
 // Bad maps and rates are refused at construction with the offending name.
 TEST(SilBridge, BadMotorMapOrRateIsAConfigErrorNamingIt) {
   const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
-  const drivers::CanConfig can = testing::LoadCanSection(kPresets[0]);
+  const drivers::CanConfig& can = robot.can;
   MujocoPlant plant = MujocoPlant::Generated(robot);
   auto expect_error = [&](const drivers::CanConfig& c, const MotorJointMap& map,
                           const std::string& needle) {
