@@ -186,8 +186,7 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
         return invalid("", "DJI group frame with DLC " + std::to_string(frame.dlc));
       const double current_a = C620RawToCurrentA(C620GroupSlot(frame, DjiCommandSlot(m.device_id)));
       d.fields.push_back({m.name + ".current_a", current_a});
-      d.fields.push_back(
-          {m.name + ".torque_nm", m.direction * current_a * m.torque_constant_nm_per_a});
+      d.fields.push_back({m.name + ".torque_nm", DjiToJoint(m, 0, 0, current_a).torque_nm});
     }
     if (any) {
       d.kind = "dji_command";
@@ -310,9 +309,7 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
           const auto iq = static_cast<std::int16_t>(
               static_cast<std::uint16_t>(frame.data[4] | (frame.data[5] << 8)));
           d.kind = "lk_torque_command";
-          d.fields = {
-              {"iq_raw", iq},
-              {"torque_nm", m.direction * iq * m.amps_per_lsb * m.torque_constant_nm_per_a}};
+          d.fields = {{"iq_raw", iq}, {"torque_nm", LkToJoint(m, 0, 0, iq).torque_nm}};
           return d;
         }
         LkFeedback fb;

@@ -9,10 +9,20 @@ namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 }
 
+JointValues OutputToJoint(const MotorConfig& m, const JointValues& output) noexcept {
+  return {m.direction * output.position_rad + m.zero_offset_rad,
+          m.direction * output.velocity_radps, m.direction * output.torque_nm};
+}
+
+JointValues JointToOutput(const MotorConfig& m, const JointValues& joint) noexcept {
+  // direction is +1 or -1 (validated by CanConfig): dividing by it is multiplying by it.
+  return {m.direction * (joint.position_rad - m.zero_offset_rad),
+          m.direction * joint.velocity_radps, m.direction * joint.torque_nm};
+}
+
 JointValues DmToJoint(const MotorConfig& m, double position_rad, double velocity_radps,
                       double torque_nm) noexcept {
-  return {m.direction * position_rad + m.zero_offset_rad, m.direction * velocity_radps,
-          m.direction * torque_nm};
+  return OutputToJoint(m, {position_rad, velocity_radps, torque_nm});
 }
 
 JointValues DjiToJoint(const MotorConfig& m, std::int64_t rotor_counts,

@@ -334,11 +334,11 @@ bool MotorBus::SendOne(const CanFrame& frame, CycleReport* report) noexcept {
   return false;
 }
 
-double MotorBus::CommandTorque(Motor& m, std::int64_t now_ns) noexcept {
+double MotorBus::OutputCommandTorque(Motor& m, std::int64_t now_ns) noexcept {
   const auto timeout_ns = static_cast<std::int64_t>(m.config.command_timeout_s * 1e9);
   if (now_ns - m.command_ns <= timeout_ns) {
     m.state.command_timed_out = false;
-    return m.command_torque_nm;
+    return JointToOutput(m.config, {0.0, 0.0, m.command_torque_nm}).torque_nm;
   }
   if (!m.state.command_timed_out) {
     m.state.command_timed_out = true;
@@ -364,8 +364,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
       }
       present = true;
       if (m.state.lifecycle == Lifecycle::kActive) {
-        const double current_a =
-            m.config.direction * CommandTorque(m, now_ns) / m.config.torque_constant_nm_per_a;
+        const double current_a = OutputCommandTorque(m, now_ns) / m.config.torque_constant_nm_per_a;
         (void)C620CurrentToRaw(current_a, &raw[DjiCommandSlot(m.config.device_id)]);
       }
     }
@@ -382,7 +381,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
       case Protocol::kDmMit:
         if (active) {
           DmMitCommand cmd;
-          cmd.torque_nm = m.config.direction * CommandTorque(m, now_ns);
+          cmd.torque_nm = OutputCommandTorque(m, now_ns);
           (void)EncodeDmMit(m.config.command_id, m.config.dm_limits, cmd, &f);
         } else if (m.resend_disable) {
           (void)EncodeDmSpecial(m.config.command_id, DmSpecial::kDisable, &f);
@@ -401,7 +400,7 @@ void MotorBus::SendCommands(CycleReport* report) noexcept {
         break;
       case Protocol::kLkTech:
         if (active) {
-          const double iq = m.config.direction * CommandTorque(m, now_ns) /
+          const double iq = OutputCommandTorque(m, now_ns) /
                             (m.config.torque_constant_nm_per_a * m.config.amps_per_lsb);
           (void)EncodeLkTorque(m.config.device_id, static_cast<std::int32_t>(std::lround(iq)),
                                m.config.iq_limit_raw, &f);

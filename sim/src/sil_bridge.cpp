@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "wheelleg/common/config_section.hpp"
+#include "wheelleg/drivers/joint_units.hpp"
 #include "wheelleg/drivers/motor_bus.hpp"
 
 namespace wheelleg::sim {
@@ -32,6 +33,11 @@ double& TorqueOf(JointTorques& t, int side, JointSlot slot) {
       break;
   }
   return t[side].wheel_nm;
+}
+
+// The joint-sense torque an emulated motor applies (drivers' convention, joint_units.hpp).
+double JointTorqueOf(const drivers::MotorEmulator& e) noexcept {
+  return drivers::OutputToJoint(e.config(), {0.0, 0.0, e.applied_torque_nm()}).torque_nm;
 }
 
 }  // namespace
@@ -177,13 +183,13 @@ SimStatus SilBridge::BeginStep() noexcept {
         break;
     }
     const drivers::MotorConfig& m = l.emulator->config();
-    l.emulator->SetShaftState(JointToMotorPosition(m, q), JointToMotorRate(m, dq));
+    const drivers::JointValues shaft = drivers::JointToOutput(m, {q, dq, 0.0});
+    l.emulator->SetShaftState(shaft.position_rad, shaft.velocity_radps);
   }
   imu_.Push(sensors_, t);
   // (4) the emulators' output torques, held over the step.
   for (const Link& l : links_) {
-    TorqueOf(emulator_torques_, l.side, l.slot) =
-        MotorToJointTorque(l.emulator->config(), l.emulator->applied_torque_nm());
+    TorqueOf(emulator_torques_, l.side, l.slot) = JointTorqueOf(*l.emulator);
   }
   return plant_->SetJointTorques(emulator_torques_, &applied_torques_);
 }
@@ -200,8 +206,7 @@ SimStatus SilBridge::EndStep() noexcept {
     // of the step, so the command would act one step late.
     const std::int64_t a = l.emulator->command_arrival_ns();
     if (a >= t && a < half) {
-      TorqueOf(emulator_torques_, l.side, l.slot) =
-          MotorToJointTorque(l.emulator->config(), l.emulator->applied_torque_nm());
+      TorqueOf(emulator_torques_, l.side, l.slot) = JointTorqueOf(*l.emulator);
       changed = true;
     }
   }

@@ -23,6 +23,13 @@ struct JointValues {
   double torque_nm = 0.0;
 };
 
+/// Output-shaft values in the motor's own sense -> joint values: THE place where `direction` and
+/// `zero_offset_rad` are applied (every conversion below goes through it).
+[[nodiscard]] JointValues OutputToJoint(const MotorConfig& m, const JointValues& output) noexcept;
+/// The inverse: the output-shaft values (motor sense) that give these joint values; used for
+/// torque commands (MotorBus) and by a simulator feeding an emulated motor (sim/).
+[[nodiscard]] JointValues JointToOutput(const MotorConfig& m, const JointValues& joint) noexcept;
+
 /// DM values are already output-side (position, velocity, torque of a state frame or command).
 [[nodiscard]] JointValues DmToJoint(const MotorConfig& m, double position_rad,
                                     double velocity_radps, double torque_nm) noexcept;

@@ -221,7 +221,9 @@ class MotorBus {
   void Enter(Motor& m, Lifecycle next, MotorFault fault) noexcept;
   bool SendOne(const CanFrame& frame, CycleReport* report) noexcept;
   void SendCommands(CycleReport* report) noexcept;
-  [[nodiscard]] double CommandTorque(Motor& m, std::int64_t now_ns) noexcept;
+  /// The torque to send [N*m], in the motor's own sense (joint_units.hpp): the joint command, or
+  /// 0 once it is older than command_timeout_s.
+  [[nodiscard]] double OutputCommandTorque(Motor& m, std::int64_t now_ns) noexcept;
   void HandleFrame(const CanFrame& frame, CycleReport* report) noexcept;
   void HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;
   void HandleDji(Motor& m, const CanFrame& frame, CycleReport* report) noexcept;

@@ -18,11 +18,12 @@
 /// Conventions (one owner each). Joint sense is the plant's (mujoco_plant.hpp): five-bar phi1
 /// (rear hip A), phi4 (front hip E) seen from the robot's LEFT on both legs, wheel > 0 rolling
 /// forward. Motor sense -> joint sense is owned by the drivers' MotorConfig (can_config.hpp):
-/// joint = direction * motor + zero_offset_rad (torque and velocity: direction * motor). The
-/// bridge applies exactly the inverse, motor = (joint - zero_offset_rad) / direction, and gives
-/// the emulator the OUTPUT-shaft motion (the C620 emulator multiplies by its gear ratio itself).
-/// Which motor drives which joint is a MotorJointMap (motor names per side and joint), until the
-/// robot file names them (MotorJointMapOf reads it from the robot file's `legs:`).
+/// joint = direction * motor + zero_offset_rad (torque and velocity: direction * motor), applied
+/// by drivers' joint_units.hpp; the bridge calls its inverse (drivers::JointToOutput) to give the
+/// emulator the OUTPUT-shaft motion (the C620 emulator multiplies by its gear ratio itself) and
+/// drivers::OutputToJoint for the torque the emulator applies. Which motor drives which joint is a
+/// MotorJointMap (motor names per side and joint) read from the robot file's `legs:`
+/// (MotorJointMapOf).
 ///
 /// Timing model (bus time = the bridge's clock, now_ns() = steps * plant dt, from 0). Everything
 /// on the bus is rounded to the nearest plant step: an event in [t_k - dt/2, t_k + dt/2) acts as
@@ -146,21 +147,6 @@ class SilBridge {
   /// The bus itself (drop/corrupt frames, bus-off, extra latency); nullptr if unknown.
   [[nodiscard]] drivers::VirtualBus* bus(std::string_view bus_name) noexcept;
   /// IMU faults: SimImu::SetFault(kNaN / kFreeze), SimImu::SetExtraDelaySteps, via sim_imu().
-
-  /// Motor (output shaft, motor sense) <-> joint conversions of one motor, the inverse of
-  /// drivers' joint_units.hpp.
-  [[nodiscard]] static double JointToMotorPosition(const drivers::MotorConfig& m,
-                                                   double joint_rad) noexcept {
-    return (joint_rad - m.zero_offset_rad) / m.direction;
-  }
-  [[nodiscard]] static double JointToMotorRate(const drivers::MotorConfig& m,
-                                               double joint_rate) noexcept {
-    return joint_rate / m.direction;
-  }
-  [[nodiscard]] static double MotorToJointTorque(const drivers::MotorConfig& m,
-                                                 double motor_nm) noexcept {
-    return m.direction * motor_nm;
-  }
 
  private:
   struct Link {
