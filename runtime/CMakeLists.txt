@@ -1,3 +1,3 @@
 wheelleg_add_module(runtime
   SOURCES src/mode_machine.cpp src/operator_command.cpp src/gamepad.cpp src/cycle_log.cpp
-  PUBLIC_DEPS wheelleg::common Threads::Threads)
+  PUBLIC_DEPS wheelleg::common wheelleg::mpc Threads::Threads)
