@@ -72,6 +72,46 @@ struct MpcPlan {
   int iterations = 0;
 };
 
+/// The request for the lumped state `x` sampled at `stamp_ns` in loop cycle `cycle`.
+[[nodiscard]] inline MpcRequest MakeMpcRequest(std::uint64_t cycle, std::int64_t stamp_ns,
+                                               const mpc::State& x,
+                                               const mpc::MpcReference& reference,
+                                               double leg_length_m) noexcept {
+  MpcRequest r;
+  r.cycle = cycle;
+  r.stamp_ns = stamp_ns;
+  AsState(r.x) = x;
+  r.reference = reference;
+  r.leg_length_m = leg_length_m;
+  return r;
+}
+
+/// The plan of one MpcController::Solve(AsState(request.x), request.reference,
+/// request.leg_length_m) that finished at done_ns. usable = !fallback && has_sensitivity: only a
+/// converged solution with a verified K_mpc is applied; otherwise u0/k_mpc stay zero and the loop
+/// runs the LQR.
+[[nodiscard]] inline MpcPlan PlanFromSolution(const MpcRequest& request,
+                                              const mpc::MpcSolution& solution,
+                                              std::int64_t done_ns) noexcept {
+  MpcPlan p;
+  p.request_cycle = request.cycle;
+  p.request_stamp_ns = request.stamp_ns;
+  p.done_ns = done_ns;
+  p.status = solution.status;
+  p.usable = !solution.fallback && solution.has_sensitivity && solution.u0_mpc.allFinite() &&
+             solution.k_mpc.allFinite();
+  p.x0 = request.x;
+  if (p.usable) {
+    AsInput(p.u0) = solution.u0_mpc;
+    AsGain(p.k_mpc) = solution.k_mpc;
+  }
+  p.reference = request.reference;
+  p.leg_length_m = request.leg_length_m;
+  p.solve_time_s = solution.solve_time_s;
+  p.iterations = solution.iterations;
+  return p;
+}
+
 static_assert(std::is_trivially_copyable_v<MpcRequest>);
 static_assert(std::is_trivially_copyable_v<MpcPlan>);
 
