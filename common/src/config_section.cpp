@@ -15,12 +15,27 @@
 
 namespace wheelleg::common {
 
+namespace {
+
+// Collecting mode: where problems go, and the dotted paths that have one (shared by every
+// section of the document taken after CollectProblems).
+struct Collector {
+  std::vector<std::string>* problems = nullptr;
+  std::set<std::string> bad_paths;
+};
+
+}  // namespace
+
 struct ConfigSection::Impl {
   YAML::Node node;
   std::string file;
   std::string path;
   // Shared so copies of a section (and re-fetched sub-sections) see the same bookkeeping.
   std::shared_ptr<std::set<std::string>> read_keys = std::make_shared<std::set<std::string>>();
+  std::shared_ptr<Collector> collector;  // null: normal mode (problems throw)
+  // Collecting mode: a sub-section that could not be read (missing, not a mapping, or inside
+  // such a one). Its problem is recorded; reading it gives placeholders and records nothing.
+  bool placeholder = false;
 };
 
 namespace {
@@ -60,6 +75,23 @@ bool ParseDouble(const YAML::Node& node, double* out) {
   } catch (...) {
     return false;
   }
+}
+
+// Collecting mode: a value inside `range` standing for a bad one (never used as configuration).
+double PlaceholderIn(const Range& range) {
+  const bool lo = std::isfinite(range.min);
+  const bool hi = std::isfinite(range.max);
+  if (lo && hi) return 0.5 * (range.min + range.max);
+  if (lo) return range.min + 1.0;
+  if (hi) return range.max - 1.0;
+  return 0.0;
+}
+
+// True if `inner` is `outer` or a key path inside it ("a.b" and "a.b[2]" are inside "a").
+bool Within(const std::string& inner, const std::string& outer) {
+  if (outer.empty()) return true;
+  if (inner.size() < outer.size() || inner.compare(0, outer.size(), outer) != 0) return false;
+  return inner.size() == outer.size() || inner[outer.size()] == '.' || inner[outer.size()] == '[';
 }
 
 }  // namespace
@@ -194,7 +226,49 @@ void ConfigSection::Fail(std::string_view key, const std::string& value_text,
   throw ConfigError(impl_->file + ": " + KeyPath(key) + " = " + value_text + ": " + problem);
 }
 
+void ConfigSection::Reject(std::string_view key, const std::string& value_text,
+                           const std::string& problem) const {
+  Record(key, impl_->file + ": " + KeyPath(key) + " = " + value_text + ": " + problem);
+}
+
+void ConfigSection::Record(std::string_view key, const std::string& message) const {
+  if (!impl_->collector) throw ConfigError(message);
+  const std::string key_path = KeyPath(key);
+  if (BadPath(key_path)) return;  // only the first problem of a key (or of what encloses it)
+  impl_->collector->bad_paths.insert(key_path);
+  if (impl_->collector->problems != nullptr) impl_->collector->problems->push_back(message);
+}
+
+void ConfigSection::CollectProblems(std::vector<std::string>* problems) {
+  if (problems == nullptr) {
+    impl_->collector.reset();
+    return;
+  }
+  impl_->collector = std::make_shared<Collector>();
+  impl_->collector->problems = problems;
+}
+
+bool ConfigSection::collecting() const { return impl_->collector != nullptr; }
+
+bool ConfigSection::BadPath(const std::string& path) const {
+  if (!impl_->collector) return false;
+  for (const auto& bad : impl_->collector->bad_paths) {
+    if (Within(path, bad) || Within(bad, path)) return true;
+  }
+  return false;
+}
+
+bool ConfigSection::Bad(std::string_view key) const { return BadPath(KeyPath(key)); }
+
+bool ConfigSection::Clean() const { return !impl_->placeholder && !BadPath(impl_->path); }
+
+void ConfigSection::MarkAllRead() const {
+  if (impl_->placeholder) return;
+  for (const auto& kv : impl_->node) MarkRead(KeyText(kv.first));
+}
+
 bool ConfigSection::Has(std::string_view key) const {
+  if (impl_->placeholder) return false;
   return static_cast<bool>(impl_->node[std::string(key)]);
 }
 
@@ -202,22 +276,31 @@ void ConfigSection::MarkRead(std::string_view key) const {
   impl_->read_keys->insert(std::string(key));
 }
 
-YAML::Node ConfigSection::Get(std::string_view key) const {
+bool ConfigSection::Lookup(std::string_view key, YAML::Node* out) const {
   MarkRead(key);
+  if (impl_->placeholder) return false;  // its problem is already recorded
   YAML::Node n = impl_->node[std::string(key)];
   if (!n) {
-    throw ConfigError(impl_->file + ": " + KeyPath(key) + ": missing required key");
+    Record(key, impl_->file + ": " + KeyPath(key) + ": missing required key");
+    return false;
   }
-  return n;
+  *out = n;
+  return true;
 }
 
 ConfigSection ConfigSection::Section(std::string_view key) const {
-  YAML::Node n = Get(key);
-  if (!n.IsMap()) Fail(key, NodeText(n), "must be a mapping of keys");
+  YAML::Node n;
+  bool readable = Lookup(key, &n);
+  if (readable && !n.IsMap()) {
+    Reject(key, NodeText(n), "must be a mapping of keys");
+    readable = false;
+  }
   auto impl = std::make_unique<Impl>();
-  impl->node = n;
+  if (readable) impl->node = n;
+  impl->placeholder = !readable;
   impl->file = impl_->file;
   impl->path = KeyPath(key);
+  impl->collector = impl_->collector;
   return ConfigSection(std::move(impl));
 }
 
@@ -227,12 +310,21 @@ std::optional<ConfigSection> ConfigSection::OptionalSection(std::string_view key
 }
 
 double ConfigSection::Number(std::string_view key, const Range& range) const {
-  YAML::Node n = Get(key);
+  YAML::Node n;
+  if (!Lookup(key, &n)) return PlaceholderIn(range);
   double v = 0.0;
-  if (!ParseDouble(n, &v)) Fail(key, NodeText(n), "must be a number");
-  if (!std::isfinite(v))
-    Fail(key, NodeText(n), "must be finite, allowed range " + range.ToString());
-  if (!range.Contains(v)) Fail(key, NodeText(n), "out of range, allowed " + range.ToString());
+  if (!ParseDouble(n, &v)) {
+    Reject(key, NodeText(n), "must be a number");
+    return PlaceholderIn(range);
+  }
+  if (!std::isfinite(v)) {
+    Reject(key, NodeText(n), "must be finite, allowed range " + range.ToString());
+    return PlaceholderIn(range);
+  }
+  if (!range.Contains(v)) {
+    Reject(key, NodeText(n), "out of range, allowed " + range.ToString());
+    return PlaceholderIn(range);
+  }
   return v;
 }
 
@@ -244,30 +336,48 @@ double ConfigSection::NumberOr(std::string_view key, double default_value,
 }
 
 long ConfigSection::Integer(std::string_view key, long min_value, long max_value) const {
-  YAML::Node n = Get(key);
+  const long placeholder = min_value + (max_value - min_value) / 2;
+  YAML::Node n;
+  if (!Lookup(key, &n)) return placeholder;
   double v = 0.0;
   const Range range = Range::Closed(static_cast<double>(min_value), static_cast<double>(max_value));
-  if (!ParseDouble(n, &v) || std::floor(v) != v) Fail(key, NodeText(n), "must be an integer");
-  if (!range.Contains(v)) Fail(key, NodeText(n), "out of range, allowed " + range.ToString());
+  if (!ParseDouble(n, &v) || std::floor(v) != v) {
+    Reject(key, NodeText(n), "must be an integer");
+    return placeholder;
+  }
+  if (!range.Contains(v)) {
+    Reject(key, NodeText(n), "out of range, allowed " + range.ToString());
+    return placeholder;
+  }
   return static_cast<long>(v);
 }
 
 std::vector<double> ConfigSection::Numbers(std::string_view key, std::size_t count,
                                            const Range& range) const {
-  YAML::Node n = Get(key);
-  if (!n.IsSequence()) Fail(key, NodeText(n), "must be a list of numbers");
+  const std::vector<double> placeholder(count != 0 ? count : 1, PlaceholderIn(range));
+  YAML::Node n;
+  if (!Lookup(key, &n)) return placeholder;
+  if (!n.IsSequence()) {
+    Reject(key, NodeText(n), "must be a list of numbers");
+    return placeholder;
+  }
   if ((count != 0 && n.size() != count) || n.size() == 0) {
-    Fail(key, "(a list of " + std::to_string(n.size()) + ")",
-         "must have " + (count ? std::to_string(count) : std::string("at least 1")) + " entries");
+    Reject(key, "(a list of " + std::to_string(n.size()) + ")",
+           "must have " + (count ? std::to_string(count) : std::string("at least 1")) + " entries");
+    return placeholder;
   }
   std::vector<double> out;
   out.reserve(n.size());
   for (std::size_t i = 0; i < n.size(); ++i) {
     double v = 0.0;
     const std::string item_key = std::string(key) + "[" + std::to_string(i) + "]";
-    if (!ParseDouble(n[i], &v)) Fail(item_key, NodeText(n[i]), "must be a number");
-    if (!range.Contains(v))
-      Fail(item_key, NodeText(n[i]), "out of range, allowed " + range.ToString());
+    if (!ParseDouble(n[i], &v)) {
+      Reject(item_key, NodeText(n[i]), "must be a number");  // collecting: every bad entry
+      v = PlaceholderIn(range);
+    } else if (!range.Contains(v)) {
+      Reject(item_key, NodeText(n[i]), "out of range, allowed " + range.ToString());
+      v = PlaceholderIn(range);
+    }
     out.push_back(v);
   }
   return out;
@@ -275,13 +385,19 @@ std::vector<double> ConfigSection::Numbers(std::string_view key, std::size_t cou
 
 std::string ConfigSection::String(std::string_view key,
                                   const std::vector<std::string>& allowed) const {
-  YAML::Node n = Get(key);
-  if (!n.IsScalar()) Fail(key, NodeText(n), "must be a string");
+  const std::string placeholder = allowed.empty() ? std::string() : allowed.front();
+  YAML::Node n;
+  if (!Lookup(key, &n)) return placeholder;
+  if (!n.IsScalar()) {
+    Reject(key, NodeText(n), "must be a string");
+    return placeholder;
+  }
   std::string v = n.Scalar();
   if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
     std::string list;
     for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    Fail(key, v, "must be one of: " + list);
+    Reject(key, v, "must be one of: " + list);
+    return placeholder;
   }
   return v;
 }
@@ -294,13 +410,15 @@ std::string ConfigSection::StringOr(std::string_view key, const std::string& def
 }
 
 bool ConfigSection::Bool(std::string_view key) const {
-  YAML::Node n = Get(key);
+  YAML::Node n;
+  if (!Lookup(key, &n)) return false;
   if (n.IsScalar()) {
     const std::string& s = n.Scalar();
     if (s == "true") return true;
     if (s == "false") return false;
   }
-  Fail(key, NodeText(n), "must be true or false");
+  Reject(key, NodeText(n), "must be true or false");
+  return false;
 }
 
 bool ConfigSection::BoolOr(std::string_view key, bool default_value) const {
@@ -311,16 +429,18 @@ bool ConfigSection::BoolOr(std::string_view key, bool default_value) const {
 
 std::vector<std::string> ConfigSection::Keys() const {
   std::vector<std::string> keys;
+  if (impl_->placeholder) return keys;
   for (const auto& kv : impl_->node) keys.push_back(KeyText(kv.first));
   return keys;
 }
 
 void ConfigSection::Finish() const {
+  if (impl_->placeholder) return;
   for (const auto& kv : impl_->node) {
     const std::string key = KeyText(kv.first);
-    if (!impl_->read_keys->count(key)) {
-      throw ConfigError(impl_->file + ": " + KeyPath(key) +
-                        ": unknown key (misspelled, or not used by this section)");
+    if (!impl_->read_keys->count(key)) {  // normal mode: the first throws; collecting: all
+      Record(key, impl_->file + ": " + KeyPath(key) +
+                      ": unknown key (misspelled, or not used by this section)");
     }
   }
 }

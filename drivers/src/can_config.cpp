@@ -26,45 +26,70 @@ void RequireTwoPeriods(const ConfigSection& s, const char* key, double value, do
                        const char* rate_key = "loop_rate_hz") {
   const double min_s = 2.0 / rate_hz;
   if (value < min_s) {
-    s.Fail(key, common::FormatNumber(value),
-           std::string("must be at least 2 periods of ") + rate_key + " (2 / " +
-               common::FormatNumber(rate_hz) + " Hz = " + common::FormatNumber(min_s) + " s)");
+    s.Reject(key, common::FormatNumber(value),
+             std::string("must be at least 2 periods of ") + rate_key + " (2 / " +
+                 common::FormatNumber(rate_hz) + " Hz = " + common::FormatNumber(min_s) + " s)");
   }
 }
 
-MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
-                       const std::vector<BusConfig>& buses, double loop_rate_hz) {
+// What a motor is checked against. Collecting mode (common/config_section.hpp): a bad loop rate
+// or a missing bus list is a placeholder, so nothing is checked against it.
+struct MotorContext {
+  const std::vector<BusConfig>& buses;
+  bool buses_known = true;
+  double loop_rate_hz = 0.0;
+  bool rate_known = true;
+};
+
+// Upper bounds of the per-motor values, also the widest bound of a value checked against one of
+// them when that one is bad (collecting mode).
+constexpr double kDmTorqueMaxNm = 500.0;
+constexpr double kTorqueConstantMaxNmPerA = 10.0;
+constexpr double kLkAmpsPerLsbMax = 0.1;
+constexpr long kLkIqLimitRawMax = 2048;
+
+MotorConfig ParseMotor(const std::string& name, const ConfigSection& m, const MotorContext& ctx) {
   MotorConfig c;
   c.name = name;
   const std::string protocol = m.String("protocol", {"dm_mit", "dji_c620", "lk_tech"});
   c.bus = m.String("bus");
   bool bus_found = false;
-  for (const auto& b : buses) bus_found = bus_found || b.name == c.bus;
-  if (!bus_found) m.Fail("bus", c.bus, "no such bus in can.buses");
+  for (const auto& b : ctx.buses) bus_found = bus_found || b.name == c.bus;
+  if (!bus_found && ctx.buses_known) m.Reject("bus", c.bus, "no such bus in can.buses");
   const double direction = m.Number("direction", Range::Closed(-1.0, 1.0));
   if (direction != 1.0 && direction != -1.0) {
-    m.Fail("direction", common::FormatNumber(direction), "must be 1 or -1");
+    m.Reject("direction", common::FormatNumber(direction), "must be 1 or -1");
   }
   c.direction = direction;
   c.zero_offset_rad = m.NumberOr("zero_offset_rad", 0.0, Range::Closed(-7.0, 7.0));
   c.watchdog_s = m.Number("watchdog_s", Range::Closed(0.001, 1.0));
-  RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, loop_rate_hz);
+  if (ctx.rate_known) RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, ctx.loop_rate_hz);
+  if (m.Bad("protocol")) {
+    m.MarkAllRead();  // collecting mode: which keys belong to the motor depends on its protocol
+    return c;
+  }
+  // The bound of a value checked against `key`: `value`, or `widest` when `key` is bad.
+  auto bound = [&m](const char* key, double value, double widest) {
+    return m.Bad(key) ? widest : value;
+  };
   if (protocol == "dm_mit") {
     c.protocol = Protocol::kDmMit;
     c.model = m.String("model", {"DM-J4310-2EC", "DM-J8009-2EC", "DM-H6215"});
     c.device_id = static_cast<int>(m.Integer("can_id", 1, 0x7FE));
     c.command_id = static_cast<std::uint32_t>(c.device_id);
     c.feedback_id = static_cast<std::uint32_t>(m.Integer("master_id", 1, 0x7FE));
-    if (c.feedback_id == c.command_id) {
-      m.Fail("master_id", Hex(c.feedback_id), "must differ from can_id");
+    if (c.feedback_id == c.command_id && !m.Bad("can_id")) {
+      m.Reject("master_id", Hex(c.feedback_id), "must differ from can_id");
     }
     c.dm_limits.position_max_rad = m.Number("position_max_rad", Range::Positive(100.0));
     c.dm_limits.velocity_max_radps = m.Number("velocity_max_radps", Range::Positive(1000.0));
-    c.dm_limits.torque_max_nm = m.Number("torque_max_nm", Range::Positive(500.0));
-    c.torque_limit_nm = m.Number("torque_limit_nm", Range::Positive(c.dm_limits.torque_max_nm));
+    c.dm_limits.torque_max_nm = m.Number("torque_max_nm", Range::Positive(kDmTorqueMaxNm));
+    c.torque_limit_nm = m.Number(
+        "torque_limit_nm",
+        Range::Positive(bound("torque_max_nm", c.dm_limits.torque_max_nm, kDmTorqueMaxNm)));
     c.comm_timeout_s = m.Number("comm_timeout_s", Range::Closed(0.0, 10.0));
-    if (c.comm_timeout_s != 0.0)
-      RequireTwoPeriods(m, "comm_timeout_s", c.comm_timeout_s, loop_rate_hz);
+    if (c.comm_timeout_s != 0.0 && ctx.rate_known)
+      RequireTwoPeriods(m, "comm_timeout_s", c.comm_timeout_s, ctx.loop_rate_hz);
   } else if (protocol == "dji_c620") {
     c.protocol = Protocol::kDjiC620;
     c.model = m.String("model", {"M3508"});
@@ -72,23 +97,32 @@ MotorConfig ParseMotor(const std::string& name, const ConfigSection& m,
     c.command_id = DjiCommandId(c.device_id);
     c.feedback_id = DjiFeedbackId(c.device_id);
     c.gear_ratio = m.Number("gear_ratio", Range::Positive(100.0));
-    c.torque_constant_nm_per_a = m.Number("torque_constant_nm_per_a", Range::Positive(10.0));
-    c.torque_limit_nm =
-        m.Number("torque_limit_nm", Range::Positive(kC620CurrentMaxA * c.torque_constant_nm_per_a));
+    c.torque_constant_nm_per_a =
+        m.Number("torque_constant_nm_per_a", Range::Positive(kTorqueConstantMaxNmPerA));
+    c.torque_limit_nm = m.Number(
+        "torque_limit_nm", Range::Positive(kC620CurrentMaxA * bound("torque_constant_nm_per_a",
+                                                                    c.torque_constant_nm_per_a,
+                                                                    kTorqueConstantMaxNmPerA)));
     c.feedback_rate_hz = m.NumberOr("feedback_rate_hz", 1000.0, Range::Positive(1000.0));
-    RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, c.feedback_rate_hz, "feedback_rate_hz");
+    if (!m.Bad("feedback_rate_hz"))
+      RequireTwoPeriods(m, "watchdog_s", c.watchdog_s, c.feedback_rate_hz, "feedback_rate_hz");
   } else {
     c.protocol = Protocol::kLkTech;
     c.model = m.String("model", {"MF9025"});
     c.device_id = static_cast<int>(m.Integer("motor_id", 1, 32));
     c.command_id = LkFrameId(c.device_id);
     c.feedback_id = c.command_id;
-    c.torque_constant_nm_per_a = m.Number("torque_constant_nm_per_a", Range::Positive(10.0));
-    c.amps_per_lsb = m.Number("amps_per_lsb", Range::Positive(0.1));
-    c.iq_limit_raw = static_cast<std::int16_t>(m.Integer("iq_limit_raw", 1, 2048));
+    c.torque_constant_nm_per_a =
+        m.Number("torque_constant_nm_per_a", Range::Positive(kTorqueConstantMaxNmPerA));
+    c.amps_per_lsb = m.Number("amps_per_lsb", Range::Positive(kLkAmpsPerLsbMax));
+    c.iq_limit_raw = static_cast<std::int16_t>(m.Integer("iq_limit_raw", 1, kLkIqLimitRawMax));
     c.torque_limit_nm =
         m.Number("torque_limit_nm",
-                 Range::Positive(c.iq_limit_raw * c.amps_per_lsb * c.torque_constant_nm_per_a));
+                 Range::Positive(
+                     bound("iq_limit_raw", c.iq_limit_raw, static_cast<double>(kLkIqLimitRawMax)) *
+                     bound("amps_per_lsb", c.amps_per_lsb, kLkAmpsPerLsbMax) *
+                     bound("torque_constant_nm_per_a", c.torque_constant_nm_per_a,
+                           kTorqueConstantMaxNmPerA)));
   }
   m.Finish();
   return c;
@@ -101,12 +135,15 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
   std::set<std::pair<std::string, int>> dji_esc;
   for (const auto& m : motors) {
     const ConfigSection ms = motors_section.Section(m.name);
+    if (ms.Bad("protocol")) continue;  // collecting mode: its IDs are not known
     auto claim = [&](std::uint32_t id, const char* key, bool shared_group) {
+      if (ms.Bad(key)) return;  // collecting mode: a placeholder ID
       const auto k = std::make_pair(m.bus, id);
       const auto it = owner.find(k);
       if (it != owner.end() && !(shared_group && it->second.rfind("dji-group:", 0) == 0)) {
-        ms.Fail(key, Hex(id),
-                "CAN id " + Hex(id) + " on bus '" + m.bus + "' already used by " + it->second);
+        ms.Reject(key, Hex(id),
+                  "CAN id " + Hex(id) + " on bus '" + m.bus + "' already used by " + it->second);
+        return;  // the ID keeps its first owner
       }
       owner[k] = shared_group ? "dji-group:" + m.name : "motor '" + m.name + "'";
     };
@@ -116,9 +153,9 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
         claim(m.feedback_id, "master_id", false);
         break;
       case Protocol::kDjiC620:
-        if (!dji_esc.insert({m.bus, m.device_id}).second) {
-          ms.Fail("esc_id", std::to_string(m.device_id),
-                  "ESC id already used on bus '" + m.bus + "'");
+        if (!ms.Bad("esc_id") && !dji_esc.insert({m.bus, m.device_id}).second) {
+          ms.Reject("esc_id", std::to_string(m.device_id),
+                    "ESC id already used on bus '" + m.bus + "'");
         }
         claim(m.command_id, "esc_id", true);
         claim(m.feedback_id, "esc_id", false);
@@ -128,7 +165,7 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
         break;
     }
     if (m.protocol == Protocol::kDmMit && m.feedback_id == kDmRegisterId) {
-      ms.Fail("master_id", Hex(m.feedback_id), "0x7FF is the Damiao register ID");
+      ms.Reject("master_id", Hex(m.feedback_id), "0x7FF is the Damiao register ID");
     }
   }
 }
@@ -139,7 +176,9 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
   c.max_bus_load = section.NumberOr("max_bus_load", 0.8, Range::Closed(0.1, 1.0));
   c.command_timeout_s =
       section.NumberOr("command_timeout_s", 4.0 / c.loop_rate_hz, Range::Closed(0.0, 1.0));
-  RequireTwoPeriods(section, "command_timeout_s", c.command_timeout_s, c.loop_rate_hz);
+  const bool rate_known = !section.Bad("loop_rate_hz");  // collecting mode: else a placeholder
+  if (rate_known)
+    RequireTwoPeriods(section, "command_timeout_s", c.command_timeout_s, c.loop_rate_hz);
   const ConfigSection buses = section.Section("buses");
   std::set<std::string> interfaces;
   for (const auto& name : buses.Keys()) {
@@ -148,21 +187,22 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
     bus.name = name;
     bus.interface = b.String("interface");
     if (bus.interface.empty() || bus.interface.size() > 15) {
-      b.Fail("interface", bus.interface, "must be a Linux interface name of 1..15 characters");
+      b.Reject("interface", bus.interface, "must be a Linux interface name of 1..15 characters");
     }
-    if (!interfaces.insert(bus.interface).second) {
-      b.Fail("interface", bus.interface, "interface used by two buses");
+    if (!b.Bad("interface") && !interfaces.insert(bus.interface).second) {
+      b.Reject("interface", bus.interface, "interface used by two buses");
     }
     bus.bitrate_bps = b.Number("bitrate_bps", Range::Closed(10'000.0, 1'000'000.0));
     b.Finish();
     c.buses.push_back(bus);
   }
-  if (c.buses.empty()) section.Fail("buses", "{}", "at least one bus is required");
+  if (c.buses.empty()) section.Reject("buses", "{}", "at least one bus is required");
+  const MotorContext context{c.buses, !c.buses.empty(), c.loop_rate_hz, rate_known};
   const ConfigSection motors = section.Section("motors");
   for (const auto& name : motors.Keys())
-    c.motors.push_back(ParseMotor(name, motors.Section(name), c.buses, c.loop_rate_hz));
+    c.motors.push_back(ParseMotor(name, motors.Section(name), context));
   for (auto& m : c.motors) m.command_timeout_s = c.command_timeout_s;
-  if (c.motors.empty()) section.Fail("motors", "{}", "at least one motor is required");
+  if (c.motors.empty()) section.Reject("motors", "{}", "at least one motor is required");
   CheckIds(motors, c.motors);
   section.Finish();
   if (check_load) {
@@ -174,7 +214,7 @@ CanConfig Parse(const ConfigSection& section, bool check_load) {
             << " % load (worst-case bit stuffing) at loop_rate_hz " << c.loop_rate_hz
             << ", above the allowed " << std::lround(c.max_bus_load * 100.0)
             << " %: lower the rate or split the motors over more buses";
-        section.Fail("loop_rate_hz", common::FormatNumber(c.loop_rate_hz), msg.str());
+        section.Reject("loop_rate_hz", common::FormatNumber(c.loop_rate_hz), msg.str());
       }
     }
   }

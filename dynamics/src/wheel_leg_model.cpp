@@ -28,7 +28,9 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
   p.wheel_mass_kg = wheel.Number("mass_kg", Range::Positive(kMaxMassKg));
   const ConfigSection wi = wheel.Section("inertia");
   const std::string wmodel = wi.String("model", {"solid_disk", "given"});
-  if (wmodel == "solid_disk") {
+  if (wi.Bad("model")) {
+    wi.MarkAllRead();  // collecting mode: the keys a bad model selects are unknown
+  } else if (wmodel == "solid_disk") {
     p.wheel_inertia_kgm2 = 0.5 * p.wheel_mass_kg * p.wheel_radius_m * p.wheel_radius_m;
   } else {
     p.wheel_inertia_kgm2 = wi.Number("kgm2", Range::Positive(kMaxInertiaKgm2));
@@ -41,7 +43,9 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
   p.leg_com_ratio = leg.Number("com_ratio", Range::Closed(0.0, 1.0));
   const ConfigSection li = leg.Section("inertia");
   const std::string lmodel = li.String("model", {"rod_with_width", "given"});
-  if (lmodel == "rod_with_width") {
+  if (li.Bad("model")) {
+    li.MarkAllRead();
+  } else if (lmodel == "rod_with_width") {
     p.leg_inertia_model = LegInertiaModel::kRodWithWidth;
     p.leg_inertia_width_m = li.Number("width_m", Range::NonNegative(kMaxLengthM));
   } else {
@@ -56,7 +60,9 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
   p.body_com_offset_m = body.Number("com_offset_m", Range::NonNegative(kMaxLengthM));
   const ConfigSection bi = body.Section("inertia");
   const std::string bmodel = bi.String("model", {"box", "given"});
-  if (bmodel == "box") {
+  if (bi.Bad("model")) {
+    bi.MarkAllRead();
+  } else if (bmodel == "box") {
     const double a = bi.Number("length_m", Range::Positive(kMaxLengthM));
     const double b = bi.Number("height_m", Range::Positive(kMaxLengthM));
     p.body_inertia_kgm2 = p.body_mass_kg * (a * a + b * b) / 12.0;
@@ -69,8 +75,12 @@ WheelLegParams WheelLegParams::FromConfig(const ConfigSection& s) {
   const std::vector<double> range =
       s.Numbers("leg_length_range_m", 2, Range::Positive(kMaxLengthM));
   if (!(range[0] < range[1])) {
-    s.Fail("leg_length_range_m", "[" + FormatNumber(range[0]) + ", " + FormatNumber(range[1]) + "]",
-           "the minimum must be below the maximum");
+    std::string text = "[";  // appended piecewise (GCC 12 -Wrestrict false positive on "[" + s)
+    text += FormatNumber(range[0]);
+    text += ", ";
+    text += FormatNumber(range[1]);
+    text += "]";
+    s.Reject("leg_length_range_m", text, "the minimum must be below the maximum");
   }
   p.leg_length_min_m = range[0];
   p.leg_length_max_m = range[1];

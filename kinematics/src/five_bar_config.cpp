@@ -27,8 +27,8 @@ std::string Pair(double a, double b) {
 
 std::array<double, 2> ReadLimits(const ConfigSection& s, std::string_view key) {
   const auto v = s.Numbers(key, 2, Range::Closed(-kTwoPi, kTwoPi));
-  if (!(v[0] < v[1])) s.Fail(key, Pair(v[0], v[1]), "min must be below max");
-  if (v[1] - v[0] > kTwoPi) s.Fail(key, Pair(v[0], v[1]), "span must not exceed 2*pi");
+  if (!(v[0] < v[1])) s.Reject(key, Pair(v[0], v[1]), "min must be below max");
+  if (v[1] - v[0] > kTwoPi) s.Reject(key, Pair(v[0], v[1]), "span must not exceed 2*pi");
   return {v[0], v[1]};
 }
 
@@ -108,17 +108,19 @@ FiveBarConfig FiveBarConfig::FromConfig(const ConfigSection& section) {
 
   for (const char* key : {"left", "right"}) {
     if (section.Has(key)) {
-      section.Fail(key, "(given)",
-                   "the five-bar has no per-side mounting: a motor's sign and zero are its "
-                   "can.motors direction and zero_offset_rad, and the motor of each joint is named "
-                   "in legs: (docs/robots.md)");
+      section.Reject(key, "(given)",
+                     "the five-bar has no per-side mounting: a motor's sign and zero are its "
+                     "can.motors direction and zero_offset_rad, and the motor of each joint is "
+                     "named in legs: (docs/robots.md)");
     }
   }
   section.Finish();
+  // Collecting mode (config_section.hpp): the linkage is only judged with every value valid.
+  if (!section.Clean()) return c;
 
   const LegLengthReach reach = ReachableLegLength(c.params);
   if (!(reach.max_m > 0.0)) {
-    section.Fail(
+    section.Reject(
         "phi1_limits_rad", Pair(phi1[0], phi1[1]),
         "no joint configuration within phi1_limits_rad x phi4_limits_rad " +
             Pair(phi4[0], phi4[1]) + " closes the linkage l1..l5 = " + Pair(g.l1_m, g.l2_m) + " " +
@@ -217,7 +219,7 @@ void CheckLegRangeReachable(const FiveBarConfig& config,
   const auto range = dynamics_section.Numbers("leg_length_range_m", 2, Range::Positive(5.0));
   const std::string problem = LegRangeProblem(config, range[0], range[1]);
   if (!problem.empty()) {
-    dynamics_section.Fail("leg_length_range_m", Pair(range[0], range[1]), problem);
+    dynamics_section.Reject("leg_length_range_m", Pair(range[0], range[1]), problem);
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Internal: the one validation pass shared by LoadRobotConfig (stop at the first problem) and
 // CheckRobotFile (collect every problem).
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,20 +18,21 @@ class ProblemSink {
   [[nodiscard]] bool collecting() const { return problems_ != nullptr; }
   /// Records (or throws) one complete message; a multi-line message is one problem per line.
   void Add(const std::string& message);
-  /// Runs `f`; a ConfigError it throws is recorded. Returns false if it threw.
+  /// Runs `f`; a ConfigError it throws is recorded. Returns false if it threw or recorded a
+  /// problem (collecting mode: the section's values are then placeholders, never to be used).
   template <class F>
   bool Stage(F&& f) {
     if (!collecting()) {
       f();
       return true;
     }
+    const std::size_t before = problems_->size();
     try {
       f();
-      return true;
     } catch (const common::ConfigError& e) {
       Add(e.what());
-      return false;
     }
+    return problems_->size() == before;
   }
 
  private:

@@ -188,6 +188,7 @@ RobotCheckReport Check(
   std::optional<common::ConfigSection> root;
   try {
     root = load(&r.problems);
+    root->CollectProblems(&r.problems);  // every problem of every section, not the first
   } catch (const common::ConfigError& e) {
     internal::ProblemSink(&r.problems).Add(e.what());
     return r;

@@ -80,7 +80,7 @@ std::array<LegMotors, 2> ReadLegNames(const ConfigSection& legs) {
     for (LegJoint j : kJoints) {
       const std::string key(KeyOf(j));
       std::string name = side.String(key);
-      if (name.empty()) side.Fail(key, "(empty)", "must name a motor of can.motors");
+      if (name.empty()) side.Reject(key, "(empty)", "must name a motor of can.motors");
       out[s].names[static_cast<std::size_t>(j)] = std::move(name);
     }
     side.Finish();
@@ -236,7 +236,7 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
   bool ok = true;
   ok &= sink->Stage([&] {
     c.name = root.String("name");
-    if (c.name.empty()) root.Fail("name", "(empty)", "must be a non-empty robot name");
+    if (c.name.empty()) root.Reject("name", "(empty)", "must be a non-empty robot name");
   });
   const bool five_bar_ok = sink->Stage(
       [&] { c.five_bar = kinematics::FiveBarConfig::FromConfig(root.Section("five_bar")); });
@@ -244,7 +244,8 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
     const ConfigSection dynamics_section = root.Section("dynamics");
     c.dynamics = dynamics::WheelLegParams::FromConfig(dynamics_section);
     // The range is valid by itself here; now it must also be reachable by the legs.
-    if (five_bar_ok) kinematics::CheckLegRangeReachable(c.five_bar, dynamics_section);
+    if (five_bar_ok && dynamics_section.Clean())
+      kinematics::CheckLegRangeReachable(c.five_bar, dynamics_section);
   });
   const bool limits_ok =
       sink->Stage([&] { c.limits = dynamics::WheelLegLimits::FromConfig(root.Section("limits")); });
@@ -284,7 +285,8 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
     }
   }
   ok = ok && five_bar_ok && dynamics_ok && limits_ok && can_ok && legs_ok;
-  if (!ok) return std::nullopt;
+  // Collecting mode: a value with a problem is a placeholder (common/config_section.hpp).
+  if (!ok || !root.Clean()) return std::nullopt;
   CrossChecks(c, sink);
   return c;
 }

@@ -171,6 +171,117 @@ TEST(ConfigSection, AliasBombIsRejected) {
             std::string::npos);
 }
 
+// Collecting mode (`wheelleg check`): each bad value is recorded with the message the normal
+// mode throws, a placeholder inside the allowed range is returned, and reading goes on.
+TEST(ConfigSection, CollectingModeRecordsEveryProblemWithTheMessageNormalModeThrows) {
+  const std::string text =
+      "m: -0.6\nn: .nan\nt: 1.5x\ni: 2.5\nlist: [1, -2, 3, -4]\ns: maybe\nb: yes\n"
+      "sub: {x: 0, typo_a: 1, typo_b: 2}\nnot_map: 3\n";
+  const ConfigSection strict = ConfigSection::FromString(text, "c.yaml");
+  std::vector<std::string> problems;
+  ConfigSection s = ConfigSection::FromString(text, "c.yaml");
+  EXPECT_FALSE(s.collecting());
+  s.CollectProblems(&problems);
+  EXPECT_TRUE(s.collecting());
+  EXPECT_TRUE(s.Clean());
+
+  // Each getter: the problem is the one the strict section throws; the value is in range.
+  const double m = s.Number("m", Range::Positive(100));
+  EXPECT_TRUE(Range::Positive(100).Contains(m)) << m;
+  const double n = s.Number("n", Range::Closed(-1, 1));
+  EXPECT_TRUE(Range::Closed(-1, 1).Contains(n)) << n;
+  (void)s.Number("t", Range::Finite());
+  const long i = s.Integer("i", 3, 9);
+  EXPECT_GE(i, 3);
+  EXPECT_LE(i, 9);
+  const std::vector<double> list = s.Numbers("list", 4, Range::Positive(10));
+  ASSERT_EQ(list.size(), 4u);
+  EXPECT_EQ(list[0], 1.0);
+  EXPECT_EQ(list[2], 3.0);
+  for (double v : list) EXPECT_TRUE(Range::Positive(10).Contains(v)) << v;
+  EXPECT_EQ(s.String("s", {"yes_really", "no"}), "yes_really");
+  EXPECT_FALSE(s.Bool("b"));
+  (void)s.Number("missing", Range::Finite());
+  EXPECT_EQ(problems, (std::vector<std::string>{
+                          ErrorOf([&] { (void)strict.Number("m", Range::Positive(100)); }),
+                          ErrorOf([&] { (void)strict.Number("n", Range::Closed(-1, 1)); }),
+                          ErrorOf([&] { (void)strict.Number("t", Range::Finite()); }),
+                          ErrorOf([&] { (void)strict.Integer("i", 3, 9); }),
+                          "c.yaml: list[1] = -2: out of range, allowed (0, 10]",  // every bad entry
+                          "c.yaml: list[3] = -4: out of range, allowed (0, 10]",
+                          ErrorOf([&] {
+                            (void)strict.String("s", {"yes_really", "no"});
+                          }),
+                          ErrorOf([&] { (void)strict.Bool("b"); }),
+                          ErrorOf([&] { (void)strict.Number("missing", Range::Finite()); }),
+                      }));
+  EXPECT_EQ(problems[0], "c.yaml: m = -0.6: out of range, allowed (0, 100]");
+  EXPECT_EQ(problems[8], "c.yaml: missing: missing required key");
+  EXPECT_TRUE(s.Bad("m"));
+  EXPECT_TRUE(s.Bad("list"));
+  EXPECT_FALSE(s.Bad("sub"));
+  EXPECT_FALSE(s.Clean());
+
+  // Every unknown key of a section, not only the first; a clean sub-section stays clean.
+  problems.clear();
+  const ConfigSection sub = s.Section("sub");
+  EXPECT_EQ(sub.Number("x", Range::Finite()), 0.0);
+  EXPECT_TRUE(sub.Clean());
+  sub.Finish();
+  EXPECT_EQ(problems,
+            (std::vector<std::string>{
+                "c.yaml: sub.typo_a: unknown key (misspelled, or not used by this section)",
+                "c.yaml: sub.typo_b: unknown key (misspelled, or not used by this section)"}));
+  EXPECT_FALSE(sub.Clean());
+  EXPECT_TRUE(s.Bad("sub.typo_a"));
+
+  // A missing or non-mapping sub-section is one problem; reading it gives placeholders silently.
+  problems.clear();
+  const ConfigSection gone = s.Section("absent");
+  EXPECT_TRUE(Range::Positive(5).Contains(gone.Number("y", Range::Positive(5))));
+  EXPECT_EQ(gone.Section("deeper").Integer("z", 1, 1), 1);
+  EXPECT_TRUE(gone.Keys().empty());
+  gone.Finish();
+  const ConfigSection not_map = s.Section("not_map");
+  (void)not_map.String("w");
+  EXPECT_EQ(problems, (std::vector<std::string>{"c.yaml: absent: missing required key",
+                                                "c.yaml: not_map = 3: must be a mapping of keys"}));
+  EXPECT_TRUE(gone.Bad("y"));
+  EXPECT_FALSE(gone.Clean());
+}
+
+TEST(ConfigSection, RejectThrowsInNormalModeAndRecordsOncePerKeyWhenCollecting) {
+  const ConfigSection strict = ConfigSection::FromString("a: 1\nb: 2\n", "r.yaml");
+  EXPECT_EQ(ErrorOf([&] { strict.Reject("a", "1", "must be odd and even"); }),
+            "r.yaml: a = 1: must be odd and even");
+  EXPECT_TRUE(strict.Clean());  // normal mode never records
+  EXPECT_FALSE(strict.Bad("a"));
+
+  std::vector<std::string> problems;
+  ConfigSection s = ConfigSection::FromString("a: 1\nb: 2\nc: -1\n", "r.yaml");
+  s.CollectProblems(&problems);
+  s.Reject("a", "1", "first problem");
+  s.Reject("a", "1", "second problem of the same key: a consequence of the first");
+  s.Reject("b", "2", "another key");
+  (void)s.Number("c", Range::Positive());
+  s.Reject("c", "-1", "a check on a placeholder value");  // c already has its problem
+  EXPECT_EQ(problems,
+            (std::vector<std::string>{"r.yaml: a = 1: first problem", "r.yaml: b = 2: another key",
+                                      "r.yaml: c = -1: out of range, allowed (0, inf]"}));
+  // Sections share the bookkeeping: a sub-section's problem makes its parents unclean.
+  std::vector<std::string> more;
+  ConfigSection root = ConfigSection::FromString("x: {y: {z: 1}}\nw: 2\n", "n.yaml");
+  root.CollectProblems(&more);
+  const ConfigSection y = root.Section("x").Section("y");
+  y.Reject("z", "1", "bad");
+  EXPECT_FALSE(root.Clean());
+  EXPECT_FALSE(root.Section("x").Clean());
+  EXPECT_TRUE(root.Bad("x.y.z"));
+  EXPECT_TRUE(root.Section("x").Bad("y"));  // a problem inside y
+  EXPECT_FALSE(root.Bad("w"));
+  EXPECT_EQ(more, (std::vector<std::string>{"n.yaml: x.y.z = 1: bad"}));
+}
+
 TEST(Range, Printing) {
   EXPECT_EQ(Range::Positive(5).ToString(), "(0, 5]");
   EXPECT_EQ(Range::Closed(-1, 2.5).ToString(), "[-1, 2.5]");

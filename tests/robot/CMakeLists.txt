@@ -12,6 +12,26 @@ wheelleg_cli_test(check_cli_all_problems
   check --robot tests/robot/data/dm_several_problems.yaml)
 wheelleg_cli_exit_test(check_cli_all_problems_exit 1
   check --robot tests/robot/data/dm_several_problems.yaml)
+# Several problems within ONE section are all listed (not only the section's first), in file
+# order: can: (a bus-load bound, two bad fields of one motor, an unknown key, three duplicate IDs
+# of which two on one bus), then two or three in each of five_bar, dynamics, limits, lqr, legs.
+wheelleg_cli_test(check_cli_can_section_problems
+  "7 problems:.*can.max_bus_load = 2: .*can.motors.left_hip_back.watchdog_s = 5: .*can.motors.left_hip_back.velocity_max_radps = -30: .*can.motors.left_wheel.gear: unknown key.*can.motors.left_wheel.can_id = 0x1: CAN id 0x1 on bus 'left' already used by motor 'left_hip_front'.*can.motors.right_hip_back.can_id = 0x4: CAN id 0x4 on bus 'right' already used by motor 'right_hip_front'.*can.motors.right_wheel.master_id = 0x14: CAN id 0x14 on bus 'right' already used by motor 'right_hip_front'"
+  check --robot tests/robot/data/dm_can_problems.yaml)
+wheelleg_cli_exit_test(check_cli_can_section_problems_exit 1
+  check --robot tests/robot/data/dm_can_problems.yaml)
+wheelleg_cli_test(check_cli_can_section_problems_json
+  "\"ok\": false,.*\"problems\": \\[.*can.max_bus_load = 2: .*left_hip_back.watchdog_s = 5: .*left_hip_back.velocity_max_radps = -30: .*left_wheel.gear: unknown key.*left_wheel.can_id = 0x1: .*right_hip_back.can_id = 0x4: .*right_wheel.master_id = 0x14: .*\\],.*\"warnings\""
+  check --robot tests/robot/data/dm_can_problems.yaml --json)
+wheelleg_cli_test(check_cli_model_section_problems
+  "13 problems:.*five_bar.l1_m = -0.075: .*five_bar.phi1_limits_rad = \\[3.7, 1.4\\]: min must be below max.*five_bar.joint_torque_max_nm = 0: .*dynamics.gravity_mps2 = 9.0: .*dynamics.leg.com_ratio = 1.5: .*dynamics.body.mass_kg = 500: .*limits.theta_max_rad = 2: .*limits.phi_max_rad = 0: .*lqr.q\\[4\\] = -300: .*lqr.r\\[1\\] = -1: .*lqr.fit_degree = 9: .*legs.left.wheel_motor = \\(empty\\): .*legs.right.typo: unknown key"
+  check --robot tests/robot/data/dm_section_problems.yaml)
+wheelleg_cli_exit_test(check_cli_model_section_problems_exit 1
+  check --robot tests/robot/data/dm_section_problems.yaml)
+wheelleg_cli_test(check_cli_model_section_problems_json
+  "\"ok\": false,.*\"problems\": \\[.*five_bar.l1_m = -0.075: .*five_bar.phi1_limits_rad = .*five_bar.joint_torque_max_nm = 0: .*dynamics.gravity_mps2 = 9.0: .*dynamics.leg.com_ratio = 1.5: .*dynamics.body.mass_kg = 500: .*limits.theta_max_rad = 2: .*limits.phi_max_rad = 0: .*lqr.q\\[4\\] = -300: .*lqr.r\\[1\\] = -1: .*lqr.fit_degree = 9: .*legs.left.wheel_motor = .*legs.right.typo: unknown key.*\\],.*\"warnings\""
+  check --robot tests/robot/data/dm_section_problems.yaml --json)
+wheelleg_cli_exit_test(check_cli_dm_ok_exit 0 check --robot config/dm_balance.yaml)
 wheelleg_cli_test(check_cli_json "\"ok\": true,.*\"gain_design\": \"dare_at_loop_period\".*\"spectral_radius\""
   check --robot config/rm_infantry.yaml --json)
 # The seed's continuous-time gains held over 2 ms: unstable at short legs (issue 8: 1.90).

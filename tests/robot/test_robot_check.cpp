@@ -4,6 +4,8 @@
 
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "text_file.hpp"
 #include "wheelleg/robot/robot_check.hpp"
@@ -100,6 +102,126 @@ TEST(RobotCheck, ReportsEveryOverloadedBusAndCrossSectionProblem) {
   EXPECT_TRUE(HasProblem(r, "1.1 N*m each, above can.motors.right_wheel")) << AllProblems(r);
   EXPECT_EQ(r.problems.size(), 4u) << AllProblems(r);
   EXPECT_EQ(r.loop_period_s, 0.001);  // the gains are checked at the new rate
+}
+
+// The strict loader on the same file: its (first) error.
+std::string LoadError(const std::string& path) {
+  try {
+    (void)LoadRobotConfig(path);
+  } catch (const common::ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// Several problems in ONE section, of every kind of can: check: each is listed, in file order,
+// and the strict loader still throws the first of them, with the same message.
+TEST(RobotCheck, ListsEveryProblemWithinTheCanSection) {
+  const std::string f = "tests/robot/data/dm_can_problems.yaml";
+  const RobotCheckReport r = CheckRobotFile(f);
+  // Expected messages written from the file's edits (its header) and the allowed ranges of
+  // drivers/can_config.hpp; the ID owners are the unedited motors of the preset.
+  const std::vector<std::string> expected = {
+      f + ": can.max_bus_load = 2: out of range, allowed [0.1, 1]",
+      f + ": can.motors.left_hip_back.watchdog_s = 5: out of range, allowed [0.001, 1]",
+      f + ": can.motors.left_hip_back.velocity_max_radps = -30: out of range, allowed (0, 1000]",
+      f + ": can.motors.left_wheel.gear: unknown key (misspelled, or not used by this section)",
+      f + ": can.motors.left_wheel.can_id = 0x1: CAN id 0x1 on bus 'left' already used by motor "
+          "'left_hip_front'",
+      f + ": can.motors.right_hip_back.can_id = 0x4: CAN id 0x4 on bus 'right' already used by "
+          "motor 'right_hip_front'",
+      f + ": can.motors.right_wheel.master_id = 0x14: CAN id 0x14 on bus 'right' already used by "
+          "motor 'right_hip_front'",
+  };
+  EXPECT_EQ(r.problems, expected) << AllProblems(r);
+  EXPECT_FALSE(r.config.has_value());  // placeholders never leave the checker
+  EXPECT_TRUE(r.gain_margins.empty());
+  EXPECT_EQ(LoadError(f), expected[0]);
+}
+
+TEST(RobotCheck, ListsEveryProblemWithinEachModelSection) {
+  const std::string f = "tests/robot/data/dm_section_problems.yaml";
+  const RobotCheckReport r = CheckRobotFile(f);
+  // Ranges: kinematics/five_bar_config.cpp, dynamics/wheel_leg_model.cpp, lqr/wheel_leg_lqr.cpp.
+  const std::vector<std::string> expected = {
+      f + ": five_bar.l1_m = -0.075: out of range, allowed (0, 2]",
+      f + ": five_bar.phi1_limits_rad = [3.7, 1.4]: min must be below max",
+      f + ": five_bar.joint_torque_max_nm = 0: out of range, allowed (0, 500]",
+      f + ": dynamics.gravity_mps2 = 9.0: out of range, allowed [9.7, 9.9]",
+      f + ": dynamics.leg.com_ratio = 1.5: out of range, allowed [0, 1]",
+      f + ": dynamics.body.mass_kg = 500: out of range, allowed (0, 200]",
+      f + ": limits.theta_max_rad = 2: out of range, allowed (0, 1.5]",
+      f + ": limits.phi_max_rad = 0: out of range, allowed (0, 1.5]",
+      f + ": lqr.q[4] = -300: out of range, allowed [0, 1e+09]",
+      f + ": lqr.r[1] = -1: out of range, allowed (0, 1e+09]",
+      f + ": lqr.fit_degree = 9: out of range, allowed [1, 6]",
+      f + ": legs.left.wheel_motor = (empty): must name a motor of can.motors",
+      f + ": legs.right.typo: unknown key (misspelled, or not used by this section)",
+  };
+  EXPECT_EQ(r.problems, expected) << AllProblems(r);
+  EXPECT_FALSE(r.config.has_value());
+  EXPECT_EQ(LoadError(f), expected[0]);
+}
+
+// A problem is listed once, with no consequences of the placeholder that stands for the bad
+// value: a value checked against a bad one, keys selected by a bad one, IDs that are bad.
+TEST(RobotCheck, ABadValueCausesNoFollowOnProblems) {
+  const std::string preset = testing::ReadTextFile("config/dm_balance.yaml");
+  struct Case {
+    std::string from, to;
+    std::vector<std::string> problems;
+    std::string from2 = "", to2 = "";  // a second edit
+  };
+  const std::vector<Case> cases = {
+      // torque_limit_nm is bounded by torque_max_nm: with that one bad, only by its own range.
+      {"direction: 1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,\n"
+       "                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}",
+       "direction: 1, torque_limit_nm: 400, watchdog_s: 0.01, comm_timeout_s: 0.1,\n"
+       "                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: -10}",
+       {"t.yaml: can.motors.left_hip_front.torque_max_nm = -10: out of range, allowed (0, 500]"}},
+      {"direction: 1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,\n"
+       "                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}",
+       "direction: 1, torque_limit_nm: 600, watchdog_s: 0.01, comm_timeout_s: 0.1,\n"
+       "                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: -10}",
+       {"t.yaml: can.motors.left_hip_front.torque_max_nm = -10: out of range, allowed (0, 500]",
+        "t.yaml: can.motors.left_hip_front.torque_limit_nm = 600: out of range, allowed (0, 500]"}},
+      // An unknown protocol: not a cascade of "missing" / "unknown" keys of another protocol.
+      {"left_hip_front: {protocol: dm_mit,",
+       "left_hip_front: {protocol: dm_mitt,",
+       {"t.yaml: can.motors.left_hip_front.protocol = dm_mitt: must be one of: dm_mit, "
+        "dji_c620, lk_tech"}},
+      // Watchdogs are checked against the loop rate only when the rate itself is valid.
+      {"loop_rate_hz: 500",
+       "loop_rate_hz: 5",
+       {"t.yaml: can.loop_rate_hz = 5: out of range, allowed [10, 4000]"}},
+      // Two bad IDs are two problems, not also a duplicate of each other's placeholder.
+      {"bus: left, can_id: 0x01,",
+       "bus: left, can_id: 0,",
+       {"t.yaml: can.motors.left_hip_front.can_id = 0: out of range, allowed [1, 2046]",
+        "t.yaml: can.motors.left_hip_back.can_id = 0x800: out of range, allowed [1, 2046]"},
+       "bus: left, can_id: 0x02,",
+       "bus: left, can_id: 0x800,"},
+      // An unknown inertia model: its kgm2 / width keys are not also "unknown keys".
+      {"inertia: {model: rod_with_width, width_m: 0.048}",
+       "inertia: {model: rod_with_widht, width_m: 0.048}",
+       {"t.yaml: dynamics.leg.inertia.model = rod_with_widht: must be one of: rod_with_width, "
+        "given"}},
+      // A missing sub-section is one problem, not one per key inside it.
+      {"  wheel:\n    radius_m: 0.0603                # R1\n    mass_kg: 0.6                    # "
+       "mw1\n    inertia: {model: solid_disk}    # Iw1 = 0.5 mw1 R1^2\n",
+       "",
+       {"t.yaml: dynamics.wheel: missing required key"}},
+      // Linkage lengths that are bad are not also "no configuration closes the linkage".
+      {"  l2_m: 0.14 ",
+       "  l2_m: 14   ",
+       {"t.yaml: five_bar.l2_m = 14: out of range, allowed (0, 2]"}},
+  };
+  for (const auto& c : cases) {
+    std::string text = testing::ReplaceFirst(preset, c.from, c.to);
+    if (!c.from2.empty()) text = testing::ReplaceFirst(text, c.from2, c.to2);
+    const RobotCheckReport r = CheckRobotText(text, "t.yaml");
+    EXPECT_EQ(r.problems, c.problems) << c.to << "\n" << AllProblems(r);
+  }
 }
 
 TEST(RobotCheck, UnreadableFileIsOneProblem) {

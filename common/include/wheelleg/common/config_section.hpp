@@ -10,6 +10,24 @@
 /// naming the file, the key, the value and the allowed range. Keys that are present but never
 /// read are rejected by Finish() ("unknown key"), so a typo never silently falls back to a
 /// default. Configuration time only: this throws, and is never used on the real-time path.
+///
+/// Collecting mode (`wheelleg check`, robot/robot_check.hpp): after CollectProblems(&list) on a
+/// section, that section and every section taken from it record each problem in `list` (with
+/// the message the normal mode throws) instead of throwing, and go on:
+///   - a getter that finds a missing or bad value records it and returns a PLACEHOLDER: a
+///     number inside the allowed range (its midpoint), the first allowed string (else ""),
+///     false; a sequence keeps its good entries and records every bad one;
+///   - a missing or non-mapping sub-section is one problem; reading it gives placeholders
+///     without recording anything more (so one missing section is not a problem per key);
+///   - Finish() records every unknown key, not only the first;
+///   - Reject() is the record-or-throw of the FromConfig functions' own checks (cross-field,
+///     uniqueness); a key records only its first problem, so a check applied to a placeholder
+///     (its key already has a problem) adds nothing.
+/// The result of a FromConfig run in collecting mode is therefore meaningless wherever a problem
+/// was recorded: the caller must use it only to list problems, never as a configuration (Clean()
+/// tells whether any problem was recorded in a section). A check of one value against another
+/// skips or widens its bound when the other one is Bad(). Normal mode (the default) behaves
+/// exactly as without this: the first problem throws ConfigError.
 
 #include <cstddef>
 #include <memory>
@@ -91,9 +109,29 @@ class ConfigSection {
   /// Throws ConfigError for the first key present but never read ("unknown key").
   void Finish() const;
 
-  /// Throws ConfigError "<file>: <path.key> = <value_text>: <problem>" (cross-field checks).
+  /// Throws ConfigError "<file>: <path.key> = <value_text>: <problem>" (cross-field checks),
+  /// also in collecting mode (for a problem after which this section cannot be read on).
   [[noreturn]] void Fail(std::string_view key, const std::string& value_text,
                          const std::string& problem) const;
+  /// Record-or-throw: in normal mode exactly Fail(); in collecting mode records the same message
+  /// (unless `key` already has a problem: only a key's first problem is listed) and returns.
+  void Reject(std::string_view key, const std::string& value_text,
+              const std::string& problem) const;
+
+  /// Switches this section, and every section taken from it from now on, to collecting mode:
+  /// problems are appended to `problems` (which must outlive them) instead of thrown.
+  void CollectProblems(std::vector<std::string>* problems);
+  /// True in collecting mode.
+  [[nodiscard]] bool collecting() const;
+  /// Collecting mode: true if a problem was recorded at `key` of this section, inside it, or at
+  /// an enclosing section (its value is then a placeholder). Always false in normal mode.
+  [[nodiscard]] bool Bad(std::string_view key) const;
+  /// Collecting mode: true if no problem was recorded in this section (or inside it, or at an
+  /// enclosing section). Always true in normal mode (a problem throws).
+  [[nodiscard]] bool Clean() const;
+  /// Marks every key of this section as read: Finish() then reports none. For a FromConfig
+  /// whose selector key (e.g. `protocol`, `model`) is Bad(): the keys it would select are unknown.
+  void MarkAllRead() const;
 
   /// Dotted key path of this section ("" at the top level).
   [[nodiscard]] const std::string& path() const;
@@ -105,7 +143,12 @@ class ConfigSection {
  private:
   struct Impl;
   explicit ConfigSection(std::unique_ptr<Impl> impl);
-  [[nodiscard]] YAML::Node Get(std::string_view key) const;  // required: throws if missing
+  // Required value: false (recorded, or silently in a placeholder section) when it cannot be
+  // read; throws in normal mode.
+  [[nodiscard]] bool Lookup(std::string_view key, YAML::Node* out) const;
+  // Record-or-throw of a complete message about `key`.
+  void Record(std::string_view key, const std::string& message) const;
+  [[nodiscard]] bool BadPath(const std::string& path) const;
   std::unique_ptr<Impl> impl_;
 };
 

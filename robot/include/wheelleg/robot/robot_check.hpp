@@ -10,8 +10,12 @@
 ///     leg length, and its delay margin (lqr/sampled_loop.hpp) is reported per leg length.
 ///   - warning: the operating region (leg-length range x hip angle within +-theta_max_rad) inside
 ///     the five-bar workspace within the joint limits.
-/// Within one section only its first problem is reported (a section's parser stops there);
-/// every section, every cross-section check and every bus is still checked.
+/// Every problem of every section is reported, several within one section too: the sections
+/// are parsed in collecting mode (common/config_section.hpp), where a bad value is recorded with
+/// the message the loader would throw and a placeholder stands in for it so parsing goes on.
+/// A key reports only its first problem, and checks against a bad value are skipped. The
+/// placeholders never leave the checker: `config` (and the analyses below) only when no section
+/// has a problem. The first problem listed is the loader's error on the same file.
 
 #include <optional>
 #include <string>

@@ -1,0 +1,100 @@
+# Test data: config/dm_balance.yaml with two or three problems in EACH of its sections
+# five_bar, legs, dynamics, limits and lqr, for `wheelleg check` (each must be listed):
+#   five_bar: l1_m -0.075, phi1_limits_rad reversed, joint_torque_max_nm 0;
+#   legs: left.wheel_motor empty, right has an unknown key `typo`;
+#   dynamics: gravity_mps2 9.0, leg.com_ratio 1.5, body.mass_kg 500;
+#   limits: theta_max_rad 2, phi_max_rad 0;   lqr: q[4] -300, r[1] -1, fit_degree 9.
+# DM-balanceV1 desktop wheel-legged robot: the robot of seed 001 section 4.1.3 `get_k_length`.
+# Sources of every number: docs/robots.md. The model is the seed's lumped planar robot (both
+# wheels and both legs act as one); units are in the key names.
+name: dm_balance
+
+# Five-bar legs (kinematics/, docs/kinematics.md). Link lengths: DM-balanceV1 (seed 001 section
+# 4.2 robot, docs/robots.md): l1 = l4 = 0.075, l2 = l3 = 0.14, l5 = 0.08 m. Joint limits, zero
+# offsets, directions and the per-motor torque bound are NOT published for this robot: these are
+# documented bring-up defaults (knees out; limits symmetric about the vertical leg,
+# phi4 = pi - phi1, wide enough for the 0.065..0.18 m range below; right leg the mirror image
+# of the left). Motor signs and zeros: can.motors direction / zero_offset_rad only (encoders
+# zeroed so that the joint angle equals the five-bar angle, docs/robots.md).
+five_bar:
+  l1_m: -0.075                      # AB, rear thigh
+  l2_m: 0.14                        # BC, rear shank
+  l3_m: 0.14                        # DC, front shank
+  l4_m: 0.075                       # ED, front thigh
+  l5_m: 0.08                        # AE, hip motor spacing
+  assembly_mode: knees_out          # as all test vectors of wheel-leg-practice.md section 3.3
+  phi1_limits_rad: [3.70, 1.40]     # default; phi1 = 1.40 is near full extension
+  phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
+  joint_torque_max_nm: 0            # DM-bot clamps each DM4310 hip at 3 N*m
+
+# Which CAN motor (a key of can.motors below) drives which joint of each leg (robot/,
+# docs/robots.md). Joint 1 is the rear hip motor A (five-bar angle phi1), joint 4 the front hip
+# motor E (phi4). The motor's sign and zero are its can.motors direction and zero_offset_rad,
+# the only motor -> joint mapping: positive = phi increasing in the five-bar frame (both legs
+# described in the same frame, docs/kinematics.md) and, for a wheel, rolling the robot forward.
+legs:
+  left: {joint1_motor: left_hip_back, joint4_motor: left_hip_front, wheel_motor: ""}
+  right: {joint1_motor: right_hip_back, joint4_motor: right_hip_front, wheel_motor: right_wheel, typo: 1}
+
+dynamics:
+  gravity_mps2: 9.0                 # seed get_k_length: g = 9.8
+  wheel:
+    radius_m: 0.0603                # R1
+    mass_kg: 0.6                    # mw1
+    inertia: {model: solid_disk}    # Iw1 = 0.5 mw1 R1^2
+  leg:
+    mass_kg: 0.045                  # mp1
+    com_ratio: 1.5                  # L1 = LM1 = leg_length / 2
+    inertia: {model: rod_with_width, width_m: 0.048}   # Ip1 = mp1 ((L1 + LM1)^2 + 0.048^2) / 12
+  body:
+    mass_kg: 500                    # M1
+    com_offset_m: 0.011             # l1
+    inertia: {model: box, length_m: 0.135, height_m: 0.066}  # IM1 = M1 (0.135^2 + 0.066^2) / 12
+  leg_length_range_m: [0.065, 0.18] # DM-bot ps2_task.c leg-command clamp
+
+limits:
+  wheel_torque_max_nm: 2.0          # two DM6215 wheels clamped at 1 N*m each (DM-bot)
+  hip_torque_max_nm: 4.0            # lumped Tp: DM4310 joints clamped at 3 N*m, leaving room for F
+  theta_max_rad: 2                  # planning bound on the leg angle
+  phi_max_rad: 0                    # planning bound on body pitch
+
+lqr:
+  q: [1, 0.07, 10, 5, -300, 0.6]     # seed get_k_length: Q = diag([1 0.07 10 5 300 0.6])
+  r: [20, -1]                        # seed get_k_length: R = [20 0; 0 1]
+  schedule_step_m: 0.005            # K(L0) sampled every 5 mm over leg_length_range_m
+  fit_degree: 9                     # cubic, as the seed's companion script (get_k.m)
+
+# CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). Layout of DM-bot
+# (Burppp/DM-bot, User/APP/chassisR_task.c header comment; wheel-leg-practice.md section 4):
+# one FDCAN bus per side, run as classic CAN at 1 Mbit/s, with two DM4310 hip joints and one
+# DM6215 hub motor in MIT mode. Loop rate 500 Hz: 3 commands + 3 replies per cycle and bus =
+# 3000 frames/s = 33 % nominal / 41 % worst-case stuffing (1 kHz would be 81 % worst case and
+# fail the 80 % check). DM limits = the motors' default PMAX/VMAX/TMAX registers (official
+# damiao.h table / Seeed J4310 spec; DM-H6215 {12.5, 45, 10} is unverified): the driver reads
+# the registers back and refuses to enable a motor whose registers differ. Directions: the
+# right side is mirror-mounted (-1); check each sign on the robot before the first enable.
+can:
+  loop_rate_hz: 500
+  max_bus_load: 0.8
+  buses:
+    left: {interface: can0, bitrate_bps: 1000000}
+    right: {interface: can1, bitrate_bps: 1000000}
+  motors:
+    left_hip_front: {protocol: dm_mit, model: DM-J4310-2EC, bus: left, can_id: 0x01, master_id: 0x11,
+                     direction: 1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}
+    left_hip_back: {protocol: dm_mit, model: DM-J4310-2EC, bus: left, can_id: 0x02, master_id: 0x12,
+                    direction: 1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                    position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}
+    left_wheel: {protocol: dm_mit, model: DM-H6215, bus: left, can_id: 0x03, master_id: 0x13,
+                 direction: 1, torque_limit_nm: 1.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                 position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 10}
+    right_hip_front: {protocol: dm_mit, model: DM-J4310-2EC, bus: right, can_id: 0x04, master_id: 0x14,
+                      direction: -1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                      position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}
+    right_hip_back: {protocol: dm_mit, model: DM-J4310-2EC, bus: right, can_id: 0x05, master_id: 0x15,
+                     direction: -1, torque_limit_nm: 3.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                     position_max_rad: 12.5, velocity_max_radps: 30, torque_max_nm: 10}
+    right_wheel: {protocol: dm_mit, model: DM-H6215, bus: right, can_id: 0x06, master_id: 0x16,
+                  direction: -1, torque_limit_nm: 1.0, watchdog_s: 0.01, comm_timeout_s: 0.1,
+                  position_max_rad: 12.5, velocity_max_radps: 45, torque_max_nm: 10}
