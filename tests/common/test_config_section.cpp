@@ -114,8 +114,8 @@ TEST(ConfigSection, MalformedYamlOfAnyKindIsAConfigError) {
                                    std::string(3000, '['),
                                    std::string(3000, '{'),
                                    "a:\n" + std::string(200, ' ') + "- 1\n",
-                                   std::string("a: 1\0b: 2\n", 11),
-                                   "\xff\xfe\x00\x00",
+                                   std::string("a: 1\0b: 2\n", 10),     // embedded NUL
+                                   std::string("\xff\xfe\x00\x00", 4),  // UTF-32LE BOM
                                    "? ? ? ?\n",
                                    "a: !!binary ~~~\n",
                                    "[a]: 1\n",

@@ -96,7 +96,7 @@ TEST(CanConfig, FourDmJointsAt1kHzOnOneBusAreRejected) {
 // Replaces `from` with `to` in the 4-motor config and expects a ConfigError mentioning all of
 // `needles`.
 void ExpectRejected(const std::string& from, const std::string& to,
-                    std::vector<std::string> needles) {
+                    const std::vector<std::string>& needles) {
   std::string y = FourDmOneBus(500);
   const auto pos = y.find(from);
   ASSERT_NE(pos, std::string::npos) << from;

@@ -56,7 +56,7 @@ class SocketCan : public ::testing::Test {
                    << "); run through ctest -R drivers_socketcan_vm";
     }
   }
-  static std::unique_ptr<SocketCanTransport> Open(SocketCanOptions o = {}) {
+  static std::unique_ptr<SocketCanTransport> Open(const SocketCanOptions& o = {}) {
     return SocketCanTransport::Open("vcan0", o);
   }
 };
@@ -134,7 +134,7 @@ void WriteErrorFrame(std::uint32_t cls, std::uint8_t controller_detail = 0,
   const int fd = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
   ASSERT_GE(fd, 0);
   ifreq ifr{};
-  std::strcpy(ifr.ifr_name, interface);
+  std::snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", interface);
   ASSERT_EQ(::ioctl(fd, SIOCGIFINDEX, &ifr), 0);
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
@@ -558,8 +558,12 @@ TEST_F(SocketCan, InteropWithCanUtils) {
 
 nlohmann::json RunCli(const std::string& args, int* rc) {
   const std::string out = "/tmp/wheelleg_cli_out.json";
-  const int status =
-      std::system((std::string(std::getenv("WHEELLEG_CLI")) + " " + args + " > " + out).c_str());
+  const char* cli = std::getenv("WHEELLEG_CLI");
+  if (cli == nullptr) {  // the callers skip without it; never build a command from null
+    *rc = -1;
+    return {};
+  }
+  const int status = std::system((std::string(cli) + " " + args + " > " + out).c_str());
   *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream in(out);
   std::stringstream text;

@@ -249,7 +249,8 @@ TEST(WheelLegModel, WeightedHessianIsTheWeightedSum) {
 
 TEST(WheelLegModel, LinearizationIsJacobianAtEquilibriumAndMatchesLagrangian) {
   const WheelLegModel model(SeedGetKLengthParams());
-  for (double L0 = 0.065; L0 <= 0.18 + 1e-12; L0 += 0.005) {
+  for (int i = 0; i <= 23; ++i) {  // L0 = 0.065, 0.070, ..., 0.18 m
+    const double L0 = 0.065 + 0.005 * i;
     WheelLegStateMatrix a, fx;
     WheelLegInputMatrix b, fu;
     model.Linearize(L0, &a, &b);

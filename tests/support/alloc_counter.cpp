@@ -28,9 +28,13 @@ bool MallocIsCounted() { return WHEELLEG_COUNT_MALLOC != 0; }
 
 #if WHEELLEG_COUNT_MALLOC
 extern "C" {
+// glibc's own allocator entry points, which the counting wrappers below forward to: the names
+// are glibc's (reserved for the implementation, which is exactly what is meant here).
+// NOLINTBEGIN(bugprone-reserved-identifier)
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
 void* __libc_realloc(void*, std::size_t);
+// NOLINTEND(bugprone-reserved-identifier)
 void* malloc(std::size_t size) {
   ++g_allocations;
   return __libc_malloc(size);
