@@ -16,7 +16,7 @@ const DmLimits kJ4310{12.5, 30.0, 10.0};
 void BM_DmEncodeMit(benchmark::State& state) {
   CanFrame f;
   double t = 0.0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     t += 0.001;
     if (t > 10.0) t = -10.0;
     benchmark::DoNotOptimize(EncodeDmMit(1, kJ4310, {0.0, 0.0, 0.0, 0.0, t}, &f));
@@ -31,7 +31,7 @@ void BM_DmDecodeFeedback(benchmark::State& state) {
   f.dlc = 8;
   f.data = {0x11, 0x80, 0x00, 0x80, 0x08, 0x00, 0x1E, 0x20};
   DmFeedback fb;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(f.data);
     benchmark::DoNotOptimize(DecodeDmFeedback(f, kJ4310, &fb));
     benchmark::DoNotOptimize(fb);
@@ -43,7 +43,7 @@ void BM_C620EncodeGroup(benchmark::State& state) {
   CanFrame f;
   std::array<std::int16_t, 4> raw{};
   double a = 0.0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     a += 0.01;
     if (a > 20.0) a = -20.0;
     (void)C620CurrentToRaw(a, &raw[0]);
@@ -59,7 +59,7 @@ void BM_C620DecodeFeedback(benchmark::State& state) {
   f.dlc = 8;
   f.data = {0x1F, 0xFF, 0x01, 0xF4, 0xFC, 0x18, 0x28, 0x00};
   C620Feedback fb;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(f.data);
     benchmark::DoNotOptimize(DecodeC620Feedback(f, &fb));
     benchmark::DoNotOptimize(fb);
@@ -70,7 +70,7 @@ BENCHMARK(BM_C620DecodeFeedback);
 void BM_LkEncodeTorque(benchmark::State& state) {
   CanFrame f;
   std::int32_t iq = 0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     iq = (iq + 7) % 4000 - 2000;
     benchmark::DoNotOptimize(EncodeLkTorque(1, iq, 2000, &f));
     benchmark::DoNotOptimize(f);
@@ -84,7 +84,7 @@ void BM_LkDecodeReply(benchmark::State& state) {
   f.dlc = 8;
   f.data = {0xA1, 0x28, 0x64, 0x00, 0x68, 0x01, 0x00, 0x80};
   LkFeedback fb;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(f.data);
     benchmark::DoNotOptimize(DecodeLkFeedback(f, 0, &fb));
     benchmark::DoNotOptimize(fb);
@@ -104,7 +104,7 @@ void SixMotorCycle(benchmark::State& state, const char* robot) {
   if (motors.size() != 6) state.SkipWithError("expected 6 motors");
   double t = 0.0;
   std::int64_t frames = 0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     t = t > 0.5 ? -0.5 : t + 0.001;
     for (auto& [b, i] : motors) (void)b->SetTorque(i, t);
     rig.Cycle();

@@ -24,7 +24,7 @@ void BM_WheelLegDynamics(benchmark::State& st) {
   const auto& m = Model();
   dynamics::WheelLegState x = State(), f;
   const dynamics::WheelLegInput u(0.3, -0.5);
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     m.Dynamics(x, u, 0.12, &f);
     benchmark::DoNotOptimize(f);
   }
@@ -37,7 +37,7 @@ void BM_WheelLegJacobians(benchmark::State& st) {
   const dynamics::WheelLegInput u(0.3, -0.5);
   dynamics::WheelLegStateMatrix fx;
   dynamics::WheelLegInputMatrix fu;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     m.Jacobians(x, u, 0.12, &f, &fx, &fu);
     benchmark::DoNotOptimize(fx);
   }
@@ -49,7 +49,7 @@ void BM_WheelLegHessians(benchmark::State& st) {
   const dynamics::WheelLegState x = State();
   const dynamics::WheelLegInput u(0.3, -0.5);
   std::array<dynamics::WheelLegZMatrix, 6> h;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     m.Hessians(x, u, 0.12, &h);
     benchmark::DoNotOptimize(h);
   }
@@ -61,7 +61,7 @@ void BM_WheelLegWeightedHessian(benchmark::State& st) {
   const dynamics::WheelLegState x = State(), w = dynamics::WheelLegState::Ones();
   const dynamics::WheelLegInput u(0.3, -0.5);
   dynamics::WheelLegZMatrix h;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     m.WeightedHessian(x, u, 0.12, w, &h);
     benchmark::DoNotOptimize(h);
   }

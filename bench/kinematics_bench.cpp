@@ -30,7 +30,7 @@ void BM_ForwardJacobianVmc(benchmark::State& state) {
   JointVector q(2.3, 0.84);
   FiveBarPose pose;
   Eigen::Vector2d t;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(q);
     const auto fk = leg.Forward(q, &pose);
     const auto vmc = leg.VirtualToJoint(pose, 10.0, 0.2, &t);
@@ -46,7 +46,7 @@ void BM_Inverse(benchmark::State& state) {
   const FiveBar leg = Leg();
   double length = 0.15;
   JointVector q;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(length);
     const auto st = leg.Inverse(length, std::numbers::pi / 2.0, &q);
     benchmark::DoNotOptimize(st);
@@ -65,7 +65,7 @@ void BM_JointToVirtual(benchmark::State& state) {
   }
   Eigen::Vector2d t(0.3, -0.4);
   double f = 0.0, tp = 0.0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(t);
     const auto st = leg.JointToVirtual(pose, t, &f, &tp);
     benchmark::DoNotOptimize(st);

@@ -66,7 +66,7 @@ void BM_MpcSolve(benchmark::State& st) {
   double iterations = 0, callbacks = 0, ipopt = 0, total = 0, kkt = 0;
   int failures = 0;
   std::size_t k = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     if (k % traj.size() == 0) controller.ResetWarmStart();  // a new run starts cold
     const bool first_of_run = k % traj.size() == 0;
     const mpc::MpcSolution& s = controller.Solve(traj[k % traj.size()], {}, MidLeg());
@@ -111,7 +111,7 @@ void BM_MpcSolveDeadline(benchmark::State& st) {
   int deadline_stops = 0, kkt_skipped = 0, over = 0;
   double max_outside_ipopt = 0.0, max_ipopt = 0.0;
   std::size_t k = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     if (k % traj.size() == 0) controller.ResetWarmStart();
     const mpc::MpcSolution& s = controller.Solve(traj[k % traj.size()], {}, MidLeg());
     ++k;
@@ -149,7 +149,7 @@ void BM_LqrStep(benchmark::State& st) {
   o.transcription.horizon_intervals = 2;
   const mpc::MpcController controller(model, Config().limits, Config().lqr, o);
   mpc::State x = Trajectory()[3];
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     benchmark::DoNotOptimize(x);
     mpc::Input u = controller.LqrInput(x, {});
     benchmark::DoNotOptimize(u);

@@ -42,7 +42,7 @@ kinematics::FiveBar Leg() {
 void BM_VelocityFilterStep(benchmark::State& state) {
   estimation::BodyVelocityFilter kf{estimation::VelocityFilterConfig{}};
   double a = 0.1, v = 0.0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(a);
     const auto st = kf.Step(1e-3, a, true, v);
     benchmark::DoNotOptimize(st);
@@ -64,7 +64,7 @@ void BM_LegEstimateSupportForceDetector(benchmark::State& state) {
   estimation::BodyAttitude att;
   estimation::LegEstimate e;
   estimation::SupportForce f;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(r);
     auto s1 = estimation::EstimateLeg(leg, estimation::WheelStatorLink::kLink2, 0.0603, r, att, &e);
     auto s2 = force.Step(1e-3, leg, e, r, 0.0, &f);
@@ -81,7 +81,7 @@ void BM_Attitude(benchmark::State& state) {
   imu.pitch_rad = -0.1;
   imu.accel_z_mps2 = 9.81;
   estimation::BodyAttitude a;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     benchmark::DoNotOptimize(imu);
     auto s = estimation::EstimateAttitude(imu, 9.81, &a);
     benchmark::DoNotOptimize(s);
@@ -93,7 +93,7 @@ BENCHMARK(BM_Attitude);
 void BM_SpscPushPop(benchmark::State& state) {
   auto q = std::make_unique<runtime::SpscQueue<runtime::CycleRecord, 1024>>();
   runtime::CycleRecord r{};
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     const bool pushed = q->TryPush(r);
     const bool popped = q->TryPop(&r);
     benchmark::DoNotOptimize(pushed);
@@ -110,7 +110,7 @@ void BM_MailboxPublishTake(benchmark::State& state) {
   };
   auto m = std::make_unique<runtime::Mailbox<Solution>>();
   Solution s{};
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     m->Publish(s);
     const bool got = m->TakeLatest(&s);
     benchmark::DoNotOptimize(got);
@@ -122,7 +122,7 @@ void BM_ModeMachineStep(benchmark::State& state) {
   runtime::ModeMachine m{runtime::ModeConfig{}};
   runtime::ModeInputs in;
   in.deadman_held = true;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     in.now_s += 1e-3;
     const auto r = m.Step(in);
     benchmark::DoNotOptimize(r);
@@ -142,7 +142,7 @@ void BM_GamepadDecodeFrame(benchmark::State& state) {
   frame[2].value = 1;
   frame[3].type = EV_SYN;
   frame[3].code = SYN_REPORT;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     frame[0].value = (frame[0].value + 17) % 30000;
     for (const auto& e : frame) d.Feed(e);
     const auto c = d.Take();
@@ -158,7 +158,7 @@ void BM_LogPush(benchmark::State& state) {
   runtime::LogWriter w(path);
   runtime::CycleRecord r{};
   std::uint64_t accepted = 0;
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     if (++r.cycle % 1000 == 0) {
       state.PauseTiming();
       while (w.queued() > 0) std::this_thread::sleep_for(std::chrono::microseconds(200));

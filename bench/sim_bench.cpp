@@ -37,7 +37,7 @@ void BM_PlantStep(benchmark::State& st) {
   }
   (void)plant.SetJointTorques(hold);
   std::int64_t steps = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     if (plant.Step() != sim::SimStatus::kOk || plant.time_s() >= 2.0) {
       (void)plant.Reset(sim::InitialPose{l0, 0.02, 0.0});
       (void)plant.SetJointTorques(hold);
@@ -60,7 +60,7 @@ void BM_PlantWithLqrBalance(benchmark::State& st) {
   (void)plant.Reset(sim::InitialPose{l0, 0.05, 0.0});
   std::int64_t steps = 0;
   bool ok = true;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     ok = plant.Step1() == sim::SimStatus::kOk && c.Update(&plant) &&
          plant.Step2() == sim::SimStatus::kOk;
     if (!ok || plant.time_s() >= 5.0) (void)plant.Reset(sim::InitialPose{l0, 0.05, 0.0});
@@ -84,7 +84,7 @@ void BM_RenderSideView(benchmark::State& st) {
     return;
   }
   sim::Image image;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     const sim::RenderResult r = renderer->RenderSideView(plant, &image);
     if (!r.ok) {
       st.SkipWithError(r.message.c_str());
