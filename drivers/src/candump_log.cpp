@@ -271,7 +271,10 @@ DecodedFrame FrameDecoder::Decode(const std::string& interface, const CanFrame& 
           }
           d.kind = "dm_feedback";
           d.labels.push_back({"status", std::string(ToString(fb.status))});
-          const JointValues j = DmToJoint(m, fb.position_rad, fb.velocity_radps, fb.torque_nm);
+          // Multi-turn, per motor, as MotorBus (the firmware wraps at +-PMAX).
+          const double position_rad =
+              dm_unwrappers_[m.name].Update(fb.position_rad, m.dm_limits.position_max_rad);
+          const JointValues j = DmToJoint(m, position_rad, fb.velocity_radps, fb.torque_nm);
           d.fields = {{"position_rad", j.position_rad},
                       {"velocity_radps", j.velocity_radps},
                       {"torque_nm", j.torque_nm},

@@ -479,19 +479,9 @@ void MotorBus::HandleDm(Motor& m, const CanFrame& frame, CycleReport* report) no
   if (fb.id_low_nibble != (m.config.command_id & 0x0F))
     return MarkBad(m, DecodeStatus::kWrongId, report);
   // Multi-turn: the firmware wraps the position into [-PMAX, PMAX] (span 2 PMAX).
-  const double pmax = m.config.dm_limits.position_max_rad;
-  if (m.dm_seen) {
-    const double jump = fb.position_rad - m.dm_last_rad;
-    if (jump > pmax) {
-      m.dm_wrap_offset_rad -= 2.0 * pmax;
-    } else if (jump < -pmax) {
-      m.dm_wrap_offset_rad += 2.0 * pmax;
-    }
-  }
-  m.dm_seen = true;
-  m.dm_last_rad = fb.position_rad;
-  SetJointValues(&m.state, DmToJoint(m.config, fb.position_rad + m.dm_wrap_offset_rad,
-                                     fb.velocity_radps, fb.torque_nm));
+  const double position_rad =
+      m.dm_unwrapper.Update(fb.position_rad, m.config.dm_limits.position_max_rad);
+  SetJointValues(&m.state, DmToJoint(m.config, position_rad, fb.velocity_radps, fb.torque_nm));
   m.state.temperature_c = fb.rotor_temperature_c;
   MarkFresh(m, transport_->NowNs());
   if (IsFault(fb.status)) {

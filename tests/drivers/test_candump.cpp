@@ -1,8 +1,13 @@
 // candump log parsing and the config-aware frame decoder behind `wheelleg can decode`.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
 #include "drivers_test_rig.hpp"
 #include "wheelleg/drivers/candump_log.hpp"
+#include "wheelleg/drivers/dm_codec.hpp"
 
 namespace wheelleg::drivers {
 namespace {
@@ -122,6 +127,44 @@ TEST(FrameDecoder, DecodesConfiguredMotorsInSiUnits) {
   f.data = {0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFC};
   EXPECT_EQ(dec.Decode("can0", f).kind, "dm_enable");
   EXPECT_EQ(dec.bad_frames(), 0u);
+}
+
+// `can decode` shows DM positions as MotorBus sees them: multi-turn, unwrapped per motor (the
+// firmware wraps the feedback position into [-PMAX, PMAX]). Two dm_balance hub wheels (PMAX
+// 12.5 rad, right one mirrored) turn 6 turns out and back, their frames interleaved; the
+// decoded joint positions follow the shaft (hand model: direction * shaft + zero offset).
+TEST(FrameDecoder, DmFeedbackPositionsAreUnwrappedPerMotorAsMotorBusDoes) {
+  const CanConfig can = test::LoadCanConfig("config/dm_balance.yaml");
+  FrameDecoder dec(can);
+  const MotorConfig& left = *can.FindMotor("left_wheel");
+  const MotorConfig& right = *can.FindMotor("right_wheel");
+  const double pmax = left.dm_limits.position_max_rad;
+  ASSERT_EQ(pmax, 12.5);
+  ASSERT_EQ(right.direction, -1.0);
+  const double lsb = 2.0 * pmax / 65535.0;
+  auto decode = [&](const MotorConfig& m, const char* interface, double shaft_rad) {
+    // Firmware: wrapped into [-PMAX, PMAX) (hand), then 16 bits over +-PMAX.
+    const double wrapped = shaft_rad - 2.0 * pmax * std::floor((shaft_rad + pmax) / (2.0 * pmax));
+    CanFrame f;
+    EXPECT_EQ(EncodeDmFeedback(m.feedback_id, m.command_id, DmStatus::kEnabled, m.dm_limits,
+                               wrapped, 0.0, 0.0, 30.0, 30.0, &f),
+              EncodeStatus::kOk);
+    const DecodedFrame d = dec.Decode(interface, f);
+    EXPECT_EQ(d.kind, "dm_feedback");
+    EXPECT_EQ(d.motor, m.name);
+    return Field(d, "position_rad");
+  };
+  const double turns6 = 6.0 * 2.0 * std::numbers::pi;  // 37.7 rad: three wraps of 25 rad
+  const int steps = 300;                               // 0.126 rad per sample
+  double worst = 0.0;
+  for (int k = 0; k <= 2 * steps; ++k) {
+    const double shaft = k <= steps ? turns6 * k / steps : turns6 * (2 * steps - k) / steps;
+    const double l = decode(left, "can0", shaft);
+    const double r = decode(right, "can1", -0.5 * shaft);  // the other wheel, its own wraps
+    worst = std::max(worst, std::abs(l - (left.direction * shaft + left.zero_offset_rad)));
+    worst = std::max(worst, std::abs(r - (right.direction * -0.5 * shaft + right.zero_offset_rad)));
+  }
+  EXPECT_LT(worst, 1.01 * lsb);  // within one LSB everywhere, 6 turns out and back
 }
 
 TEST(FrameDecoder, UnknownAndBadFramesAreCounted) {

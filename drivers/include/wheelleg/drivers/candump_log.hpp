@@ -15,6 +15,7 @@
 #include "wheelleg/drivers/can_config.hpp"
 #include "wheelleg/drivers/can_transport.hpp"
 #include "wheelleg/drivers/dji_codec.hpp"
+#include "wheelleg/drivers/dm_codec.hpp"
 
 namespace wheelleg::drivers {
 
@@ -38,7 +39,9 @@ struct DecodedFrame {
   std::vector<std::pair<std::string, std::string>> labels;  ///< e.g. status -> enabled
 };
 
-/// Stateful decoder (keeps DJI/LK multi-turn counts per motor).
+/// Stateful decoder: positions are multi-turn, unwrapped per motor from its first frame in the
+/// log as MotorBus does (DJI/LK encoder counts: EncoderUnwrapper; DM MIT feedback wrapped at
+/// +-PMAX: DmPositionUnwrapper), so they agree with what the runtime sees.
 class FrameDecoder {
  public:
   explicit FrameDecoder(CanConfig config);
@@ -50,6 +53,7 @@ class FrameDecoder {
  private:
   CanConfig config_;
   std::map<std::string, EncoderUnwrapper> unwrappers_;
+  std::map<std::string, DmPositionUnwrapper> dm_unwrappers_;
   std::uint64_t bad_ = 0;
 };
 

@@ -147,6 +147,33 @@ DecodeStatus DecodeDmFeedback(const CanFrame& frame, const DmLimits& limits,
                               DmFeedback* feedback) noexcept;
 DecodeStatus DecodeDmRegisterReply(const CanFrame& frame, DmRegisterReply* reply) noexcept;
 
+/// Multi-turn unwrapping of DM MIT feedback positions, the one used by MotorBus and by
+/// `wheelleg can decode` (FrameDecoder): the firmware wraps the output position into
+/// [-PMAX, PMAX] (span 2 PMAX), so a jump by more than PMAX between two samples of one motor is
+/// one wrap. Positions are in the motor's own frame (before DmToJoint). Real-time safe.
+class DmPositionUnwrapper {
+ public:
+  /// The unwrapped position [rad] for a decoded feedback position (the first sample: itself).
+  double Update(double position_rad, double position_max_rad) noexcept {
+    if (seen_) {
+      const double jump = position_rad - last_rad_;
+      if (jump > position_max_rad) {
+        wrap_offset_rad_ -= 2.0 * position_max_rad;
+      } else if (jump < -position_max_rad) {
+        wrap_offset_rad_ += 2.0 * position_max_rad;
+      }
+    }
+    seen_ = true;
+    last_rad_ = position_rad;
+    return position_rad + wrap_offset_rad_;
+  }
+
+ private:
+  bool seen_ = false;
+  double last_rad_ = 0.0;         // last raw feedback position (motor frame)
+  double wrap_offset_rad_ = 0.0;  // whole wraps of 2 PMAX counted so far
+};
+
 /// Float <-> unsigned mapping of the MIT protocol (exposed for tests).
 [[nodiscard]] std::uint32_t DmFloatToUint(double x, double x_min, double x_max, int bits) noexcept;
 [[nodiscard]] double DmUintToFloat(std::uint32_t u, double x_min, double x_max, int bits) noexcept;

@@ -55,6 +55,7 @@
 #include "wheelleg/drivers/can_transport.hpp"
 #include "wheelleg/drivers/codec_status.hpp"
 #include "wheelleg/drivers/dji_codec.hpp"
+#include "wheelleg/drivers/dm_codec.hpp"
 
 namespace wheelleg::drivers {
 
@@ -206,9 +207,7 @@ class MotorBus {
     double command_torque_nm = 0.0;
     EncoderUnwrapper unwrapper{kDjiEncoderCounts};
     // DM: the firmware wraps the MIT feedback position at +-PMAX; turns counted here.
-    bool dm_seen = false;
-    double dm_last_rad = 0.0;         // last raw feedback position (motor frame)
-    double dm_wrap_offset_rad = 0.0;  // whole wraps of 2 PMAX counted so far
+    DmPositionUnwrapper dm_unwrapper;
     std::array<RegisterOp, 4> registers{};
     std::size_t register_head = 0;
     std::size_t register_count = 0;
