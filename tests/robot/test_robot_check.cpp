@@ -2,9 +2,13 @@
 // at the loop rate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "text_file.hpp"
@@ -222,6 +226,72 @@ TEST(RobotCheck, ABadValueCausesNoFollowOnProblems) {
     const RobotCheckReport r = CheckRobotText(text, "t.yaml");
     EXPECT_EQ(r.problems, c.problems) << c.to << "\n" << AllProblems(r);
   }
+}
+
+// The checker against the loader on many broken files (a deterministic mutation of the preset:
+// 1..3 numbers or words replaced by bad values): nothing escapes or crashes, the first problem
+// listed is the loader's error (the loader stays exactly as strict), and a file the loader
+// accepts has no section problem in the checker (so it yields a config).
+TEST(RobotCheck, FirstProblemIsTheLoadersErrorOnMutatedFiles) {
+  const std::string preset = testing::ReadTextFile("config/dm_balance.yaml");
+  std::vector<std::pair<std::size_t, std::size_t>> tokens;  // [begin, end) of numbers and words
+  for (std::size_t i = 0; i < preset.size();) {
+    const auto is_token = [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-';
+    };
+    if (preset[i] == '#') {  // comments are no test of the parser
+      while (i < preset.size() && preset[i] != '\n') ++i;
+      continue;
+    }
+    if (!is_token(preset[i])) {
+      ++i;
+      continue;
+    }
+    std::size_t end = i;
+    while (end < preset.size() && is_token(preset[end])) ++end;
+    tokens.emplace_back(i, end);
+    i = end;
+  }
+  ASSERT_GT(tokens.size(), 200u);
+  const std::vector<std::string> bad = {"-1",   "0",     "1e9", ".nan",  "x",    "[1, 2]", "{a: 1}",
+                                        "\"\"", "0x7FF", "2",   "0.001", "true", "5000"};
+  std::uint64_t state = 12345;
+  auto next = [&](std::size_t n) {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<std::size_t>((state >> 33) % n);
+  };
+  int rejected = 0;
+  for (int n = 0; n < 60; ++n) {
+    std::vector<std::size_t> picks;
+    for (std::size_t k = 0, count = 1 + next(3); k < count; ++k)
+      picks.push_back(next(tokens.size()));
+    std::sort(picks.rbegin(), picks.rend());  // replace from the back: offsets stay valid
+    picks.erase(std::unique(picks.begin(), picks.end()), picks.end());
+    std::string text = preset;
+    for (std::size_t p : picks) {
+      text.replace(tokens[p].first, tokens[p].second - tokens[p].first, bad[next(bad.size())]);
+    }
+    std::string loader_error;
+    try {
+      (void)LoadRobotConfigFromString(text, "m.yaml");
+    } catch (const common::ConfigError& e) {
+      loader_error = e.what();
+    }
+    RobotCheckReport r;
+    ASSERT_NO_THROW(r = CheckRobotText(text, "m.yaml")) << text;
+    if (loader_error.empty()) {
+      EXPECT_TRUE(r.config.has_value()) << AllProblems(r) << text;
+      continue;
+    }
+    ++rejected;
+    ASSERT_FALSE(r.problems.empty()) << loader_error;
+    // The loader checks the bus load inside can: (the checker reports every bus after all
+    // sections, in its own words); anything else is the same message.
+    if (loader_error.find("would carry") != std::string::npos) continue;
+    EXPECT_EQ(r.problems[0], loader_error.substr(0, loader_error.find('\n')))
+        << AllProblems(r) << "mutation " << n;
+  }
+  EXPECT_GT(rejected, 45) << "of 60";  // the mutations do break files (a few are harmless)
 }
 
 TEST(RobotCheck, UnreadableFileIsOneProblem) {

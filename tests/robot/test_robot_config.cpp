@@ -47,7 +47,7 @@ std::string FileError(const std::string& text) {
 // The preset with one textual edit, loaded from a file.
 std::string ErrorWithEdit(const std::string& from, const std::string& to,
                           const std::string& preset = "config/dm_balance.yaml") {
-  const std::string text = testing::ReplaceFirst(testing::ReadTextFile(preset), from, to);
+  std::string text = testing::ReplaceFirst(testing::ReadTextFile(preset), from, to);
   if (text.rfind("(edit target", 0) == 0) return text;
   return FileError(text);
 }
@@ -147,6 +147,7 @@ TEST(RobotConfig, ConcurrentLoadsOfEditedFilesDoNotInterfere) {
       "bad.yaml: limits.theta_max_rad = 2.0: out of range, allowed (0, 1.5]"};
   std::atomic<int> wrong{0};
   std::vector<std::thread> threads;
+  threads.reserve(8);
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&, t] {
       for (int i = 0; i < 6; ++i) {
