@@ -135,7 +135,8 @@ void CheckIds(const ConfigSection& motors_section, const std::vector<MotorConfig
   std::set<std::pair<std::string, int>> dji_esc;
   for (const auto& m : motors) {
     const ConfigSection ms = motors_section.Section(m.name);
-    if (ms.Bad("protocol")) continue;  // collecting mode: its IDs are not known
+    // Collecting mode: a motor's IDs are unknown with a bad protocol, and on no bus with a bad bus.
+    if (ms.Bad("protocol") || ms.Bad("bus")) continue;
     auto claim = [&](std::uint32_t id, const char* key, bool shared_group) {
       if (ms.Bad(key)) return;  // collecting mode: a placeholder ID
       const auto k = std::make_pair(m.bus, id);

@@ -205,6 +205,13 @@ TEST(RobotCheck, ABadValueCausesNoFollowOnProblems) {
         "t.yaml: can.motors.left_hip_back.can_id = 0x800: out of range, allowed [1, 2046]"},
        "bus: left, can_id: 0x02,",
        "bus: left, can_id: 0x800,"},
+      // Two motors with a bad bus: their IDs are on no known bus, so no duplicate either.
+      {"bus: left, can_id: 0x01,",
+       "bus: [x], can_id: 0x01,",
+       {"t.yaml: can.motors.left_hip_front.bus = (a list): must be a string",
+        "t.yaml: can.motors.right_hip_front.bus = (a list): must be a string"},
+       "bus: right, can_id: 0x04,",
+       "bus: [y], can_id: 0x01,"},
       // An unknown inertia model: its kgm2 / width keys are not also "unknown keys".
       {"inertia: {model: rod_with_width, width_m: 0.048}",
        "inertia: {model: rod_with_widht, width_m: 0.048}",
