@@ -227,6 +227,15 @@ TEST(RobotCheck, ABadValueCausesNoFollowOnProblems) {
        "  l2_m: 14   ",
        {"t.yaml: five_bar.l2_m = 14: out of range, allowed (0, 2]"}},
   };
+  // A DJI wheel: torque_limit_nm is bounded by 20 A x torque_constant_nm_per_a; with the
+  // constant bad, by 20 A x its largest allowed value 10 N*m/A = 200 N*m only.
+  const std::string dji = testing::ReplaceFirst(
+      testing::ReadTextFile("tests/drivers/data/rm_infantry_c620.yaml"),
+      "torque_constant_nm_per_a: 0.3,\n                 torque_limit_nm: 5.0,",
+      "torque_constant_nm_per_a: -0.3,\n                 torque_limit_nm: 150,");
+  EXPECT_EQ(CheckRobotText(dji, "t.yaml").problems,
+            (std::vector<std::string>{"t.yaml: can.motors.left_wheel.torque_constant_nm_per_a = "
+                                      "-0.3: out of range, allowed (0, 10]"}));
   for (const auto& c : cases) {
     std::string text = testing::ReplaceFirst(preset, c.from, c.to);
     if (!c.from2.empty()) text = testing::ReplaceFirst(text, c.from2, c.to2);
