@@ -65,7 +65,8 @@ TEST(LegEstimate, ShankRatesMatchFiniteDifferencesOfForwardKinematics) {
   const auto params = test::DmLegParams();
   const FiveBar leg(params);
   const Motion m;
-  for (double t = 0.0; t < 3.0; t += 0.05) {
+  for (int k = 0; k <= 60; ++k) {  // t = 0, 0.05, ..., 3 s
+    const double t = 0.05 * k;
     const double h = 1e-6;
     const FiveBarPose p = PoseAt(leg, m.q(t));
     const FiveBarPose pp = PoseAt(leg, m.q(t + h)), pm = PoseAt(leg, m.q(t - h));
@@ -83,7 +84,8 @@ TEST(LegEstimate, WheelOdometryAndHipSpeedMatchTheWorldGeometry) {
   const Motion m;
   for (WheelStatorLink link :
        {WheelStatorLink::kVirtualLeg, WheelStatorLink::kLink2, WheelStatorLink::kLink3}) {
-    for (double t = 0.0; t < 3.0; t += 0.1) {
+    for (int k = 0; k < 30; ++k) {  // t = 0, 0.1, ..., 2.9 s
+      const double t = 0.1 * k;
       const double h = 1e-6;
       // The wheel turns x/R in the world (clockwise); the motor reads it relative to its stator.
       auto relative_angle = [&](double tt) {

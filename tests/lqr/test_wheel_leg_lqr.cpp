@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -21,7 +22,8 @@ TEST(WheelLegLqr, DmBalancePresetReproducesSeedGetKLength) {
   const dynamics::WheelLegModel model(cfg.dynamics);
   const Eigen::MatrixXd q = Eigen::Matrix<double, 6, 1>(1, 0.07, 10, 5, 300, 0.6).asDiagonal();
   const Eigen::MatrixXd r = Eigen::Vector2d(20, 1).asDiagonal();
-  for (double L0 = 0.065; L0 <= 0.18 + 1e-12; L0 += 0.0115) {
+  for (int k = 0; k <= 10; ++k) {  // L0 = 0.065, 0.0765, ..., 0.18 m
+    const double L0 = 0.065 + 0.0115 * k;
     dynamics::WheelLegStateMatrix a_seed, a;
     dynamics::WheelLegInputMatrix b_seed, b;
     testing::LagrangianLinearization(testing::SeedGetKLengthPhysical(L0), &a_seed, &b_seed);
@@ -51,8 +53,10 @@ TEST(WheelLegLqr, EveryLegLengthOfBothPresetsIsStableWithSmallResidual) {
     const robot::RobotConfig cfg = robot::LoadRobotConfig(file);
     const dynamics::WheelLegModel model(cfg.dynamics);
     for (double dt : {0.0, 0.001}) {
-      for (double L0 = cfg.dynamics.leg_length_min_m; L0 <= cfg.dynamics.leg_length_max_m + 1e-12;
-           L0 += 0.0025) {
+      const double lo = cfg.dynamics.leg_length_min_m, hi = cfg.dynamics.leg_length_max_m;
+      const int steps = static_cast<int>(std::floor((hi - lo) / 0.0025 + 1e-9));  // 2.5 mm apart
+      for (int k = 0; k <= steps; ++k) {
+        const double L0 = lo + 0.0025 * k;
         const RiccatiResult r = DesignWheelLegLqr(model, L0, cfg.lqr, dt);
         ASSERT_TRUE(r.ok()) << file << " L0 = " << L0 << ": " << r.message;
         EXPECT_LT(r.relative_residual, 1e-9) << file << " L0 = " << L0;

@@ -135,7 +135,8 @@ TEST(MpcAccuracy, SensitivityMatchesDifferencesOfExactQpSolves) {
     int compared = 0;
     std::vector<std::pair<State, MpcReference>> cases = BoundCases();
     // A sweep across the onset of wheel-torque saturation (near-degenerate bounds).
-    for (double th = 0.02; th <= 0.2001; th += 0.03) {
+    for (int sample = 0; sample <= 6; ++sample) {  // theta = 0.02, 0.05, ..., 0.2 rad
+      const double th = 0.02 + 0.03 * sample;
       State x = State::Zero();
       x(0) = th;
       x(1) = 0.5;
@@ -197,7 +198,8 @@ TEST(MpcAccuracy, NonlinearSensitivityAcrossTheOnsetOfSaturation) {
   MpcController reference(model, robot.limits, robot.lqr, tight);
   double worst = 0.0;
   int compared = 0, at_bound = 0;
-  for (double rate = 4.0; rate <= 7.01; rate += 1.5) {
+  for (int sample = 0; sample <= 2; ++sample) {  // 4, 5.5, 7 rad/s
+    const double rate = 4.0 + 1.5 * sample;
     State x = State::Zero();
     x(0) = 0.3;
     x(1) = rate;
