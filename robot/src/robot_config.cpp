@@ -227,6 +227,16 @@ void CrossChecks(const RobotConfig& c, ProblemSink* sink) {
   }
 }
 
+/// The optional `control:` section (control_config.cpp), defaults resolved.
+ControlConfig ReadControlSection(const ConfigSection& root, const dynamics::WheelLegParams& d) {
+  ControlConfig control;
+  if (const auto section = root.OptionalSection("control")) {
+    control = ControlConfigFromSection(*section, d);
+  }
+  ResolveControlDefaults(d, &control);
+  return control;
+}
+
 }  // namespace
 
 std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
@@ -274,9 +284,10 @@ std::optional<RobotConfig> Build(const ConfigSection& root, ProblemSink* sink,
     if (!names.motors.empty()) (void)ResolveLegs(c.file, names, &legs, sink);
   }
   c.legs = legs;
+  if (dynamics_ok) ok &= sink->Stage([&] { c.control = ReadControlSection(root, c.dynamics); });
   // Unknown top-level keys, all of them (once each, also when duplicated).
   static const std::set<std::string> kKnown = {"name",   "five_bar", "legs", "dynamics",
-                                               "limits", "lqr",      "can"};
+                                               "limits", "lqr",      "can",  "control"};
   std::set<std::string> reported;
   for (const auto& key : root.Keys()) {
     if (!kKnown.count(key) && reported.insert(key).second) {

@@ -38,6 +38,7 @@
 #include "wheelleg/kinematics/five_bar_config.hpp"
 #include "wheelleg/kinematics/leg_state.hpp"
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
+#include "wheelleg/robot/control_config.hpp"
 
 namespace wheelleg::robot {
 
@@ -67,6 +68,8 @@ struct RobotConfig {
   lqr::LqrDesign lqr;
   drivers::CanConfig can;
   std::array<LegMotors, 2> legs;  ///< [0] left, [1] right
+  /// The optional `control:` section (control_config.hpp), robot-dependent defaults resolved.
+  ControlConfig control;
 
   [[nodiscard]] const LegMotors& leg(kinematics::LegSide side) const {
     return legs[side == kinematics::LegSide::kLeft ? 0 : 1];

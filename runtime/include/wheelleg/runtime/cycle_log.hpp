@@ -89,7 +89,20 @@ namespace wheelleg::runtime {
   X(out_right_t2_nm, "N*m", f)       \
   X(mpc_status, "1", u)              \
   X(mpc_solve_time_s, "s", f)        \
-  X(mpc_solution_age_s, "s", f)
+  X(mpc_solution_age_s, "s", f)      \
+  X(mpc_fallbacks, "1", u)           \
+  X(mode_policy, "1", u)             \
+  X(mode_fault, "1", u)              \
+  X(ctrl_source, "1", u)             \
+  X(ctrl_blend, "1", f)              \
+  X(ctrl_t_nm, "N*m", f)             \
+  X(ctrl_tp_nm, "N*m", f)            \
+  X(ref_position_m, "m", f)          \
+  X(ref_speed_mps, "m/s", f)         \
+  X(ref_leg_length_m, "m", f)        \
+  X(pred_theta_rad, "rad", f)        \
+  X(pred_dx_mps, "m/s", f)           \
+  X(pred_phi_rad, "rad", f)
 
 #define WHEELLEG_FIELD_TYPE_f double
 #define WHEELLEG_FIELD_TYPE_u std::uint64_t
