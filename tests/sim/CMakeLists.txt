@@ -20,3 +20,8 @@ if(TARGET wheelleg::sim_render)
   add_test(NAME sim_render COMMAND test_sim_render WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(sim_render PROPERTIES LABELS "sim;no_sanitizer")
 endif()
+# The onboard runtime closed around the plant over emulated CAN (issue 9).
+wheelleg_add_test(test_runtime_sil
+  SOURCES test_runtime_sil.cpp
+  DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
+  LABELS "sim")
