@@ -275,8 +275,28 @@ bool Runtime::ReadAndEstimate(std::int64_t now_ns) noexcept {
   }
   e.valid = valid;
   if (!valid) ++counters_.invalid_estimates;
-  // A NaN from a motor or IMU that is stale is reported as stale data (the more useful reason).
-  non_finite_ = !valid && motors_fresh && imu_ok;
+  // Non-finite: a reading of a fresh motor or of a live IMU is NaN/Inf, or the estimate is from
+  // finite readings. (A NaN from a stale motor or IMU is reported as stale data, the more useful
+  // reason; a pose the estimator refuses, e.g. |pitch| >= 1.5 rad lying on the floor, is not a
+  // NaN: the fall detection below sees it.)
+  bool raw_finite = true;
+  for (double v : imu.attitude_rad) raw_finite = raw_finite && Finite(v);
+  for (double v : imu.angular_rate_radps) raw_finite = raw_finite && Finite(v);
+  for (double v : imu.acceleration_mps2) raw_finite = raw_finite && Finite(v);
+  for (int s = 0; s < 2; ++s) {
+    for (LegJoint j : kJoints) {
+      const drivers::MotorState& m = State(s, j);
+      raw_finite =
+          raw_finite && Finite(m.position_rad) && Finite(m.velocity_radps) && Finite(m.torque_nm);
+    }
+  }
+  const bool estimate_nan = valid && !(e.x_predicted.allFinite());
+  non_finite_ = motors_fresh && imu_ok && (!raw_finite || estimate_nan);
+  // What the fall detection sees when the estimate is refused: the raw attitude.
+  if (!valid) {
+    fall_phi_rad_ = Finite(imu.attitude_rad[1]) ? -imu.attitude_rad[1] : 0.0;
+    fall_roll_rad_ = Finite(imu.attitude_rad[0]) ? imu.attitude_rad[0] : 0.0;
+  }
   return valid;
 }
 
@@ -328,6 +348,10 @@ void Runtime::StepModes(double now_s) noexcept {
     in.theta_right_rad = e.legs[1].state.theta_rad;
     in.roll_rad = e.attitude.roll_rad;
     in.both_on_ground = e.on_ground[0] && e.on_ground[1];
+  } else {
+    in.phi_rad = fall_phi_rad_;
+    in.roll_rad = fall_roll_rad_;
+    in.both_on_ground = false;
   }
   // Stand-up completes when the leg reference has reached its target, the legs follow it and the
   // robot is upright and still, for stand_up_settle_s.
@@ -375,6 +399,8 @@ void Runtime::ComputeBalance(double now_s) noexcept {
   const mpc::State x_ref = mpc::ReferenceState(reference_, 0.0);
   const mpc::Input u_lqr = mpc::LqrLawInput(k, x, x_ref, robot_.limits);
   mpc::Input u = u_lqr;
+  u_lqr_ = u_lqr;
+  u_mpc_.setConstant(std::numeric_limits<double>::quiet_NaN());
   // MPC plan: fresh and usable -> blend towards it; otherwise blend back to the LQR (the last
   // plan's law is kept for the blend-out so the torque moves continuously).
   bool fresh = false;
@@ -406,6 +432,7 @@ void Runtime::ComputeBalance(double now_s) noexcept {
     const mpc::Input u_mpc =
         mpc::SensitivityLawInput(AsInput(plan_.u0), AsGain(plan_.k_mpc), x, x0, robot_.limits);
     u = (1.0 - blend_) * u_lqr + blend_ * u_mpc;
+    u_mpc_ = u_mpc;
     ++counters_.mpc_cycles;
     source_ = blend_ >= 1.0 ? BalanceSource::kMpc : BalanceSource::kBlend;
   } else {

@@ -33,6 +33,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "wheelleg/drivers/imu.hpp"
@@ -124,6 +125,11 @@ class Runtime {
   /// The lumped input [T, Tp] of the last Step (after saturation) and the law that made it.
   [[nodiscard]] const mpc::Input& lumped_input() const noexcept { return u_; }
   [[nodiscard]] BalanceSource balance_source() const noexcept { return source_; }
+  /// The two laws' inputs of the last balance cycle (the MPC one: NaN when no plan was in use).
+  [[nodiscard]] const mpc::Input& lqr_input() const noexcept { return u_lqr_; }
+  [[nodiscard]] const mpc::Input& mpc_input() const noexcept { return u_mpc_; }
+  /// Blend weight of the MPC law in the last cycle (0: LQR only, 1: MPC only).
+  [[nodiscard]] double mpc_blend() const noexcept { return blend_; }
   /// The reference given to both laws in the last Step.
   [[nodiscard]] const mpc::MpcReference& reference() const noexcept { return reference_; }
   [[nodiscard]] double leg_length_reference_m() const noexcept { return leg_ref_m_; }
@@ -181,6 +187,8 @@ class Runtime {
   double imu_age_s_ = 0.0;
   bool motor_error_ = false;
   bool non_finite_ = false;
+  double fall_phi_rad_ = 0.0;  ///< raw -pitch / roll for the fall check when the estimate failed
+  double fall_roll_rad_ = 0.0;
   bool filter_primed_ = false;
   drivers::ImuSample imu_snapshot_;  ///< taken right after the previous Cycle()
   bool have_imu_snapshot_ = false;
@@ -204,6 +212,8 @@ class Runtime {
   double blend_ = 0.0;  ///< 0 LQR, 1 MPC
   mpc::Input u_ = mpc::Input::Zero();
   mpc::Input u_prev_ = mpc::Input::Zero();
+  mpc::Input u_lqr_ = mpc::Input::Zero();
+  mpc::Input u_mpc_ = mpc::Input::Constant(std::numeric_limits<double>::quiet_NaN());
   mpc::Input max_switch_jump_ = mpc::Input::Zero();
   JointTorqueArray commands_{};
   // Derived gains.
