@@ -27,6 +27,10 @@ if(TARGET wheelleg::sim)
   wheelleg_add_bench(bench_sim SOURCES sim_bench.cpp DEPS wheelleg::sim wheelleg::lqr)
   target_compile_definitions(bench_sim PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)  # test controller
+  # The runtime's loop step on the SIL (runtime::Runtime::Step, issue 9).
+  wheelleg_add_bench(bench_runtime_step SOURCES runtime_step_bench.cpp
+    DEPS wheelleg::sim wheelleg::runtime)
+  target_compile_definitions(bench_runtime_step PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(TARGET wheelleg::sim_render)
     target_link_libraries(bench_sim PRIVATE wheelleg::sim_render)
     target_compile_definitions(bench_sim PRIVATE WHEELLEG_BENCH_RENDER)

@@ -58,6 +58,21 @@ lqr:
   schedule_step_m: 0.005            # K(L0) sampled every 5 mm over leg_length_range_m
   fit_degree: 3                     # cubic, as the seed's companion script (get_k.m)
 
+# Onboard runtime (runtime/, docs/runtime.md): balance law, auxiliary loops, mode thresholds.
+# yaw/roll gains and the fallen damping are not given: derived from the masses (docs/runtime.md).
+control:
+  balance: lqr                      # lqr | mpc (u0 + K_mpc (x - x0) of a fresh plan, else LQR)
+  wheel_stator: link2               # wheel motor on the rear shank BC (as the sim/ model)
+  latency_compensation_periods: 1   # feedback is one 500 Hz CAN cycle old: predicted forward
+  leg_length_range_m: [0.088, 0.18]  # the shortest legs reach only +-0.15 rad of hip angle
+  stand_leg_length_m: 0.1225
+  leg_length: {natural_frequency_radps: 30, damping_ratio: 1.0, max_rate_mps: 0.2}
+  anti_split: {stiffness_ratio: 5.0, damping_ratio: 0.7}
+  speed: {max_mps: 1.0, max_accel_mps2: 1.0, max_position_error_m: 0.3}
+  mpc: {max_age_s: 0.05, blend_s: 0.02}
+  modes: {fall_pitch_rad: 0.6, fall_leg_angle_rad: 0.9, fall_roll_rad: 1.0, motor_max_age_s: 0.01,
+          imu_max_age_s: 0.01, operator_max_age_s: 0.25}
+
 # CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). Layout of DM-bot
 # (Burppp/DM-bot, User/APP/chassisR_task.c header comment; wheel-leg-practice.md section 4):
 # one FDCAN bus per side, run as classic CAN at 1 Mbit/s, with two DM4310 hip joints and one

@@ -53,9 +53,24 @@ limits:
 
 lqr:
   q: [160, 160, 200, 120, 2000, 50] # USTB Reborn k_calc (wheel-leg-practice.md section 3.2)
-  r: [1, 0.25]
+  r: [10, 4]                        # retuned for the 500 Hz loop (docs/runtime.md section 9): Reborn's [1, 0.25] leaves 3.2 ms of latency margin at L0 = 0.11 m, under the 4 ms target
   schedule_step_m: 0.01
   fit_degree: 3
+
+# Onboard runtime (runtime/, docs/runtime.md): balance law, auxiliary loops, mode thresholds.
+# yaw/roll gains and the fallen damping are not given: derived from the masses (docs/runtime.md).
+control:
+  balance: lqr                      # lqr | mpc (u0 + K_mpc (x - x0) of a fresh plan, else LQR)
+  wheel_stator: link2               # wheel motor on the rear shank BC (as the sim/ model)
+  latency_compensation_periods: 1   # feedback is one 500 Hz CAN cycle old: predicted forward
+  leg_length_range_m: [0.158, 0.35]  # the shortest legs reach only +-0.08 rad of hip angle
+  stand_leg_length_m: 0.23
+  leg_length: {natural_frequency_radps: 30, damping_ratio: 1.0, max_rate_mps: 0.2}
+  anti_split: {stiffness_ratio: 5.0, damping_ratio: 0.7}
+  speed: {max_mps: 1.0, max_accel_mps2: 1.0, max_position_error_m: 0.3}
+  mpc: {max_age_s: 0.05, blend_s: 0.02}
+  modes: {fall_pitch_rad: 0.6, fall_leg_angle_rad: 0.9, fall_roll_rad: 1.0, motor_max_age_s: 0.01,
+          imu_max_age_s: 0.01, operator_max_age_s: 0.25}
 
 # CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). RM-size layout of SMBU
 # PolarBear StandardRobot++ (wheel-leg-practice.md section 2 F: DM8009 joints in MIT mode and

@@ -78,6 +78,14 @@ bool Finite(double v) noexcept { return std::isfinite(v); }
 
 }  // namespace
 
+lqr::GainScheduleResult DesignBalanceSchedule(const robot::RobotConfig& robot) {
+  lqr::GainScheduleOptions opt;
+  opt.step_m = robot.lqr.schedule_step_m;
+  opt.degree = robot.lqr.fit_degree;
+  opt.dt_s = robot.loop_period_s();
+  return lqr::ComputeGainSchedule(dynamics::WheelLegModel(robot.dynamics), robot.lqr, opt);
+}
+
 Runtime::Runtime(const robot::RobotConfig& robot, const RuntimeIo& io)
     : robot_(robot),
       io_(io),
@@ -126,11 +134,7 @@ Runtime::Runtime(const robot::RobotConfig& robot, const RuntimeIo& io)
     }
   }
   const double period = robot.loop_period_s();
-  lqr::GainScheduleOptions opt;
-  opt.step_m = robot.lqr.schedule_step_m;
-  opt.degree = robot.lqr.fit_degree;
-  opt.dt_s = period;
-  lqr::GainScheduleResult res = lqr::ComputeGainSchedule(model_, robot.lqr, opt);
+  lqr::GainScheduleResult res = DesignBalanceSchedule(robot);
   if (!res.ok) throw ConfigError(where + "LQR gain schedule: " + res.message);
   schedule_ = std::move(res.schedule);
   schedule_.loop_period_s = period;
@@ -378,7 +382,9 @@ void Runtime::StepModes(double now_s) noexcept {
   const Mode after = modes_.mode();
   if (after != before && (after == Mode::kStandUp || after == Mode::kRecover)) {
     // Start the references from where the robot is: no jump in the leg or position command.
-    leg_ref_m_ = e.valid ? Clamp(e.leg_length_m, c.leg_length_range_m[0], c.leg_length_range_m[1])
+    // (from the measured length, even below the operating range: it slews there.)
+    leg_ref_m_ = e.valid ? Clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
+                                 robot_.dynamics.leg_length_max_m)
                          : c.stand_leg_length_m;
     reference_.position_m = e.valid ? e.x_predicted[WheelLegIndex::kX] : 0.0;
     reference_.speed_mps = 0.0;

@@ -8,3 +8,8 @@ wheelleg_add_test(test_log_cli SOURCES test_log_cli.cpp DEPS wheelleg::runtime)
 target_include_directories(test_log_cli PRIVATE ${PROJECT_SOURCE_DIR}/tests/apps)
 target_compile_definitions(test_log_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_log_cli wheelleg)
+
+# The runtime's control cycle: delay margins of the loop as built, control: config, construction.
+wheelleg_add_test(test_runtime_core
+  SOURCES test_runtime_latency.cpp test_runtime_config.cpp
+  DEPS wheelleg::runtime)

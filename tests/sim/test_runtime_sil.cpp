@@ -375,5 +375,56 @@ TEST(RuntimeSil, StepAllocatesNothing) {
   EXPECT_EQ(allocations, 0u);
 }
 
+// The Kalman filter's speed (wheel odometry + IMU acceleration, estimation/) against wheel
+// odometry alone, on the SIL's data (quantized encoders of the real protocols, IMU noise and
+// bias), the robot driving 0 -> 0.5 m/s -> 0. Both compared with the plant's truth at the
+// estimate's sampling instant (the previous CAN cycle step).
+TEST(RuntimeSil, KalmanSpeedErrorIsBelowWheelOdometryAlone) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    GroundTruth at_sample, now;
+    bool have = false;
+    double e_filter = 0.0, e_odo = 0.0, e_axle_filter = 0.0, e_axle_odo = 0.0;
+    int n = 0;
+    sil->after_cycle = [&] {
+      sil->rig.plant.GetGroundTruth(&now);  // the state the feedback of this cycle carries
+      const runtime::RuntimeEstimate& e = sil->rt->estimate();
+      if (have && e.valid) {
+        double hip = at_sample.state[WheelLegIndex::kXDot];
+        for (const LegTruth& l : at_sample.legs) {
+          hip += 0.5 * (l.leg_length_rate_mps * std::sin(l.theta_rad) +
+                        l.leg_length_m * l.theta_rate_radps * std::cos(l.theta_rad));
+        }
+        const double axle_odo = 0.5 * (e.legs[0].axle_speed_mps + e.legs[1].axle_speed_mps);
+        const double dx = at_sample.state[WheelLegIndex::kXDot];
+        e_filter += std::pow(e.hip_speed_mps - hip, 2);
+        e_odo += std::pow(e.wheel_speed_mps - hip, 2);
+        e_axle_filter += std::pow(e.x[WheelLegIndex::kXDot] - dx, 2);
+        e_axle_odo += std::pow(axle_odo - dx, 2);
+        ++n;
+      }
+      at_sample = now;
+      have = true;
+    };
+    sil->op.command.forward_speed_mps = 0.5;
+    ASSERT_TRUE(sil->Run(3.0));
+    sil->op.command.forward_speed_mps = 0.0;
+    ASSERT_TRUE(sil->Run(3.0));
+    ASSERT_GT(n, 2000);
+    const double rms_filter = std::sqrt(e_filter / n), rms_odo = std::sqrt(e_odo / n);
+    const double rms_axle_filter = std::sqrt(e_axle_filter / n);
+    const double rms_axle_odo = std::sqrt(e_axle_odo / n);
+    std::printf(
+        "%s: hip speed RMS error: Kalman %.5f m/s, wheel odometry %.5f m/s; axle dx: "
+        "Kalman + AxleFromHip %.5f m/s, odometry (E3.1) %.5f m/s\n",
+        preset, rms_filter, rms_odo, rms_axle_filter, rms_axle_odo);
+    EXPECT_LT(rms_filter, rms_odo);
+    EXPECT_EQ(sil->mode(), Mode::kBalance);
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::sim

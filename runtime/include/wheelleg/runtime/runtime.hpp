@@ -61,6 +61,10 @@ struct RuntimeIo {                        // not owned; all outlive the Runtime
   LogWriter* log = nullptr;  // optional: one CycleRecord per Step
 };
 
+/// The runtime's K(L0) schedule: DARE at the loop period over the model's leg range, the robot
+/// file's lqr: weights, step and fit degree (the same design `wheelleg check` reports). Allocates.
+[[nodiscard]] lqr::GainScheduleResult DesignBalanceSchedule(const robot::RobotConfig& robot);
+
 /// Which balance law produced this cycle's lumped input.
 enum class BalanceSource : std::uint8_t { kNone, kLqr, kMpc, kBlend };
 
