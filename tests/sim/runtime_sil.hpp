@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "alloc_counter.hpp"
 #include "sil_rig.hpp"
 #include "wheelleg/runtime/runtime.hpp"
 
@@ -75,7 +76,11 @@ struct RuntimeSil {
     if (rig.bridge.BeginStep() != SimStatus::kOk) return false;
     if (rig.bridge.IsCycleStep()) {
       if (before_cycle) before_cycle();
-      record = rt->Step(rig.bridge.now_ns(), rig.bridge.CycleDeadlineNs());
+      {
+        wheelleg::testing::AllocationScope scope;
+        record = rt->Step(rig.bridge.now_ns(), rig.bridge.CycleDeadlineNs());
+        step_allocations += scope.count();
+      }
       ++cycles;
       if (after_cycle) after_cycle();
     }
@@ -111,6 +116,7 @@ struct RuntimeSil {
   runtime::CycleRecord record;
   GroundTruth truth;
   std::uint64_t cycles = 0;
+  std::size_t step_allocations = 0;  ///< heap allocations inside Runtime::Step, all cycles
   std::function<void()> before_cycle, after_cycle, each_step;
 };
 

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include "alloc_counter.hpp"
 #include "runtime_sil.hpp"
@@ -341,6 +342,7 @@ TEST(RuntimeSil, MpcBalancesAndWhenEverySolveFailsTheLqrContinuesWithTheReferenc
         sil->truth.state[WheelLegIndex::kXDot], switching, du_t.v, du_tp.v, du_steady_t.v,
         du_steady_tp.v, gap_t.v, gap_tp.v);
     EXPECT_GT(c.mpc_plans_unusable, 100u);
+    EXPECT_EQ(sil->step_allocations, 0u);  // Step with MPC plans, blends and the LQR
     EXPECT_EQ(sil->rt->balance_source(), runtime::BalanceSource::kLqr);
     EXPECT_EQ(sil->mode(), Mode::kBalance);
     EXPECT_NEAR(sil->truth.state[WheelLegIndex::kXDot], 0.3, 0.03);  // the reference kept
@@ -423,6 +425,78 @@ TEST(RuntimeSil, KalmanSpeedErrorIsBelowWheelOdometryAlone) {
         preset, rms_filter, rms_odo, rms_axle_filter, rms_axle_odo);
     EXPECT_LT(rms_filter, rms_odo);
     EXPECT_EQ(sil->mode(), Mode::kBalance);
+  }
+}
+
+// Operator-side faults and refusals, through the whole chain: a jump request is refused
+// ("planner not available") and recorded; E-stop, a released deadman and a lost operator link
+// each end in safe stop with their reason; safe stop is left only by an idle request.
+TEST(RuntimeSil, OperatorFaultsAndRefusalsAreRecordedWithTheirReason) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
+  {
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    const std::uint64_t refusals = sil->rt->modes().refusal_count();
+    sil->op.command.request = ModeRequest::kJump;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kBalance);
+    EXPECT_EQ(sil->rt->modes().refusal_count(), refusals + 1);
+    EXPECT_EQ(sil->rt->modes().last_refusal().reason, runtime::ModeReason::kPlannerNotAvailable);
+    EXPECT_EQ(sil->rt->modes().last_refusal().request, ModeRequest::kJump);
+  }
+  struct Fault {
+    const char* name;
+    std::function<void(RuntimeSil*)> inject;
+    runtime::ModeReason reason;
+  };
+  const Fault faults[] = {
+      {"E-stop", [](RuntimeSil* s) { s->op.command.estop = true; }, runtime::ModeReason::kEstop},
+      {"deadman released", [](RuntimeSil* s) { s->op.command.deadman = false; },
+       runtime::ModeReason::kDeadmanReleased},
+      {"operator link lost", [](RuntimeSil* s) { s->op.frozen = true; },
+       runtime::ModeReason::kStaleOperator},
+  };
+  for (const Fault& f : faults) {
+    SCOPED_TRACE(f.name);
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    f.inject(sil.get());
+    ASSERT_TRUE(sil->Run(0.5, [&] { return sil->mode() == Mode::kSafeStop; }));
+    ASSERT_EQ(sil->mode(), Mode::kSafeStop);
+    EXPECT_EQ(sil->rt->modes().safe_stop_reason(), f.reason);
+    EXPECT_EQ(sil->record.mode_reason, static_cast<std::uint64_t>(f.reason));
+    // Zero torque first (the operator's faults leave the motors' data trustworthy).
+    EXPECT_EQ(sil->rt->modes().policy(sil->now_s()), runtime::OutputPolicy::kZeroTorque);
+    // A stand-up request is refused; idle (once the fault is gone) is accepted.
+    sil->op.frozen = false;
+    sil->op.command.deadman = true;
+    sil->op.command.request = ModeRequest::kStandUp;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kSafeStop);
+    sil->op.command.request = ModeRequest::kIdle;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kIdle);
+  }
+}
+
+// Why the anti-split PD is in the law: without it (stiffness and damping ratio 0) the difference
+// mode theta_left - theta_right of the two-legged plant, which the lumped model does not have,
+// grows and folds the legs; with it the split stays at the noise level.
+TEST(RuntimeSil, WithoutTheAntiSplitTermTheLegsSplitApart) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    robot.control.split_stiffness_ratio = 0.0;
+    robot.control.split_damping_ratio = 0.0;
+    RuntimeSil sil(robot);
+    ASSERT_TRUE(sil.Start(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0}));
+    sil.op.command.request = ModeRequest::kStandUp;
+    Peak split;
+    sil.each_step = [&] { split.Add(sil.truth.legs[0].theta_rad - sil.truth.legs[1].theta_rad); };
+    ASSERT_TRUE(sil.Run(6.0, [&] { return split.v > 0.2 || sil.mode() == Mode::kFallen; }));
+    std::printf("%s without anti-split: |theta_l - theta_r| reached %.3f rad after %.2f s (%s)\n",
+                preset, split.v, sil.now_s(), std::string(runtime::ToString(sil.mode())).c_str());
+    EXPECT_GT(split.v, 0.2);  // with the term: < 0.01 (StandsUpFromSittingAndBalancesTenSeconds)
   }
 }
 
