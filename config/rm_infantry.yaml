@@ -53,7 +53,7 @@ limits:
 
 lqr:
   q: [160, 160, 200, 120, 2000, 50] # USTB Reborn k_calc (wheel-leg-practice.md section 3.2)
-  r: [10, 4]                        # retuned for the 500 Hz loop (docs/runtime.md section 9): Reborn's [1, 0.25] leaves 3.2 ms of latency margin at L0 = 0.11 m, under the 4 ms target
+  r: [1, 0.25]
   schedule_step_m: 0.01
   fit_degree: 3
 
@@ -61,6 +61,9 @@ lqr:
 # yaw/roll gains and the fallen damping are not given: derived from the masses (docs/runtime.md).
 control:
   balance: lqr                      # lqr | mpc (u0 + K_mpc (x - x0) of a fresh plan, else LQR)
+  # The loop's DARE weights: lqr.r = [1, 0.25] (Reborn's) leaves 3.2 ms of latency margin at
+  # L0 = 0.11 m at 500 Hz, under the 4 ms target; r = [10, 4] gives 8.1 ms (docs/runtime.md 11).
+  balance_weights: {q: [160, 160, 200, 120, 2000, 50], r: [10, 4]}
   wheel_stator: link2               # wheel motor on the rear shank BC (as the sim/ model)
   latency_compensation_periods: 1   # feedback is one 500 Hz CAN cycle old: predicted forward
   leg_length_range_m: [0.158, 0.35]  # the shortest legs reach only +-0.08 rad of hip angle

@@ -47,6 +47,14 @@ ControlConfig ControlConfigFromSection(const ConfigSection& s, const dynamics::W
   ControlConfig c;
   c.balance =
       s.StringOr("balance", "lqr", {"lqr", "mpc"}) == "mpc" ? BalanceLaw::kMpc : BalanceLaw::kLqr;
+  if (const auto w = s.OptionalSection("balance_weights")) {
+    const std::vector<double> q = w->Numbers("q", 6, Range::NonNegative(1e12));
+    const std::vector<double> r = w->Numbers("r", 2, Range::Positive(1e12));
+    for (int i = 0; i < 6; ++i) c.balance_q[i] = q[static_cast<std::size_t>(i)];
+    for (int i = 0; i < 2; ++i) c.balance_r[i] = r[static_cast<std::size_t>(i)];
+    c.has_balance_weights = true;
+    w->Finish();
+  }
   const std::string stator = s.StringOr("wheel_stator", "link2", {"link2", "link3", "virtual_leg"});
   c.wheel_stator = stator == "link3"         ? WheelStator::kLink3
                    : stator == "virtual_leg" ? WheelStator::kVirtualLeg

@@ -78,12 +78,22 @@ bool Finite(double v) noexcept { return std::isfinite(v); }
 
 }  // namespace
 
+lqr::LqrDesign BalanceDesign(const robot::RobotConfig& robot) {
+  lqr::LqrDesign d = robot.lqr;
+  if (robot.control.has_balance_weights) {
+    d.q_diag = robot.control.balance_q;
+    d.r_diag = robot.control.balance_r;
+  }
+  return d;
+}
+
 lqr::GainScheduleResult DesignBalanceSchedule(const robot::RobotConfig& robot) {
+  const lqr::LqrDesign design = BalanceDesign(robot);
   lqr::GainScheduleOptions opt;
-  opt.step_m = robot.lqr.schedule_step_m;
-  opt.degree = robot.lqr.fit_degree;
+  opt.step_m = design.schedule_step_m;
+  opt.degree = design.fit_degree;
   opt.dt_s = robot.loop_period_s();
-  return lqr::ComputeGainSchedule(dynamics::WheelLegModel(robot.dynamics), robot.lqr, opt);
+  return lqr::ComputeGainSchedule(dynamics::WheelLegModel(robot.dynamics), design, opt);
 }
 
 Runtime::Runtime(const robot::RobotConfig& robot, const RuntimeIo& io)

@@ -115,6 +115,8 @@ TEST(ControlConfig, WithoutTheSectionEveryValueHasItsDefault) {
   EXPECT_EQ(c.split_stiffness_ratio, 5.0);
   EXPECT_EQ(c.modes.fall_pitch_rad, 0.6);
   EXPECT_EQ(c.modes.motor_max_age_s, 0.01);
+  EXPECT_FALSE(c.has_balance_weights);
+  EXPECT_EQ(BalanceDesign(r).r_diag, r.lqr.r_diag);
   for (double v : {c.yaw_rate_gain_nm_per_radps, c.roll_stiffness_n_per_rad,
                    c.roll_damping_n_s_per_rad, c.damping_nm_per_radps}) {
     EXPECT_TRUE(std::isfinite(v) && v > 0.0);
@@ -135,7 +137,8 @@ TEST(ControlConfig, ValuesAreRead) {
                   "  damping_nm_per_radps: 0.02\n"
                   "  stand_up: {tolerance_m: 0.004, settle_s: 0.2}\n"
                   "  mpc: {max_age_s: 0.04, blend_s: 0.01}\n"
-                  "  modes: {fall_pitch_rad: 0.5, motor_max_age_s: 0.02, zero_torque_s: 0.1}\n"),
+                  "  modes: {fall_pitch_rad: 0.5, motor_max_age_s: 0.02, zero_torque_s: 0.1}\n"
+                  "  balance_weights: {q: [1, 2, 3, 4, 5, 6], r: [7, 8]}\n"),
       "ok.yaml");
   const auto& c = r.control;
   EXPECT_EQ(c.balance, robot::BalanceLaw::kMpc);
@@ -165,6 +168,13 @@ TEST(ControlConfig, ValuesAreRead) {
   EXPECT_EQ(c.modes.motor_max_age_s, 0.02);
   EXPECT_EQ(c.modes.zero_torque_s, 0.1);
   EXPECT_EQ(c.modes.imu_max_age_s, 0.01);  // not given: default
+  ASSERT_TRUE(c.has_balance_weights);
+  EXPECT_EQ(c.balance_q[5], 6.0);
+  EXPECT_EQ(c.balance_r[1], 8.0);
+  const lqr::LqrDesign d = BalanceDesign(r);
+  EXPECT_EQ(d.q_diag[2], 3.0);
+  EXPECT_EQ(d.r_diag[0], 7.0);
+  EXPECT_EQ(d.schedule_step_m, r.lqr.schedule_step_m);
 }
 
 TEST(ControlConfig, BadValuesAreErrorsNamingTheKey) {
@@ -193,6 +203,11 @@ TEST(ControlConfig, BadValuesAreErrorsNamingTheKey) {
       {"control:\n  modes: {fall_pitch_rad: 2}\n", "control.modes.fall_pitch_rad"},
       {"control:\n  modes: {motor_max_age: 0.01}\n", "control.modes.motor_max_age"},
       {"control:\n  stand_up: {settle_s: -1}\n", "control.stand_up.settle_s"},
+      {"control:\n  balance_weights: {q: [1, 1, 1, 1, 1], r: [1, 1]}\n",
+       "control.balance_weights.q"},
+      {"control:\n  balance_weights: {q: [1, 1, 1, 1, 1, 1], r: [1, 0]}\n",
+       "control.balance_weights.r"},
+      {"control:\n  balance_weights: {q: [1, 1, 1, 1, 1, 1]}\n", "control.balance_weights.r"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.control);

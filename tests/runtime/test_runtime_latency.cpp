@@ -101,5 +101,28 @@ TEST(CompensatedLoop, DelayMarginIsAtLeastTwiceTheLatencyAtEveryLegLengthOfBothP
   }
 }
 
+// Why rm_infantry's control: section carries its own balance weights: with the lqr: weights
+// (Reborn's r = [1, 0.25]) the DARE loop at 500 Hz tolerates less than twice its latency at the
+// shortest leg even with the predictor.
+TEST(CompensatedLoop, RmInfantrysLqrWeightsMissTheTargetAtTheShortestLeg) {
+  robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[1]);
+  ASSERT_TRUE(robot.control.has_balance_weights);
+  EXPECT_EQ(robot.control.balance_r[0], 10.0);
+  EXPECT_EQ(robot.control.balance_r[1], 4.0);
+  robot.control.has_balance_weights = false;  // back to lqr.q, lqr.r
+  EXPECT_EQ(robot.lqr.r_diag[1], 0.25);
+  const double t = robot.loop_period_s();
+  const lqr::GainScheduleResult s = DesignBalanceSchedule(robot);
+  ASSERT_TRUE(s.ok) << s.message;
+  const double l0 = robot.dynamics.leg_length_min_m;
+  const Plant p = LinearAt(robot, l0);
+  const CompensatedLoopMargin m =
+      CompensatedLoopMarginOf(p.a, p.b, s.schedule.Evaluate(l0), t, 1, 1, 8 * t);
+  std::printf("rm_infantry with lqr: weights at L0 = %.2f m: total latency margin %.2f ms\n", l0,
+              1e3 * m.total_latency_margin_s);
+  EXPECT_LT(m.total_latency_margin_s, 2.0 * t);
+  EXPECT_GT(m.total_latency_margin_s, t);  // stable at its own latency, though
+}
+
 }  // namespace
 }  // namespace wheelleg::runtime

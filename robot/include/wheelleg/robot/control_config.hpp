@@ -10,6 +10,7 @@
 ///
 ///   control:
 ///     balance: lqr                      # lqr | mpc (MPC plan u0 + K_mpc (x - x0) while fresh)
+///     balance_weights: {q: [6], r: [2]}  # the runtime's DARE weights (default: lqr.q, lqr.r)
 ///     wheel_stator: link2               # link2 | link3 | virtual_leg: the wheel motor's stator
 ///     latency_compensation_periods: 1   # 0 | 1: predict the state forward over the feedback age
 ///     leg_length_range_m: [lo, hi]      # operating range of the leg-length command
@@ -25,6 +26,7 @@
 ///     modes: {fall_pitch_rad, fall_leg_angle_rad, fall_roll_rad, motor_max_age_s, imu_max_age_s,
 ///             operator_max_age_s, stand_up_timeout_s, recover_timeout_s, zero_torque_s}
 
+#include <Eigen/Core>
 #include <array>
 #include <limits>
 #include <string_view>
@@ -57,6 +59,12 @@ struct ControlConfig {
   static constexpr double kDerived = std::numeric_limits<double>::quiet_NaN();
 
   BalanceLaw balance = BalanceLaw::kLqr;
+  /// The runtime's balance-gain weights, replacing lqr.q / lqr.r for the loop's K(L0) (the DARE
+  /// at the loop period) when given: the lqr: weights of a preset may be tuned for another rate
+  /// (docs/runtime.md section 11). The MPC keeps lqr:.
+  bool has_balance_weights = false;
+  Eigen::Matrix<double, 6, 1> balance_q = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Vector2d balance_r = Eigen::Vector2d::Zero();
   WheelStator wheel_stator = WheelStator::kLink2;
   int latency_compensation_periods = 1;
   /// Operating range of the leg-length command [m] (within dynamics.leg_length_range_m). Default:

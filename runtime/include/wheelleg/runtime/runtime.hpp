@@ -61,8 +61,11 @@ struct RuntimeIo {                        // not owned; all outlive the Runtime
   LogWriter* log = nullptr;  // optional: one CycleRecord per Step
 };
 
-/// The runtime's K(L0) schedule: DARE at the loop period over the model's leg range, the robot
-/// file's lqr: weights, step and fit degree (the same design `wheelleg check` reports). Allocates.
+/// The runtime's LQR design: lqr: (step, fit degree, weights), the weights replaced by
+/// control.balance_weights when the robot file gives them.
+[[nodiscard]] lqr::LqrDesign BalanceDesign(const robot::RobotConfig& robot);
+/// The runtime's K(L0) schedule: DARE at the loop period over the model's leg range with
+/// BalanceDesign (`wheelleg check` reports the same design with the lqr: weights). Allocates.
 [[nodiscard]] lqr::GainScheduleResult DesignBalanceSchedule(const robot::RobotConfig& robot);
 
 /// Which balance law produced this cycle's lumped input.
