@@ -425,6 +425,14 @@ void Runtime::ComputeBalance(double now_s) noexcept {
     if (mpc_plans_.TakeLatest(&p)) {
       ++counters_.mpc_plans_taken;
       if (p.usable) {
+        // Plan to plan: the previous plan's law fades out over mpc.blend_s (no torque step
+        // when a new solve arrives).
+        if (have_plan_) {
+          plan_prev_ = plan_;
+          plan_weight_ = 0.0;
+        } else {
+          plan_weight_ = 1.0;
+        }
         plan_ = p;
         have_plan_ = true;
       } else {
@@ -442,11 +450,15 @@ void Runtime::ComputeBalance(double now_s) noexcept {
   const double step = c.mpc_blend_s > 0.0 ? dt_s_ / c.mpc_blend_s : 1.0;
   blend_ = Clamp(blend_ + (fresh ? step : -step), 0.0, 1.0);
   if (blend_ > 0.0 && have_plan_) {
-    const double age = now_s - Seconds(plan_.request_stamp_ns);
     // The plan was solved for its reference at its instant; move x0 with the reference since.
-    const mpc::State x0 = AsState(plan_.x0) + x_ref - mpc::ReferenceState(plan_.reference, age);
-    const mpc::Input u_mpc =
-        mpc::SensitivityLawInput(AsInput(plan_.u0), AsGain(plan_.k_mpc), x, x0, robot_.limits);
+    auto law = [&](const MpcPlan& plan) {
+      const double age = now_s - Seconds(plan.request_stamp_ns);
+      const mpc::State x0 = AsState(plan.x0) + x_ref - mpc::ReferenceState(plan.reference, age);
+      return mpc::SensitivityLawInput(AsInput(plan.u0), AsGain(plan.k_mpc), x, x0, robot_.limits);
+    };
+    plan_weight_ = std::min(1.0, plan_weight_ + step);
+    mpc::Input u_mpc = law(plan_);
+    if (plan_weight_ < 1.0) u_mpc = plan_weight_ * u_mpc + (1.0 - plan_weight_) * law(plan_prev_);
     u = (1.0 - blend_) * u_lqr + blend_ * u_mpc;
     u_mpc_ = u_mpc;
     ++counters_.mpc_cycles;

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "runtime_sil.hpp"
@@ -498,6 +500,47 @@ TEST(RuntimeSil, WithoutTheAntiSplitTermTheLegsSplitApart) {
                 preset, split.v, sil.now_s(), std::string(runtime::ToString(sil.mode())).c_str());
     EXPECT_GT(split.v, 0.2);  // with the term: < 0.01 (StandsUpFromSittingAndBalancesTenSeconds)
   }
+}
+
+// Every Step's CycleRecord reaches the binary log (runtime/cycle_log.hpp) and reads back: one
+// record per cycle, the mode sequence idle -> stand_up -> balance, the output torques equal to the
+// commands the runtime sent, the reason of the last transition.
+TEST(RuntimeSil, EveryCycleIsLoggedAndReadsBack) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
+  const std::string path = ::testing::TempDir() + "runtime_sil_cycle.wlog";
+  RuntimeSil sil(robot);
+  runtime::LogWriter log(path);
+  ASSERT_TRUE(sil.Start(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0}, &log));
+  ASSERT_TRUE(sil.Run(0.05));
+  ASSERT_TRUE(sil.StandUp());
+  ASSERT_TRUE(sil.Run(0.2));
+  const double last_t1 = sil.rt->commands()[0][0];
+  log.Close();
+  EXPECT_EQ(log.dropped(), 0u);
+  const runtime::LogParseResult r = runtime::ReadLogFile(path);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(r.log.record_count, sil.cycles);
+  const int mode = r.log.FieldIndex("mode");
+  const int t1 = r.log.FieldIndex("out_left_t1_nm");
+  const int cycle = r.log.FieldIndex("cycle");
+  const int reason = r.log.FieldIndex("mode_reason");
+  ASSERT_GE(mode, 0);
+  ASSERT_GE(t1, 0);
+  // Modes in order, each entered once.
+  std::vector<std::uint64_t> seq;
+  for (std::size_t i = 0; i < r.log.record_count; ++i) {
+    const std::uint64_t m = r.log.words[i * r.log.fields.size() + static_cast<std::size_t>(mode)];
+    if (seq.empty() || seq.back() != m) seq.push_back(m);
+    EXPECT_EQ(r.log.words[i * r.log.fields.size() + static_cast<std::size_t>(cycle)], i);
+  }
+  const std::vector<std::uint64_t> expected = {static_cast<std::uint64_t>(Mode::kIdle),
+                                               static_cast<std::uint64_t>(Mode::kStandUp),
+                                               static_cast<std::uint64_t>(Mode::kBalance)};
+  EXPECT_EQ(seq, expected);
+  const std::size_t last = r.log.record_count - 1;
+  EXPECT_EQ(r.log.Value(last, static_cast<std::size_t>(t1)), last_t1);
+  EXPECT_EQ(r.log.words[last * r.log.fields.size() + static_cast<std::size_t>(reason)],
+            static_cast<std::uint64_t>(runtime::ModeReason::kStandUpComplete));
 }
 
 }  // namespace

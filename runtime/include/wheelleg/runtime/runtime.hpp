@@ -213,6 +213,8 @@ class Runtime {
   double stand_settled_s_ = 0.0;
   // Balance law state.
   MpcPlan plan_;
+  MpcPlan plan_prev_;         ///< the plan before plan_, fading out
+  double plan_weight_ = 1.0;  ///< weight of plan_ against plan_prev_
   bool have_plan_ = false;
   BalanceSource source_ = BalanceSource::kNone;
   BalanceSource prev_source_ = BalanceSource::kNone;
