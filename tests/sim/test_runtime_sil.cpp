@@ -209,6 +209,15 @@ TEST(RuntimeSil, RecoversFromAPushAndALargerPushEndsFallenWithTorquesZeroed) {
       }
       EXPECT_LE(max_applied, half_lsb * 1.0001);
       EXPECT_EQ(sil->mode(), Mode::kFallen);
+      // Balance requested while fallen: refused; recover is accepted.
+      sil->op.command.request = ModeRequest::kBalance;
+      ASSERT_TRUE(sil->Run(0.004));
+      EXPECT_EQ(sil->mode(), Mode::kFallen);
+      EXPECT_EQ(sil->rt->modes().last_refusal().reason, runtime::ModeReason::kRobotIsDown);
+      sil->op.command.request = ModeRequest::kRecover;
+      ASSERT_TRUE(sil->Run(0.004));
+      EXPECT_EQ(sil->mode(), Mode::kRecover);
+      EXPECT_EQ(sil->rt->modes().policy(sil->now_s()), runtime::OutputPolicy::kControl);
     }
   }
 }
