@@ -552,6 +552,7 @@ void Runtime::ComputeDamping(bool zero) noexcept {
 }
 
 void Runtime::ApplyEnablePolicy(OutputPolicy policy) noexcept {
+  if (shut_down_) policy = OutputPolicy::kDisabled;  // DisableAll() latched: never re-enable
   const bool disabled = policy == OutputPolicy::kDisabled;
   const bool was_disabled = policy_applied_ && applied_policy_ == OutputPolicy::kDisabled;
   if (disabled && (!policy_applied_ || !was_disabled)) {
@@ -587,7 +588,7 @@ const CycleRecord& Runtime::Step(std::int64_t now_ns, std::int64_t cycle_deadlin
   StepModes(now_s);
   UpdateReferences(now_s);
 
-  const OutputPolicy policy = modes_.policy(now_s);
+  const OutputPolicy policy = shut_down_ ? OutputPolicy::kDisabled : modes_.policy(now_s);
   ApplyEnablePolicy(policy);
   switch (policy) {
     case OutputPolicy::kControl:
@@ -634,6 +635,7 @@ const CycleRecord& Runtime::Step(std::int64_t now_ns, std::int64_t cycle_deadlin
 }
 
 void Runtime::DisableAll() noexcept {
+  shut_down_ = true;
   for (drivers::MotorBus* b : io_.buses) b->DeactivateAll();
   for (auto& side : commands_) side.fill(0.0);
   applied_policy_ = OutputPolicy::kDisabled;

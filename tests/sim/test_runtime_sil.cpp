@@ -552,5 +552,30 @@ TEST(RuntimeSil, EveryCycleIsLoggedAndReadsBack) {
             static_cast<std::uint64_t>(runtime::ModeReason::kStandUpComplete));
 }
 
+// The signal / exit path: DisableAll() deactivates every motor at once, and Steps after it (a
+// loop finishing its cycle) never re-enable one, though the mode is still balance.
+TEST(RuntimeSil, DisableAllIsLatched) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
+  auto sil = Balanced(robot);
+  ASSERT_NE(sil, nullptr);
+  sil->rt->DisableAll();
+  EXPECT_TRUE(sil->rt->shut_down());
+  auto none_active = [&] {
+    for (auto& b : sil->rig.buses) {
+      for (std::size_t i = 0; i < b->size(); ++i) {
+        if (b->state(i).lifecycle == drivers::Lifecycle::kActive) return false;
+      }
+    }
+    return true;
+  };
+  EXPECT_TRUE(none_active());
+  ASSERT_TRUE(sil->Run(0.1));
+  EXPECT_TRUE(none_active());
+  EXPECT_EQ(sil->mode(), Mode::kBalance);  // the mode machine is not asked; the output is off
+  for (const auto& side : sil->rt->commands()) {
+    for (double t : side) EXPECT_EQ(t, 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::sim

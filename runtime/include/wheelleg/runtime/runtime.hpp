@@ -113,7 +113,10 @@ class Runtime {
   /// One control cycle at monotonic time now_ns (the transport clock); see the file comment.
   const CycleRecord& Step(std::int64_t now_ns, std::int64_t cycle_deadline_ns) noexcept;
   /// Every motor disabled (signal/exit path): Deactivate on every bus, sends the disable frames.
+  /// Latched: later Steps still read, estimate and log, but command nothing and never re-enable a
+  /// motor (whatever the mode).
   void DisableAll() noexcept;
+  [[nodiscard]] bool shut_down() const noexcept { return shut_down_; }
 
   Mailbox<MpcRequest>& mpc_requests() noexcept { return mpc_requests_; }  ///< loop -> MPC thread
   Mailbox<MpcPlan>& mpc_plans() noexcept { return mpc_plans_; }           ///< MPC thread -> loop
@@ -204,6 +207,7 @@ class Runtime {
   Mode prev_mode_ = Mode::kIdle;
   OutputPolicy applied_policy_ = OutputPolicy::kControl;
   bool policy_applied_ = false;
+  bool shut_down_ = false;  ///< DisableAll() was called
   // References.
   mpc::MpcReference reference_;
   double speed_ref_mps_ = 0.0;
