@@ -139,15 +139,14 @@ void ResolveControlDefaults(const dynamics::WheelLegParams& d, ControlConfig* c)
   if (!std::isfinite(c->stand_leg_length_m)) c->stand_leg_length_m = 0.5 * (lo + hi);
   const double half_body = 0.5 * d.body_mass_kg;
   const double l_mid = 0.5 * (lo + hi);
-  // Yaw: each wheel's torque per rad/s of yaw-rate error. The robot turning about its centre
-  // with the wheels a half track ~3 R away (sim/ model) has a yaw inertia of about
-  // M (w^2 + ...) / 12; the gain below gives a yaw-rate time constant of ~0.1 s for a body of
-  // mass M whose mass sits within ~3 R of the axis: k = 0.1 M (3R)^2 / (2 * 3R) * R / 0.1 s.
+  // Yaw: each wheel's torque per rad/s of yaw-rate error. Turning on the spot is resisted mostly by
+  // the tyres' scrub, which grows with the weight on them: k = 0.6 m_total g R per rad/s (the
+  // torque that moves the robot's weight at the wheel radius, 60 % of it per rad/s). Measured on
+  // the SIL (RuntimeSil.FollowsAYawRateCommandInItsSense): 0.91 (dm) / 0.93 (rm) of a 1 rad/s
+  // command; the rigid-body estimate Izz / 0.1 s gave 0.04 / 0.06 of it.
   if (!std::isfinite(c->yaw_rate_gain_nm_per_radps)) {
-    const double half_track = 3.0 * d.wheel_radius_m;
-    const double izz = d.body_mass_kg * half_track * half_track / 3.0;
-    // T_wheel = R F, a pair of forces F at +-half_track gives a yaw torque 2 F half_track.
-    c->yaw_rate_gain_nm_per_radps = izz / 0.1 * d.wheel_radius_m / (2.0 * half_track);
+    const double m_total = d.body_mass_kg + d.leg_mass_kg + d.wheel_mass_kg;
+    c->yaw_rate_gain_nm_per_radps = 0.6 * m_total * d.gravity_mps2 * d.wheel_radius_m;
   }
   // Roll: the leg-force difference acting on half the body at the half track, 10 rad/s.
   if (!std::isfinite(c->roll_stiffness_n_per_rad)) {

@@ -529,7 +529,9 @@ void Runtime::ComputeControl(double now_s) noexcept {
     commands_[s][0] = scale * joint[0];
     commands_[s][1] = scale * joint[1];
     const double limw = robot_.motor(kSides[s], LegJoint::kWheel).torque_limit_nm;
-    const double tw = 0.5 * u_[0] - sign * yaw;
+    // The yaw term keeps at most 30 % of the wheel's torque: the balance keeps the rest.
+    const double yaw_side = Clamp(yaw, -0.3 * limw, 0.3 * limw);
+    const double tw = 0.5 * u_[0] - sign * yaw_side;
     if (std::abs(tw) > limw) clamped = true;
     commands_[s][2] = Clamp(tw, -limw, limw);
   }

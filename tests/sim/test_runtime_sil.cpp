@@ -577,5 +577,28 @@ TEST(RuntimeSil, DisableAllIsLatched) {
   }
 }
 
+// Yaw: a REP-103 yaw-rate command (> 0 turns left) through the wheel-torque difference. The
+// plant's heading (ground truth, about world z) must turn the commanded way at about the rate.
+TEST(RuntimeSil, FollowsAYawRateCommandInItsSense) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    for (double rate : {1.0, -1.0}) {
+      auto sil = Balanced(robot);
+      ASSERT_NE(sil, nullptr);
+      sil->op.command.yaw_rate_radps = rate;
+      ASSERT_TRUE(sil->Run(2.0));
+      const double yaw0 = sil->truth.yaw_rad;
+      ASSERT_TRUE(sil->Run(1.0));
+      double turned = sil->truth.yaw_rad - yaw0;
+      turned = std::remainder(turned, 2.0 * 3.141592653589793);
+      std::printf("%s: yaw-rate command %+.1f rad/s: turned %+.3f rad in the 3rd second\n", preset,
+                  rate, turned);
+      EXPECT_NEAR(turned, rate, 0.15);
+      EXPECT_EQ(sil->mode(), Mode::kBalance);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::sim
