@@ -8,3 +8,6 @@ wheelleg_add_test(test_log_cli SOURCES test_log_cli.cpp DEPS wheelleg::runtime)
 target_include_directories(test_log_cli PRIVATE ${PROJECT_SOURCE_DIR}/tests/apps)
 target_compile_definitions(test_log_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_log_cli wheelleg)
+
+# The loop thread and the MPC thread (runtime/realtime_loop.hpp, runtime/mpc_worker.hpp).
+wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp DEPS wheelleg::runtime)
