@@ -1,4 +1,4 @@
 wheelleg_add_module(runtime
   SOURCES src/mode_machine.cpp src/operator_command.cpp src/gamepad.cpp src/cycle_log.cpp
-    src/realtime_loop.cpp
+    src/realtime_loop.cpp src/mpc_worker.cpp
   PUBLIC_DEPS wheelleg::common wheelleg::mpc Threads::Threads)

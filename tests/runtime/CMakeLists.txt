@@ -10,4 +10,5 @@ target_compile_definitions(test_log_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:whee
 add_dependencies(test_log_cli wheelleg)
 
 # The loop thread and the MPC thread (runtime/realtime_loop.hpp, runtime/mpc_worker.hpp).
-wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp DEPS wheelleg::runtime)
+wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp test_mpc_worker.cpp
+  DEPS wheelleg::runtime wheelleg::robot)
