@@ -18,6 +18,8 @@ std::vector<Subcommand> AllSubcommands() {
       {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
       {"mpc", "nonlinear MPC: one solve, a closed loop, MPC vs LQR region of attraction", RunMpc},
       {"log", "binary cycle log of the controller to CSV or PNG plots", RunLog},
+      {"run", "the onboard controller: preflight, real-time loop, MPC thread (on the robot)",
+       RunRun},
   };
 }
 

@@ -21,3 +21,17 @@ add_test(NAME readme_can_commands_vm
           $<TARGET_FILE:wheelleg> $<TARGET_FILE:can_emulator>)
 set_tests_properties(readme_can_commands_vm PROPERTIES
   LABELS "readme;vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 400)
+
+# `wheelleg run`: refusals on the host; in the can-vm.sh VM the motor refusals and the running
+# path against can_emulator and a WIT-motion IMU on a pty (wit_imu_emulator).
+wheelleg_add_test(test_run_cli SOURCES test_run_cli.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(test_run_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
+add_dependencies(test_run_cli wheelleg)
+add_executable(wit_imu_emulator wit_imu_emulator.cpp)
+target_link_libraries(wit_imu_emulator PRIVATE wheelleg::drivers util)
+wheelleg_set_warnings(wit_imu_emulator)
+add_test(NAME run_command_vm
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_command_vm.sh vm ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:wheelleg> $<TARGET_FILE:can_emulator> $<TARGET_FILE:wit_imu_emulator>)
+set_tests_properties(run_command_vm PROPERTIES
+  LABELS "vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 500)

@@ -1,9 +1,11 @@
-// can_emulator ROBOT_YAML: the motors of a robot file's can: section, emulated behind the
+// can_emulator ROBOT_YAML [--silent MOTOR]... [--wrong-limits]: the motors of a robot file's can: section, emulated behind the
 // SocketCAN interfaces the file names (e.g. dm_balance: can0 and can1, created as vcan inside the
 // can-vm.sh VM). Frames received on an interface enter the virtual bus of that name, emulator
 // replies leave through the interface. Prints "ready" on stdout once every interface is open and
 // runs until SIGTERM / SIGINT. A test tool: the README's CAN commands run against it
-// (tests/apps/readme_commands.sh).
+// (tests/apps/readme_commands.sh), and so does `wheelleg run` (tests/apps/run_command_vm.sh).
+// Faults: --silent MOTOR (repeatable) makes that motor never answer; --wrong-limits gives every
+// DM motor the PMAX/VMAX/TMAX registers {pi, 30, 10} (a motor flashed with PMAX = pi).
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -59,8 +61,20 @@ class Bridge : public wheelleg::drivers::VirtualBusNode {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: can_emulator ROBOT_YAML\n");
+  std::vector<std::string> silent;
+  bool wrong_limits = false, usage = argc < 2;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--silent" && i + 1 < argc) {
+      silent.emplace_back(argv[++i]);
+    } else if (a == "--wrong-limits") {
+      wrong_limits = true;
+    } else {
+      usage = true;
+    }
+  }
+  if (usage) {
+    std::fprintf(stderr, "usage: can_emulator ROBOT_YAML [--silent MOTOR]... [--wrong-limits]\n");
     return 2;
   }
   try {
@@ -71,7 +85,25 @@ int main(int argc, char** argv) {
     }
     const d::CanConfig config = d::CanConfig::FromConfig(root.Section("can"));
     d::VirtualCanNetwork network;
-    const auto emulators = d::MakeEmulators(config, &network);
+    d::EmulatorOptions options;
+    if (wrong_limits) {
+      options.override_limits = true;
+      options.register_limits = {3.14159265, 30.0, 10.0};
+    }
+    const auto emulators = d::MakeEmulators(config, &network, options);
+    for (const auto& name : silent) {
+      bool found = false;
+      for (const auto& e : emulators) {
+        if (e->config().name == name) {
+          e->SetSilent(true);
+          found = true;
+        }
+      }
+      if (!found) {
+        std::fprintf(stderr, "can_emulator: --silent %s: no such motor\n", name.c_str());
+        return 2;
+      }
+    }
     std::vector<std::unique_ptr<Bridge>> bridges;
     for (const auto& bus : config.buses) {
       bridges.push_back(std::make_unique<Bridge>(d::SocketCanTransport::Open(bus.interface),
