@@ -202,8 +202,8 @@ void OpenBuses(const robot::RobotConfig& robot, Preflight* p) {
       } else if (e.error_number() == EAFNOSUPPORT) {
         hint = " (this kernel has no SocketCAN support)";
       }
-      p->problems.push_back("bus '" + b.name + "': interface " + b.interface + " missing: " +
-                            e.what() + hint);
+      p->problems.push_back("bus '" + b.name + "': interface " + b.interface +
+                            " missing: " + e.what() + hint);
       continue;
     }
     bus.motors = std::make_unique<drivers::MotorBus>(b.name, motors, bus.transport.get());
@@ -246,7 +246,8 @@ void WaitForMotors(const robot::RobotConfig& robot, double timeout_s, Preflight*
     for (std::size_t i = 0; i < b.motors->size(); ++i) {
       const auto& s = b.motors->state(i);
       const auto& m = b.motors->config(i);
-      if (s.lifecycle == drivers::Lifecycle::kError && s.fault == drivers::MotorFault::kLimitMismatch) {
+      if (s.lifecycle == drivers::Lifecycle::kError &&
+          s.fault == drivers::MotorFault::kLimitMismatch) {
         std::ostringstream o;
         o << MotorWhere(b, m) << ": limit registers PMAX/VMAX/TMAX differ from the robot file ("
           << "position_max_rad " << m.dm_limits.position_max_rad << ", velocity_max_radps "
@@ -296,8 +297,8 @@ void OpenImu(const std::string& device, int baud, double timeout_s, Preflight* p
     const auto& st = imu->stats();
     std::ostringstream o;
     o << "no IMU data: no complete WIT-motion sample (0x51, 0x52, 0x53 frames) from " << device
-      << " at " << baud << " baud within " << Ms(timeout_s) << " (" << st.frames_ok
-      << " frames, " << st.checksum_errors << " checksum errors, " << st.skipped_bytes
+      << " at " << baud << " baud within " << Ms(timeout_s) << " (" << st.frames_ok << " frames, "
+      << st.checksum_errors << " checksum errors, " << st.skipped_bytes
       << " bytes skipped: check the baud rate and the wiring)";
     p->problems.push_back(o.str());
     return;
@@ -407,6 +408,17 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
   std::unique_ptr<runtime::LogWriter> log;
   if (cl.Has("log")) log = std::make_unique<runtime::LogWriter>(cl.Get("log"));
 
+  // The MPC (balance law mpc): built and warmed up (Ipopt's first-call setup, up to seconds)
+  // before the motors are polled, so the loop starts right after the preflight.
+  std::unique_ptr<runtime::MpcWorker> worker;
+  if (robot.control.balance == robot::BalanceLaw::kMpc) {
+    runtime::MpcWorkerOptions wo;
+    wo.solve_period_s = mpc_period_s;
+    wo.warm_up_leg_length_m = robot.control.stand_leg_length_m;
+    worker = std::make_unique<runtime::MpcWorker>(robot.dynamics, robot.limits, robot.lqr, wo);
+    worker->WarmUp();
+  }
+
   // 3. Preflight: interfaces, motors, IMU. Every problem is collected, then reported at once.
   Preflight pre;
   OpenBuses(robot, &pre);
@@ -446,14 +458,7 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
     ~Guard() { f(); }
   } guard{disable_all};
 
-  std::unique_ptr<runtime::MpcWorker> worker;
-  if (robot.control.balance == robot::BalanceLaw::kMpc) {
-    runtime::MpcWorkerOptions wo;
-    wo.solve_period_s = mpc_period_s;
-    wo.warm_up_leg_length_m = robot.control.stand_leg_length_m;
-    worker = std::make_unique<runtime::MpcWorker>(robot.dynamics, robot.limits, robot.lqr, wo);
-    worker->Start(&rt.mpc_requests(), &rt.mpc_plans());
-  }
+  if (worker) worker->Start(&rt.mpc_requests(), &rt.mpc_plans());
 
   // 5. The loop thread.
   runtime::RealtimeOptions ro;
@@ -464,9 +469,9 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
     ro.fifo_required = ro.lock_memory_required = cl.Has("rt-required");
   }
   if (cpu >= 0) ro.cpus = {static_cast<int>(cpu)};
-  ro.max_cycles = duration_s > 0 ? static_cast<std::uint64_t>(std::ceil(duration_s *
-                                                                        robot.can.loop_rate_hz))
-                                 : 0;
+  ro.max_cycles = duration_s > 0
+                      ? static_cast<std::uint64_t>(std::ceil(duration_s * robot.can.loop_rate_hz))
+                      : 0;
   ro.stop_flag = &g_signal;
   // The bus cycle of each step reads feedback until 80 % of the period.
   const std::int64_t bus_budget_ns = ro.period_ns * 8 / 10;
@@ -546,8 +551,8 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
         << rt.modes().transition_count() << " transitions\n";
     for (std::size_t i = 0; i < transitions.size; ++i) {
       const auto& tr = transitions.items[i];
-      out << "    " << std::fixed << std::setprecision(3) << tr.time_s << " s: "
-          << runtime::ToString(tr.from) << " -> " << runtime::ToString(tr.to) << " ("
+      out << "    " << std::fixed << std::setprecision(3) << tr.time_s
+          << " s: " << runtime::ToString(tr.from) << " -> " << runtime::ToString(tr.to) << " ("
           << runtime::ToString(tr.reason) << ")\n";
     }
     if (worker) {

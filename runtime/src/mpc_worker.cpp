@@ -103,7 +103,12 @@ MpcWorkerStats MpcWorker::stats() const {
 }
 
 void MpcWorker::ThreadMain(Mailbox<MpcRequest>* requests, Mailbox<MpcPlan>* plans) {
-  WarmUp();
+  bool warmed = false;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    warmed = stats_.warmed_up;
+  }
+  if (!warmed) WarmUp();
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
     warm_ = true;

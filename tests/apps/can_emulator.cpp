@@ -1,11 +1,12 @@
-// can_emulator ROBOT_YAML [--silent MOTOR]... [--wrong-limits]: the motors of a robot file's can: section, emulated behind the
-// SocketCAN interfaces the file names (e.g. dm_balance: can0 and can1, created as vcan inside the
-// can-vm.sh VM). Frames received on an interface enter the virtual bus of that name, emulator
-// replies leave through the interface. Prints "ready" on stdout once every interface is open and
-// runs until SIGTERM / SIGINT. A test tool: the README's CAN commands run against it
-// (tests/apps/readme_commands.sh), and so does `wheelleg run` (tests/apps/run_command_vm.sh).
-// Faults: --silent MOTOR (repeatable) makes that motor never answer; --wrong-limits gives every
-// DM motor the PMAX/VMAX/TMAX registers {pi, 30, 10} (a motor flashed with PMAX = pi).
+// can_emulator ROBOT_YAML [--silent MOTOR]... [--wrong-limits]: the motors of a robot file's can:
+// section, emulated behind the SocketCAN interfaces the file names (e.g. dm_balance: can0 and can1,
+// created as vcan inside the can-vm.sh VM). Frames received on an interface enter the virtual bus
+// of that name, emulator replies leave through the interface. Prints "ready" on stdout once every
+// interface is open and runs until SIGTERM / SIGINT. A test tool: the README's CAN commands run
+// against it (tests/apps/readme_commands.sh), and so does `wheelleg run`
+// (tests/apps/run_command_vm.sh). Faults: --silent MOTOR (repeatable) makes that motor never
+// answer; --wrong-limits gives every DM motor the PMAX/VMAX/TMAX registers {pi, 30, 10} (a motor
+// flashed with PMAX = pi).
 #include <csignal>
 #include <cstdio>
 #include <exception>

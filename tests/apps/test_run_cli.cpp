@@ -52,8 +52,9 @@ TEST(RunCli, MissingRobotAndBadValuesAreUsageErrors) {
 TEST(RunCli, CanOverrideMustNameAConfiguredBus) {
   CliResult r = RunCli("run --robot config/dm_balance.yaml --can middle=can7");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_TRUE(Contains(r.err, "--can middle=can7: the robot file has no bus 'middle' (buses: "
-                              "left, right)"))
+  EXPECT_TRUE(Contains(r.err,
+                       "--can middle=can7: the robot file has no bus 'middle' (buses: "
+                       "left, right)"))
       << r.err;
   r = RunCli("run --robot config/dm_balance.yaml --can left");
   EXPECT_EQ(r.exit_code, 2);
@@ -110,8 +111,8 @@ TEST(RunCli, AnImuDeviceThatCannotBeOpenedIsNamed) {
 TEST(RunCli, HelpNamesTheFlagsAndTheImuSource) {
   const CliResult r = RunCli("run --help");
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* flag : {"--robot", "--can", "--imu", "--controller", "--log", "--duration",
-                           "--gamepad", "--rt"}) {
+  for (const char* flag :
+       {"--robot", "--can", "--imu", "--controller", "--log", "--duration", "--gamepad", "--rt"}) {
     EXPECT_TRUE(Contains(r.out, flag)) << flag;
   }
   EXPECT_TRUE(Contains(r.out, "WIT-motion")) << r.out;

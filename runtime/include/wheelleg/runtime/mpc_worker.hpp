@@ -19,9 +19,10 @@
 /// the calling thread and stamps the plan with the caller's (simulated) time now_ns. Both paths
 /// go through one function; only done_ns differs. Do not mix SolveOnce with a running thread.
 ///
-/// Start(): WarmUp() first (Ipopt's and MUMPS's first-call setup outside the control path), then
-/// the solve loop. RequestStop() + Join(timeout) end it; a solve in progress finishes first
-/// (bounded by MpcOptions::deadline_s), so Join() with a timeout above the deadline returns true.
+/// Start(): WarmUp() first unless it was called already (Ipopt's and MUMPS's first-call setup
+/// outside the control path), then the solve loop. RequestStop() + Join(timeout) end it; a solve in
+/// progress finishes first (bounded by MpcOptions::deadline_s), so Join() with a timeout above the
+/// deadline returns true.
 ///
 /// Not real-time code: Solve() allocates (Ipopt). Only the Mailbox calls touch the loop.
 
@@ -85,9 +86,10 @@ class MpcWorker {
   /// clock, e.g. simulation time). Same code path as the thread. Never throws.
   MpcPlan SolveOnce(const MpcRequest& request, std::int64_t now_ns);
 
-  /// Starts the thread: WarmUp(), then solves the newest request of `requests` and publishes
-  /// into `plans` (both must outlive the thread; the worker is the only consumer of `requests`
-  /// and the only producer of `plans`). Returns once the warm-up is done. Call once.
+  /// Starts the thread: WarmUp() (unless done already), then solves the newest request of
+  /// `requests` and publishes into `plans` (both must outlive the thread; the worker is the only
+  /// consumer of `requests` and the only producer of `plans`). Returns once the warm-up is done.
+  /// Call once.
   void Start(Mailbox<MpcRequest>* requests, Mailbox<MpcPlan>* plans);
   void RequestStop() noexcept;
   /// Waits at most `timeout` for the thread to end; true once it has ended and been joined (also
