@@ -227,8 +227,11 @@ RealtimeSetupReport RealtimeLoop::Run() {
 }
 
 RealtimeSetupReport RealtimeLoop::Start() {
-  if (thread_.joinable() || setup_done_) {
-    throw std::logic_error("RealtimeLoop::Start: the loop has already been started");
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (thread_.joinable() || setup_done_) {
+      throw std::logic_error("RealtimeLoop::Start: the loop has already been started");
+    }
   }
   thread_ = std::thread([this] { (void)Run(); });
   std::unique_lock<std::mutex> lock(mutex_);
