@@ -1,4 +1,5 @@
 wheelleg_add_module(runtime
-  SOURCES src/mode_machine.cpp src/operator_command.cpp src/gamepad.cpp src/cycle_log.cpp
+  SOURCES src/mode_machine.cpp src/operator_command.cpp src/gamepad.cpp src/cycle_log.cpp src/runtime.cpp src/latency.cpp
     src/realtime_loop.cpp src/mpc_worker.cpp
-  PUBLIC_DEPS wheelleg::common wheelleg::mpc Threads::Threads)
+  PUBLIC_DEPS wheelleg::common wheelleg::mpc wheelleg::robot wheelleg::estimation
+    wheelleg::drivers wheelleg::kinematics wheelleg::lqr Threads::Threads)
