@@ -383,7 +383,8 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
       1e-3 * cl.NumberOr("answer-timeout-ms", 500.0, Range::Closed(10.0, 60000.0));
   const double mpc_period_s = 1e-3 * cl.NumberOr("mpc-period-ms", 20.0, Range::Closed(1.0, 1000.0));
   const int rt_priority = static_cast<int>(cl.IntegerOr("rt-priority", 80, 1, 99));
-  const std::string controller = cl.Choice("controller", {"lqr", "mpc"}, "");
+  const std::string controller =
+      cl.Has("controller") ? cl.Choice("controller", {"lqr", "mpc"}, "lqr") : "";
   if ((cl.Has("rt-priority") || cl.Has("rt-required")) && !cl.Has("rt")) {
     throw UsageError("--rt-priority and --rt-required need --rt");
   }
