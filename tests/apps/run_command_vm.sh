@@ -11,7 +11,7 @@
 #   2. DM limit registers differ (can_emulator --wrong-limits) -> exit 1, limit mismatch named
 #   3. a bus interface that does not exist (--can left=vcan9)  -> exit 1 naming bus and interface
 #   4. no IMU (no --imu)                                       -> exit 1 "no IMU"
-#   5. a serial device that sends nothing                      -> exit 1 "no IMU data"
+#   5. a serial device that sends nothing (wit_imu_emulator --silent) -> exit 1 "no IMU data"
 #   6. everything answers, SIGTERM after ~3 s                  -> exit 0, summary "stopped by
 #      SIGTERM", and on the bus (candump) the last frame to each DM motor's CAN_ID is the
 #      disable frame FF FF FF FF FF FF FF FD
@@ -137,8 +137,14 @@ run_case "missing interface" 1 "bus 'left': interface vcan9 missing.*No such dev
   --can left=vcan9 --imu "$IMU" --answer-timeout-ms 300
 run_case "no IMU" 1 "no IMU: the robot file has no IMU section; give --imu DEVICE" \
   --answer-timeout-ms 300
-run_case "silent IMU" 1 "no IMU data: no complete WIT-motion sample .* from /dev/null" \
-  --imu /dev/null --answer-timeout-ms 300
+"$WITEMU" --silent >"$dir/wit_silent.out" 2>&1 &
+wit_silent=$!
+sleep 0.5
+SILENT_IMU=$(sed -n 's/^ready //p' "$dir/wit_silent.out")
+run_case "silent IMU" 1 "no IMU data: no complete WIT-motion sample .* from $SILENT_IMU at 921600 baud within 300 ms" \
+  --imu "$SILENT_IMU" --answer-timeout-ms 300
+kill "$wit_silent"
+wait "$wit_silent" 2>/dev/null
 # JSON error object on stdout for a refusal.
 "$CLI" run --robot "$ROBOT" --answer-timeout-ms 300 --json >"$dir/out" 2>/dev/null
 grep -q '"error":{"kind":"runtime","message":"wheelleg run: refusing to start' "$dir/out" ||

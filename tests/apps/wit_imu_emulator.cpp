@@ -4,6 +4,7 @@
 // acceleration, 0x52 angular rate, 0x53 angle frames, 33 bytes) every 2 ms until SIGTERM /
 // SIGINT: the sensor at rest and level (acceleration +1 g on z: raw 32768 / 16 = 2048; rates
 // and angles 0; 25.00 degC). Writes that would block (nobody reading) are dropped, like a UART.
+// --silent: the pty exists but nothing is ever written (an IMU wired but dead, or the wrong port).
 #include <fcntl.h>
 #include <pty.h>
 #include <termios.h>
@@ -12,6 +13,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "wheelleg/drivers/imu.hpp"
@@ -21,7 +23,12 @@ volatile std::sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  const bool silent = argc == 2 && std::string(argv[1]) == "--silent";
+  if (argc > 2 || (argc == 2 && !silent)) {
+    std::fprintf(stderr, "usage: wit_imu_emulator [--silent]\n");
+    return 2;
+  }
   int master = -1, slave = -1;
   char name[256] = {};
   if (openpty(&master, &slave, name, nullptr, nullptr) != 0) {
@@ -46,7 +53,7 @@ int main() {
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
   while (g_stop == 0) {
-    (void)!write(master, sample.data(), sample.size());
+    if (!silent) (void)!write(master, sample.data(), sample.size());
     next.tv_nsec += 2'000'000;
     if (next.tv_nsec >= 1'000'000'000) {
       next.tv_nsec -= 1'000'000'000;
