@@ -352,6 +352,7 @@ const char* kDescription =
 }  // namespace
 
 int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
+  const StopSignals signals;  // first: a SIGTERM during the (slow) set-up is seen, not fatal
   std::vector<std::string> args(args_in.begin(), args_in.end());
   const auto can_overrides = TakeCanOverrides(&args);
   CommandLine cl(
@@ -395,8 +396,6 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
   ApplyCanOverrides(can_overrides, &robot);
   if (controller == "lqr") robot.control.balance = robot::BalanceLaw::kLqr;
   if (controller == "mpc") robot.control.balance = robot::BalanceLaw::kMpc;
-
-  const StopSignals signals;
 
   // 2. Operator source and log (files: before any bus traffic).
   std::unique_ptr<runtime::OperatorSource> operator_source;

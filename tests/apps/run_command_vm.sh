@@ -139,7 +139,12 @@ run_case "no IMU" 1 "no IMU: the robot file has no IMU section; give --imu DEVIC
   --answer-timeout-ms 300
 "$WITEMU" --silent >"$dir/wit_silent.out" 2>&1 &
 wit_silent=$!
-sleep 0.5
+i=0
+while ! grep -q ready "$dir/wit_silent.out" 2>/dev/null; do
+  i=$((i + 1))
+  [ "$i" -gt 100 ] && { echo "FAIL: wit_imu_emulator --silent did not start"; exit 1; }
+  sleep 0.1
+done
 SILENT_IMU=$(sed -n 's/^ready //p' "$dir/wit_silent.out")
 run_case "silent IMU" 1 "no IMU data: no complete WIT-motion sample .* from $SILENT_IMU at 921600 baud within 300 ms" \
   --imu "$SILENT_IMU" --answer-timeout-ms 300
@@ -150,19 +155,28 @@ wait "$wit_silent" 2>/dev/null
 grep -q '"error":{"kind":"runtime","message":"wheelleg run: refusing to start' "$dir/out" ||
   grep -q '"kind": *"runtime"' "$dir/out" || bad "no JSON error object: $(cat "$dir/out")"
 
-# 6. Running: SIGTERM after 3 s; the disable frames on the bus.
-candump -L can0 can1 >"$dir/candump.log" 2>&1 &
-dump=$!
-sleep 0.5
+# 6. Running: SIGTERM 3 s after the loop started; candump records from then on and ends by
+# itself 2 s after the last frame (-T), so its output is complete.
 "$CLI" run --robot "$ROBOT" --imu "$IMU" --log "$dir/run.wlog" >"$dir/out" 2>"$dir/err" &
 run=$!
+i=0
+while ! grep -q "^wheelleg run: dm_balance, 500 Hz" "$dir/err" 2>/dev/null; do
+  i=$((i + 1))
+  if [ "$i" -gt 600 ] || ! kill -0 "$run" 2>/dev/null; then
+    bad "run: the loop did not start"
+    cat "$dir/err"
+    break
+  fi
+  sleep 0.1
+done
+candump -L -T 2000 can0 can1 >"$dir/candump.log" 2>&1 &
+dump=$!
 sleep 3
 kill -TERM "$run"
 wait "$run"
 rc=$?
-sleep 0.3
-kill "$dump"
-wait "$dump" 2>/dev/null
+wait "$dump"
+echo "candump: $(wc -l <"$dir/candump.log") frames"
 cat "$dir/err" "$dir/out" | sed 's/^/    /'
 if [ "$rc" != 0 ]; then
   bad "run + SIGTERM: exit $rc"
