@@ -469,20 +469,26 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
     ro.fifo_required = ro.lock_memory_required = cl.Has("rt-required");
   }
   if (cpu >= 0) ro.cpus = {static_cast<int>(cpu)};
-  ro.max_cycles = duration_s > 0
-                      ? static_cast<std::uint64_t>(std::ceil(duration_s * robot.can.loop_rate_hz))
-                      : 0;
   ro.stop_flag = &g_signal;
   // The bus cycle of each step reads feedback until 80 % of the period.
   const std::int64_t bus_budget_ns = ro.period_ns * 8 / 10;
+  // --duration is wall time from the first release (skipped periods count).
+  const auto duration_ns = static_cast<std::int64_t>(std::llround(duration_s * 1e9));
+  std::int64_t first_release_ns = 0;
+  runtime::RealtimeLoop* loop_ptr = nullptr;  // set before Start(); the step runs after it
   TransitionLog transitions;
   runtime::RealtimeLoop loop(
       ro,
       [&](const runtime::LoopTick& t) {
+        if (t.cycle == 0) first_release_ns = t.release_ns;
         (void)rt.Step(t.wake_ns, t.release_ns + bus_budget_ns);
         transitions.Update(rt.modes());
+        if (duration_ns > 0 && t.release_ns + ro.period_ns - first_release_ns >= duration_ns) {
+          loop_ptr->RequestStop();
+        }
       },
       nullptr);
+  loop_ptr = &loop;
   const runtime::RealtimeSetupReport setup = loop.Start();
   err << "wheelleg run: " << robot.name << ", " << robot.can.loop_rate_hz << " Hz, balance "
       << robot::ToString(robot.control.balance) << ", " << pre.buses.size() << " buses\n";
