@@ -12,3 +12,8 @@ add_dependencies(test_log_cli wheelleg)
 # The loop thread and the MPC thread (runtime/realtime_loop.hpp, runtime/mpc_worker.hpp).
 wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp test_mpc_worker.cpp
   DEPS wheelleg::runtime wheelleg::robot)
+
+# The runtime's control cycle: delay margins of the loop as built, control: config, construction.
+wheelleg_add_test(test_runtime_core
+  SOURCES test_runtime_latency.cpp test_runtime_config.cpp
+  DEPS wheelleg::runtime)

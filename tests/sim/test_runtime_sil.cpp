@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include "alloc_counter.hpp"
 #include "runtime_sil.hpp"
@@ -341,6 +342,7 @@ TEST(RuntimeSil, MpcBalancesAndWhenEverySolveFailsTheLqrContinuesWithTheReferenc
         sil->truth.state[WheelLegIndex::kXDot], switching, du_t.v, du_tp.v, du_steady_t.v,
         du_steady_tp.v, gap_t.v, gap_tp.v);
     EXPECT_GT(c.mpc_plans_unusable, 100u);
+    EXPECT_EQ(sil->step_allocations, 0u);  // Step with MPC plans, blends and the LQR
     EXPECT_EQ(sil->rt->balance_source(), runtime::BalanceSource::kLqr);
     EXPECT_EQ(sil->mode(), Mode::kBalance);
     EXPECT_NEAR(sil->truth.state[WheelLegIndex::kXDot], 0.3, 0.03);  // the reference kept
@@ -373,6 +375,129 @@ TEST(RuntimeSil, StepAllocatesNothing) {
   }
   EXPECT_EQ(steps, 200);
   EXPECT_EQ(allocations, 0u);
+}
+
+// The Kalman filter's speed (wheel odometry + IMU acceleration, estimation/) against wheel
+// odometry alone, on the SIL's data (quantized encoders of the real protocols, IMU noise and
+// bias), the robot driving 0 -> 0.5 m/s -> 0. Both compared with the plant's truth at the
+// estimate's sampling instant (the previous CAN cycle step).
+TEST(RuntimeSil, KalmanSpeedErrorIsBelowWheelOdometryAlone) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    GroundTruth at_sample, now;
+    bool have = false;
+    double e_filter = 0.0, e_odo = 0.0, e_axle_filter = 0.0, e_axle_odo = 0.0;
+    int n = 0;
+    sil->after_cycle = [&] {
+      sil->rig.plant.GetGroundTruth(&now);  // the state the feedback of this cycle carries
+      const runtime::RuntimeEstimate& e = sil->rt->estimate();
+      if (have && e.valid) {
+        double hip = at_sample.state[WheelLegIndex::kXDot];
+        for (const LegTruth& l : at_sample.legs) {
+          hip += 0.5 * (l.leg_length_rate_mps * std::sin(l.theta_rad) +
+                        l.leg_length_m * l.theta_rate_radps * std::cos(l.theta_rad));
+        }
+        const double axle_odo = 0.5 * (e.legs[0].axle_speed_mps + e.legs[1].axle_speed_mps);
+        const double dx = at_sample.state[WheelLegIndex::kXDot];
+        e_filter += std::pow(e.hip_speed_mps - hip, 2);
+        e_odo += std::pow(e.wheel_speed_mps - hip, 2);
+        e_axle_filter += std::pow(e.x[WheelLegIndex::kXDot] - dx, 2);
+        e_axle_odo += std::pow(axle_odo - dx, 2);
+        ++n;
+      }
+      at_sample = now;
+      have = true;
+    };
+    sil->op.command.forward_speed_mps = 0.5;
+    ASSERT_TRUE(sil->Run(3.0));
+    sil->op.command.forward_speed_mps = 0.0;
+    ASSERT_TRUE(sil->Run(3.0));
+    ASSERT_GT(n, 2000);
+    const double rms_filter = std::sqrt(e_filter / n), rms_odo = std::sqrt(e_odo / n);
+    const double rms_axle_filter = std::sqrt(e_axle_filter / n);
+    const double rms_axle_odo = std::sqrt(e_axle_odo / n);
+    std::printf(
+        "%s: hip speed RMS error: Kalman %.5f m/s, wheel odometry %.5f m/s; axle dx: "
+        "Kalman + AxleFromHip %.5f m/s, odometry (E3.1) %.5f m/s\n",
+        preset, rms_filter, rms_odo, rms_axle_filter, rms_axle_odo);
+    EXPECT_LT(rms_filter, rms_odo);
+    EXPECT_EQ(sil->mode(), Mode::kBalance);
+  }
+}
+
+// Operator-side faults and refusals, through the whole chain: a jump request is refused
+// ("planner not available") and recorded; E-stop, a released deadman and a lost operator link
+// each end in safe stop with their reason; safe stop is left only by an idle request.
+TEST(RuntimeSil, OperatorFaultsAndRefusalsAreRecordedWithTheirReason) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
+  {
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    const std::uint64_t refusals = sil->rt->modes().refusal_count();
+    sil->op.command.request = ModeRequest::kJump;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kBalance);
+    EXPECT_EQ(sil->rt->modes().refusal_count(), refusals + 1);
+    EXPECT_EQ(sil->rt->modes().last_refusal().reason, runtime::ModeReason::kPlannerNotAvailable);
+    EXPECT_EQ(sil->rt->modes().last_refusal().request, ModeRequest::kJump);
+  }
+  struct Fault {
+    const char* name;
+    std::function<void(RuntimeSil*)> inject;
+    runtime::ModeReason reason;
+  };
+  const Fault faults[] = {
+      {"E-stop", [](RuntimeSil* s) { s->op.command.estop = true; }, runtime::ModeReason::kEstop},
+      {"deadman released", [](RuntimeSil* s) { s->op.command.deadman = false; },
+       runtime::ModeReason::kDeadmanReleased},
+      {"operator link lost", [](RuntimeSil* s) { s->op.frozen = true; },
+       runtime::ModeReason::kStaleOperator},
+  };
+  for (const Fault& f : faults) {
+    SCOPED_TRACE(f.name);
+    auto sil = Balanced(robot);
+    ASSERT_NE(sil, nullptr);
+    f.inject(sil.get());
+    ASSERT_TRUE(sil->Run(0.5, [&] { return sil->mode() == Mode::kSafeStop; }));
+    ASSERT_EQ(sil->mode(), Mode::kSafeStop);
+    EXPECT_EQ(sil->rt->modes().safe_stop_reason(), f.reason);
+    EXPECT_EQ(sil->record.mode_reason, static_cast<std::uint64_t>(f.reason));
+    // Zero torque first (the operator's faults leave the motors' data trustworthy).
+    EXPECT_EQ(sil->rt->modes().policy(sil->now_s()), runtime::OutputPolicy::kZeroTorque);
+    // A stand-up request is refused; idle (once the fault is gone) is accepted.
+    sil->op.frozen = false;
+    sil->op.command.deadman = true;
+    sil->op.command.request = ModeRequest::kStandUp;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kSafeStop);
+    sil->op.command.request = ModeRequest::kIdle;
+    ASSERT_TRUE(sil->Run(0.01));
+    EXPECT_EQ(sil->mode(), Mode::kIdle);
+  }
+}
+
+// Why the anti-split PD is in the law: without it (stiffness and damping ratio 0) the difference
+// mode theta_left - theta_right of the two-legged plant, which the lumped model does not have,
+// grows and folds the legs; with it the split stays at the noise level.
+TEST(RuntimeSil, WithoutTheAntiSplitTermTheLegsSplitApart) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    robot.control.split_stiffness_ratio = 0.0;
+    robot.control.split_damping_ratio = 0.0;
+    RuntimeSil sil(robot);
+    ASSERT_TRUE(sil.Start(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0}));
+    sil.op.command.request = ModeRequest::kStandUp;
+    Peak split;
+    sil.each_step = [&] { split.Add(sil.truth.legs[0].theta_rad - sil.truth.legs[1].theta_rad); };
+    ASSERT_TRUE(sil.Run(6.0, [&] { return split.v > 0.2 || sil.mode() == Mode::kFallen; }));
+    std::printf("%s without anti-split: |theta_l - theta_r| reached %.3f rad after %.2f s (%s)\n",
+                preset, split.v, sil.now_s(), std::string(runtime::ToString(sil.mode())).c_str());
+    EXPECT_GT(split.v, 0.2);  // with the term: < 0.01 (StandsUpFromSittingAndBalancesTenSeconds)
+  }
 }
 
 }  // namespace
