@@ -545,7 +545,12 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
                 {"fallbacks", ws.fallbacks},
                 {"solve_time", HistogramJson(ws.solve_time)}};
   }
-  if (log) j["log"] = {{"file", cl.Get("log")}, {"dropped", log->dropped()}};
+  // One record pushed per cycle: written = cycles - dropped.
+  const std::uint64_t log_dropped = log ? log->dropped() : 0;
+  if (log) {
+    j["log"] = {
+        {"file", cl.Get("log")}, {"records", st.cycles - log_dropped}, {"dropped", log_dropped}};
+  }
   if (json) {
     out << j.dump() << "\n";
   } else {
@@ -565,6 +570,10 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
       const runtime::MpcWorkerStats ws = worker->stats();
       out << "  MPC: " << ws.requests_taken << " solves, " << ws.usable_plans << " usable, "
           << ws.fallbacks << " fallbacks, solve time " << HistogramText(ws.solve_time) << "\n";
+    }
+    if (log) {
+      out << "  log " << cl.Get("log") << ": " << st.cycles - log_dropped << " records, "
+          << log_dropped << " dropped\n";
     }
     out << "  every motor disabled: " << motors << " motors, " << disable_frames
         << " disable frames sent\n";

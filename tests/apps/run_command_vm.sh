@@ -14,7 +14,7 @@
 #   5. a serial device that sends nothing (wit_imu_emulator --silent) -> exit 1 "no IMU data"
 #   6. everything answers, SIGTERM after ~3 s                  -> exit 0, summary "stopped by
 #      SIGTERM", and on the bus (candump) the last frame to each DM motor's CAN_ID is the
-#      disable frame FF FF FF FF FF FF FF FD
+#      disable frame FF FF FF FF FF FF FF FD; the log has one record per cycle
 #   7. --controller mpc --duration 2 --json                    -> exit 0, "stopped_by":"duration",
 #      the MPC thread ran (an "mpc" object in the summary)
 set -u
@@ -198,7 +198,15 @@ for pair in can0:001 can0:002 can0:003 can1:004 can1:005 can1:006; do
   esac
 done
 "$CLI" log csv "$dir/run.wlog" --out "$dir/run.csv" >/dev/null 2>&1 || bad "the run's log does not parse"
-[ "$(wc -l <"$dir/run.csv")" -gt 100 ] || bad "the run's log has fewer than 100 records"
+# Every cycle's record is in the log: CSV lines - 1 (header) = the records the summary reports
+# (= cycles - dropped), and there is at least one.
+records=$(sed -n 's/^  log .*: \([0-9]*\) records, .*/\1/p' "$dir/out")
+lines=$(($(wc -l <"$dir/run.csv") - 1))
+if [ -z "$records" ] || [ "$records" = 0 ] || [ "$lines" != "$records" ]; then
+  bad "the log has $lines records, the summary says '$records'"
+else
+  echo "ok: the log holds the $records records of the run"
+fi
 
 # 7. The MPC thread, stopped by --duration.
 "$CLI" run --robot "$ROBOT" --imu "$IMU" --controller mpc --duration 2 --json >"$dir/out" 2>"$dir/err"
