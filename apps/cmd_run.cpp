@@ -379,6 +379,15 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
   if (!cl.Parse(args, out)) return 0;
   const bool json = cl.Has("json");
   const int imu_baud = static_cast<int>(cl.IntegerOr("imu-baud", 921600, 9600, 921600));
+  bool baud_ok = false;
+  for (int b : {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600}) {
+    baud_ok = baud_ok || b == imu_baud;
+  }
+  if (!baud_ok) {
+    throw UsageError("--imu-baud " + std::to_string(imu_baud) +
+                     ": not a serial rate (9600, 19200, 38400, 57600, 115200, 230400, 460800, "
+                     "921600)");
+  }
   const double duration_s = cl.NumberOr("duration", 0.0, Range::Closed(0.0, 1e7));
   const double answer_timeout_s =
       1e-3 * cl.NumberOr("answer-timeout-ms", 500.0, Range::Closed(10.0, 60000.0));
@@ -400,7 +409,13 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
   // 2. Operator source and log (files: before any bus traffic).
   std::unique_ptr<runtime::OperatorSource> operator_source;
   if (cl.Has("gamepad")) {
-    operator_source = runtime::EvdevGamepad::Open(cl.Get("gamepad"), runtime::GamepadConfig{});
+    // Stick ranges from the control: section (the operating envelope the Runtime enforces too).
+    runtime::GamepadConfig pad;
+    pad.max_forward_speed_mps = robot.control.max_speed_mps;
+    pad.max_yaw_rate_radps = robot.control.max_yaw_rate_radps;
+    pad.leg_length_min_m = robot.control.leg_length_range_m[0];
+    pad.leg_length_max_m = robot.control.leg_length_range_m[1];
+    operator_source = runtime::EvdevGamepad::Open(cl.Get("gamepad"), pad);
   } else {
     operator_source = std::make_unique<runtime::ScriptedOperatorSource>(
         std::vector<runtime::OperatorCommand>{});  // no commands: the robot stays idle

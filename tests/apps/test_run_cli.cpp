@@ -44,6 +44,9 @@ TEST(RunCli, MissingRobotAndBadValuesAreUsageErrors) {
   r = RunCli("run --robot config/dm_balance.yaml --rt-priority 50");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(Contains(r.err, "--rt-priority and --rt-required need --rt")) << r.err;
+  r = RunCli("run --robot config/dm_balance.yaml --imu-baud 100000");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(Contains(r.err, "--imu-baud 100000: not a serial rate")) << r.err;
   r = RunCli("run --robot config/dm_balance.yaml --duration -1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(Contains(r.err, "--duration")) << r.err;
@@ -106,6 +109,12 @@ TEST(RunCli, AnImuDeviceThatCannotBeOpenedIsNamed) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_TRUE(Contains(r.err, "no IMU: ")) << r.err;
   EXPECT_TRUE(Contains(r.err, "/dev/no_such_tty")) << r.err;
+}
+
+TEST(RunCli, AGamepadThatCannotBeOpenedIsAnError) {
+  const CliResult r = RunCli("run --robot config/dm_balance.yaml --gamepad /dev/input/no_such");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "/dev/input/no_such")) << r.err;
 }
 
 TEST(RunCli, HelpNamesTheFlagsAndTheImuSource) {
