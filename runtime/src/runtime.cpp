@@ -529,7 +529,9 @@ void Runtime::ComputeControl(double now_s) noexcept {
     commands_[s][0] = scale * joint[0];
     commands_[s][1] = scale * joint[1];
     const double limw = robot_.motor(kSides[s], LegJoint::kWheel).torque_limit_nm;
-    const double tw = 0.5 * u_[0] - sign * yaw;
+    // The yaw term keeps at most 30 % of the wheel's torque: the balance keeps the rest.
+    const double yaw_side = Clamp(yaw, -0.3 * limw, 0.3 * limw);
+    const double tw = 0.5 * u_[0] - sign * yaw_side;
     if (std::abs(tw) > limw) clamped = true;
     commands_[s][2] = Clamp(tw, -limw, limw);
   }
@@ -552,6 +554,7 @@ void Runtime::ComputeDamping(bool zero) noexcept {
 }
 
 void Runtime::ApplyEnablePolicy(OutputPolicy policy) noexcept {
+  if (shut_down_) policy = OutputPolicy::kDisabled;  // DisableAll() latched: never re-enable
   const bool disabled = policy == OutputPolicy::kDisabled;
   const bool was_disabled = policy_applied_ && applied_policy_ == OutputPolicy::kDisabled;
   if (disabled && (!policy_applied_ || !was_disabled)) {
@@ -587,7 +590,7 @@ const CycleRecord& Runtime::Step(std::int64_t now_ns, std::int64_t cycle_deadlin
   StepModes(now_s);
   UpdateReferences(now_s);
 
-  const OutputPolicy policy = modes_.policy(now_s);
+  const OutputPolicy policy = shut_down_ ? OutputPolicy::kDisabled : modes_.policy(now_s);
   ApplyEnablePolicy(policy);
   switch (policy) {
     case OutputPolicy::kControl:
@@ -634,6 +637,7 @@ const CycleRecord& Runtime::Step(std::int64_t now_ns, std::int64_t cycle_deadlin
 }
 
 void Runtime::DisableAll() noexcept {
+  shut_down_ = true;
   for (drivers::MotorBus* b : io_.buses) b->DeactivateAll();
   for (auto& side : commands_) side.fill(0.0);
   applied_policy_ = OutputPolicy::kDisabled;

@@ -552,5 +552,53 @@ TEST(RuntimeSil, EveryCycleIsLoggedAndReadsBack) {
             static_cast<std::uint64_t>(runtime::ModeReason::kStandUpComplete));
 }
 
+// The signal / exit path: DisableAll() deactivates every motor at once, and Steps after it (a
+// loop finishing its cycle) never re-enable one, though the mode is still balance.
+TEST(RuntimeSil, DisableAllIsLatched) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[0]);
+  auto sil = Balanced(robot);
+  ASSERT_NE(sil, nullptr);
+  sil->rt->DisableAll();
+  EXPECT_TRUE(sil->rt->shut_down());
+  auto none_active = [&] {
+    for (auto& b : sil->rig.buses) {
+      for (std::size_t i = 0; i < b->size(); ++i) {
+        if (b->state(i).lifecycle == drivers::Lifecycle::kActive) return false;
+      }
+    }
+    return true;
+  };
+  EXPECT_TRUE(none_active());
+  ASSERT_TRUE(sil->Run(0.1));
+  EXPECT_TRUE(none_active());
+  EXPECT_EQ(sil->mode(), Mode::kBalance);  // the mode machine is not asked; the output is off
+  for (const auto& side : sil->rt->commands()) {
+    for (double t : side) EXPECT_EQ(t, 0.0);
+  }
+}
+
+// Yaw: a REP-103 yaw-rate command (> 0 turns left) through the wheel-torque difference. The
+// plant's heading (ground truth, about world z) must turn the commanded way at about the rate.
+TEST(RuntimeSil, FollowsAYawRateCommandInItsSense) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    for (double rate : {1.0, -1.0}) {
+      auto sil = Balanced(robot);
+      ASSERT_NE(sil, nullptr);
+      sil->op.command.yaw_rate_radps = rate;
+      ASSERT_TRUE(sil->Run(2.0));
+      const double yaw0 = sil->truth.yaw_rad;
+      ASSERT_TRUE(sil->Run(1.0));
+      double turned = sil->truth.yaw_rad - yaw0;
+      turned = std::remainder(turned, 2.0 * 3.141592653589793);
+      std::printf("%s: yaw-rate command %+.1f rad/s: turned %+.3f rad in the 3rd second\n", preset,
+                  rate, turned);
+      EXPECT_NEAR(turned, rate, 0.15);
+      EXPECT_EQ(sil->mode(), Mode::kBalance);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::sim
