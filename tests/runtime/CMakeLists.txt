@@ -9,6 +9,10 @@ target_include_directories(test_log_cli PRIVATE ${PROJECT_SOURCE_DIR}/tests/apps
 target_compile_definitions(test_log_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_log_cli wheelleg)
 
+# The loop thread and the MPC thread (runtime/realtime_loop.hpp, runtime/mpc_worker.hpp).
+wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp test_mpc_worker.cpp
+  DEPS wheelleg::runtime wheelleg::robot)
+
 # The runtime's control cycle: delay margins of the loop as built, control: config, construction.
 wheelleg_add_test(test_runtime_core
   SOURCES test_runtime_latency.cpp test_runtime_config.cpp
