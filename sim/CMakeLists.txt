@@ -18,3 +18,9 @@ if(EGL_FOUND AND ZLIB_FOUND)
 else()
   message(STATUS "EGL or zlib not found: wheelleg::sim_render (headless rendering) not built")
 endif()
+
+# Scenarios (scenarios/*.yaml) and their runner: plant + bridge + MotorBus + the controller under
+# test (the onboard runtime) + cycle log, with the success criteria (docs/sim.md "Scenarios").
+wheelleg_add_module(sim_scenario
+  SOURCES src/scenario.cpp src/scenario_eval.cpp src/scenario_runner.cpp
+  PUBLIC_DEPS wheelleg::sim wheelleg::runtime wheelleg::common)

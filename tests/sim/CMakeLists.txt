@@ -20,3 +20,8 @@ if(TARGET wheelleg::sim_render)
   add_test(NAME sim_render COMMAND test_sim_render WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(sim_render PROPERTIES LABELS "sim;no_sanitizer")
 endif()
+# Scenario files, criteria and the runner (with a scripted stand-in controller).
+wheelleg_add_test(test_scenario
+  SOURCES test_scenario.cpp test_scenario_runner.cpp
+  DEPS wheelleg::sim_scenario wheelleg::lqr
+  LABELS "sim")

@@ -1,0 +1,132 @@
+#pragma once
+/// @file scenario.hpp
+/// A simulation scenario (issue 10): a small YAML file in scenarios/ (not code) that says how the
+/// robot starts, what the operator commands and when, which disturbances hit it (pushes, a bump
+/// on the ground), how long it runs, and what counts as success. Format, with every key, unit and
+/// default: docs/sim.md "Scenarios"; the shipped files are the examples.
+///
+/// Robot independence. Leg lengths may be given as a fraction of the robot file's leg-length
+/// range (`leg_length_frac`, 0 = shortest, 1 = longest) and pushes as the speed change they give
+/// the whole robot (`speed_change_mps`: impulse = total mass x speed change), so one file runs on
+/// every preset; absolute values (`leg_length_m`, `impulse_ns`) are accepted too.
+///
+/// Parsing is strict (common::ConfigSection): an unknown key, a missing required key, a value out
+/// of range, events out of the run's time, or a reserved key (`planner:`, the place of the
+/// planner's jump / step-up, not implemented yet) throws common::ConfigError naming the file and
+/// the dotted key. Configuration time only.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "wheelleg/robot/robot_config.hpp"
+#include "wheelleg/runtime/mode_machine.hpp"
+#include "wheelleg/sim/mujoco_plant.hpp"
+
+namespace wheelleg::sim {
+
+/// How the robot is placed at t = 0 (MujocoPlant::Reset).
+struct ScenarioStart {
+  NamedPose pose = NamedPose::kStanding;
+  double pitch_rad = 0.0;  ///< body pitch phi, > 0 nose up (added to the named pose)
+  double theta_rad = 0.0;  ///< leg angle (dynamics convention)
+};
+
+/// One timed operator command. Only the values present change; the others keep their previous
+/// value (the script starts with speed 0, yaw rate 0, the start pose's leg length, deadman held).
+struct ScenarioCommand {
+  std::string name;  ///< the entry's key in `commands:`
+  double at_s = 0.0;
+  runtime::ModeRequest request = runtime::ModeRequest::kNone;
+  std::optional<double> forward_speed_mps;
+  std::optional<double> yaw_rate_radps;  ///< > 0 turns left
+  std::optional<double> leg_length_m;    ///< resolved from leg_length_frac at load
+  std::optional<bool> deadman;
+  bool estop = false;
+};
+
+/// An impulse on the body at one instant (MujocoPlant::ApplyImpulse).
+struct ScenarioPush {
+  std::string name;
+  double at_s = 0.0;
+  double impulse_ns = 0.0;  ///< along world x (> 0 pushes forward); resolved from speed_change_mps
+  double lateral_impulse_ns = 0.0;  ///< along world y (> 0 to the robot's left at start)
+  /// World height of the point of application [m]; empty: the body's centre of mass at that time.
+  std::optional<double> height_m;
+};
+
+/// Success criteria. Each present criterion is checked; absent ones are not. The loop-closure
+/// bound and "no MuJoCo warning" are always checked.
+struct ScenarioCriteria {
+  std::optional<double> max_abs_pitch_rad;  ///< max |phi| (ground truth) over [check_from_s, end]
+  double check_from_s = 0.0;
+  std::optional<runtime::Mode> final_mode;  ///< the runtime's mode at the end
+  /// true: the run must end in kFallen (with the torques zeroed); false (default): it must never
+  /// enter kFallen or kSafeStop.
+  bool fall_expected = false;
+  std::optional<double> balance_by_s;         ///< in kBalance at or before this time (stand-up)
+  std::optional<double> settle_time_s;        ///< settled within this after the last event
+  double settle_pitch_rad = 0.03;             ///< settled: |phi| below this ...
+  double settle_speed_mps = 0.1;              ///< ... and |dx - commanded speed| below this ...
+  double settle_hold_s = 0.5;                 ///< ... for at least this long, until the end
+  std::optional<double> max_speed_error_mps;  ///< max |dx - v_cmd| over [speed_from_s, speed_to_s]
+  double speed_from_s = 0.0;
+  double speed_to_s = 0.0;
+  std::optional<double> min_travel_m;        ///< x (ground truth) at the end - x at start
+  std::optional<double> min_yaw_change_rad;  ///< |yaw at end - yaw at start|
+  /// After each leg-length command, from leg_settle_s after it to the next one: |mean L0 - cmd|.
+  std::optional<double> max_leg_length_error_m;
+  double leg_settle_s = 1.0;
+  double max_loop_closure_m = 0.001;  ///< always checked (issue 10: below 1 mm in every scenario)
+};
+
+/// A box on the ground (a bump to roll over): along x from x_m to x_m + length_m, height_m high,
+/// across the whole track. Added to the model (TerrainXml).
+struct ScenarioBump {
+  std::string name;
+  double x_m = 0.0;
+  double length_m = 0.0;
+  double height_m = 0.0;
+};
+
+struct Scenario {
+  std::string name;  ///< file stem
+  std::string file;  ///< path it was read from
+  std::string description;
+  double duration_s = 0.0;
+  ScenarioStart start;
+  std::vector<ScenarioCommand> commands;  ///< sorted by at_s (stable: file order on ties)
+  std::vector<ScenarioPush> pushes;       ///< sorted by at_s
+  std::vector<ScenarioBump> bumps;
+  ScenarioCriteria success;
+
+  /// Time of the last push or command [s] (0 if none): the instant settle_time_s counts from.
+  [[nodiscard]] double LastEventTime() const;
+};
+
+/// Reads a scenario file against a robot (leg-length fractions and speed-change pushes are
+/// resolved with its parameters). Throws common::ConfigError naming the file and key.
+Scenario LoadScenario(const std::string& path, const robot::RobotConfig& robot);
+/// The same from YAML text; `source_name` stands for the file in messages and gives the name.
+Scenario ParseScenario(const std::string& yaml_text, const std::string& source_name,
+                       const robot::RobotConfig& robot);
+
+/// `name_or_file`: a path to an existing file, or the name of a shipped scenario, looked up as
+/// <dir>/<name>.yaml in `search_dirs` in order. Throws common::ConfigError listing the shipped
+/// names when nothing matches.
+std::string FindScenarioFile(const std::string& name_or_file,
+                             const std::vector<std::string>& search_dirs);
+/// Names (stems) of the .yaml files in `dir`, sorted.
+std::vector<std::string> ListScenarios(const std::string& dir);
+
+/// The default scenario set (`scripts/wheelleg run`, docs/sim.md).
+const std::vector<std::string>& DefaultScenarioNames();
+
+/// The MJCF geoms of `bumps` (named `bump_<name>`, contype 0 / conaffinity 1 like the floor).
+std::string TerrainXml(const std::vector<ScenarioBump>& bumps);
+/// `xml` with the terrain geoms inserted before its last </worldbody>. Throws common::ConfigError
+/// naming `source_name` if there is no </worldbody>.
+std::string AddTerrain(const std::string& xml, const std::vector<ScenarioBump>& bumps,
+                       const std::string& source_name);
+
+}  // namespace wheelleg::sim

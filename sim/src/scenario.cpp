@@ -1,0 +1,293 @@
+#include "wheelleg/sim/scenario.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "wheelleg/common/config_section.hpp"
+#include "wheelleg/common/range.hpp"
+
+namespace wheelleg::sim {
+namespace {
+
+using common::ConfigError;
+using common::ConfigSection;
+using common::Range;
+
+constexpr double kMaxDuration_s = 600.0;
+
+runtime::ModeRequest ParseRequest(const std::string& s) {
+  if (s == "idle") return runtime::ModeRequest::kIdle;
+  if (s == "stand_up") return runtime::ModeRequest::kStandUp;
+  if (s == "balance") return runtime::ModeRequest::kBalance;
+  if (s == "jump") return runtime::ModeRequest::kJump;
+  if (s == "recover") return runtime::ModeRequest::kRecover;
+  return runtime::ModeRequest::kNone;
+}
+
+const std::vector<std::string> kRequests = {"idle", "stand_up", "balance", "jump", "recover"};
+const std::vector<std::string> kModes = {"idle",   "stand_up", "balance",  "jump",
+                                         "fallen", "recover",  "safe_stop"};
+
+runtime::Mode ParseMode(const std::string& s) {
+  for (int m = 0; m < runtime::kModeCount; ++m) {
+    if (runtime::ToString(static_cast<runtime::Mode>(m)) == s) return static_cast<runtime::Mode>(m);
+  }
+  return runtime::Mode::kIdle;  // unreachable: String() checked the allowed values
+}
+
+double TotalMass(const robot::RobotConfig& robot) {
+  const auto& d = robot.dynamics;
+  return d.body_mass_kg + d.leg_mass_kg + d.wheel_mass_kg;
+}
+
+/// A leg length given as leg_length_m or leg_length_frac (exactly one may be present).
+std::optional<double> LegLength(const ConfigSection& s, const robot::RobotConfig& robot) {
+  const double lo = robot.dynamics.leg_length_min_m;
+  const double hi = robot.dynamics.leg_length_max_m;
+  const bool has_m = s.Has("leg_length_m");
+  const bool has_frac = s.Has("leg_length_frac");
+  if (has_m && has_frac) {
+    s.Fail("leg_length_frac", "(with leg_length_m)", "give leg_length_m or leg_length_frac");
+  }
+  if (has_m) return s.Number("leg_length_m", Range::Closed(lo, hi));
+  if (has_frac) return lo + s.Number("leg_length_frac", Range::Closed(0.0, 1.0)) * (hi - lo);
+  return std::nullopt;
+}
+
+double EventTime(const ConfigSection& s, double duration_s) {
+  return s.Number("at_s", Range::Closed(0.0, duration_s));
+}
+
+void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Scenario* sc) {
+  const auto section = root.OptionalSection("commands");
+  if (!section) return;
+  for (const std::string& key : section->Keys()) {
+    const ConfigSection c = section->Section(key);
+    ScenarioCommand cmd;
+    cmd.name = key;
+    cmd.at_s = EventTime(c, sc->duration_s);
+    if (c.Has("request")) {
+      const std::string r = c.String("request", kRequests);
+      cmd.request = ParseRequest(r);
+    }
+    if (c.Has("forward_speed_mps")) {
+      cmd.forward_speed_mps = c.Number("forward_speed_mps", Range::Closed(-5.0, 5.0));
+    }
+    if (c.Has("yaw_rate_radps")) {
+      cmd.yaw_rate_radps = c.Number("yaw_rate_radps", Range::Closed(-10.0, 10.0));
+    }
+    cmd.leg_length_m = LegLength(c, robot);
+    if (c.Has("deadman")) cmd.deadman = c.Bool("deadman");
+    cmd.estop = c.BoolOr("estop", false);
+    c.Finish();
+    sc->commands.push_back(cmd);
+  }
+  std::stable_sort(sc->commands.begin(), sc->commands.end(),
+                   [](const auto& a, const auto& b) { return a.at_s < b.at_s; });
+}
+
+void ReadPushes(const ConfigSection& root, const robot::RobotConfig& robot, Scenario* sc) {
+  const auto section = root.OptionalSection("pushes");
+  if (!section) return;
+  for (const std::string& key : section->Keys()) {
+    const ConfigSection p = section->Section(key);
+    ScenarioPush push;
+    push.name = key;
+    push.at_s = EventTime(p, sc->duration_s);
+    const bool has_j = p.Has("impulse_ns");
+    const bool has_dv = p.Has("speed_change_mps");
+    if (has_j == has_dv) {
+      p.Fail("impulse_ns", has_j ? "(with speed_change_mps)" : "(missing)",
+             "give exactly one of impulse_ns or speed_change_mps");
+    }
+    push.impulse_ns = has_j ? p.Number("impulse_ns", Range::Closed(-1000.0, 1000.0))
+                            : TotalMass(robot) * p.Number("speed_change_mps", Range::Closed(-5, 5));
+    if (p.Has("lateral_impulse_ns")) {
+      push.lateral_impulse_ns = p.Number("lateral_impulse_ns", Range::Closed(-1000.0, 1000.0));
+    }
+    if (p.Has("height_m")) push.height_m = p.Number("height_m", Range::Closed(0.0, 5.0));
+    p.Finish();
+    sc->pushes.push_back(push);
+  }
+  std::stable_sort(sc->pushes.begin(), sc->pushes.end(),
+                   [](const auto& a, const auto& b) { return a.at_s < b.at_s; });
+}
+
+void ReadBumps(const ConfigSection& root, const robot::RobotConfig& robot, Scenario* sc) {
+  const auto section = root.OptionalSection("bumps");
+  if (!section) return;
+  for (const std::string& key : section->Keys()) {
+    const ConfigSection b = section->Section(key);
+    ScenarioBump bump;
+    bump.name = key;
+    for (char ch : key) {
+      if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_')) {
+        section->Fail(key, key, "a bump name of letters, digits and '_' (it names a MuJoCo geom)");
+      }
+    }
+    bump.x_m = b.Number("x_m", Range::Closed(-50.0, 50.0));
+    bump.length_m = b.Number("length_m", Range::Positive(20.0));
+    // Higher than the wheel radius is a wall, not a bump.
+    bump.height_m = b.Number("height_m", Range{0.0, robot.dynamics.wheel_radius_m, true, true});
+    b.Finish();
+    sc->bumps.push_back(bump);
+  }
+}
+
+void ReadCriteria(const ConfigSection& root, Scenario* sc) {
+  const auto section = root.OptionalSection("success");
+  if (!section) return;
+  const ConfigSection& s = *section;
+  ScenarioCriteria& c = sc->success;
+  const double d = sc->duration_s;
+  if (s.Has("max_abs_pitch_rad")) {
+    c.max_abs_pitch_rad = s.Number("max_abs_pitch_rad", Range::Positive(3.2));
+  }
+  c.check_from_s = s.NumberOr("check_from_s", 0.0, Range::Closed(0.0, d));
+  if (s.Has("final_mode")) c.final_mode = ParseMode(s.String("final_mode", kModes));
+  c.fall_expected = s.BoolOr("fall_expected", false);
+  if (s.Has("balance_by_s")) c.balance_by_s = s.Number("balance_by_s", Range::Closed(0.0, d));
+  if (s.Has("settle_time_s")) c.settle_time_s = s.Number("settle_time_s", Range::Closed(0.0, d));
+  c.settle_pitch_rad = s.NumberOr("settle_pitch_rad", c.settle_pitch_rad, Range::Positive(1.0));
+  c.settle_speed_mps = s.NumberOr("settle_speed_mps", c.settle_speed_mps, Range::Positive(5.0));
+  c.settle_hold_s = s.NumberOr("settle_hold_s", c.settle_hold_s, Range::Closed(0.0, d));
+  if (s.Has("max_speed_error_mps")) {
+    c.max_speed_error_mps = s.Number("max_speed_error_mps", Range::Positive(10.0));
+    c.speed_from_s = s.Number("speed_from_s", Range::Closed(0.0, d));
+    c.speed_to_s = s.Number("speed_to_s", Range::Closed(0.0, d));
+    if (c.speed_to_s <= c.speed_from_s) {
+      s.Fail("speed_to_s", common::FormatNumber(c.speed_to_s), "must be after speed_from_s");
+    }
+  }
+  if (s.Has("min_travel_m")) c.min_travel_m = s.Number("min_travel_m", Range::Closed(-100, 100));
+  if (s.Has("min_yaw_change_rad")) {
+    c.min_yaw_change_rad = s.Number("min_yaw_change_rad", Range::Closed(0.0, 100.0));
+  }
+  if (s.Has("max_leg_length_error_m")) {
+    c.max_leg_length_error_m = s.Number("max_leg_length_error_m", Range::Positive(1.0));
+    c.leg_settle_s = s.NumberOr("leg_settle_s", c.leg_settle_s, Range::Closed(0.0, d));
+  }
+  c.max_loop_closure_m =
+      s.NumberOr("max_loop_closure_m", c.max_loop_closure_m, Range::Positive(0.001));
+  if (c.fall_expected && c.final_mode && *c.final_mode != runtime::Mode::kFallen) {
+    s.Fail("final_mode", std::string(runtime::ToString(*c.final_mode)),
+           "must be fallen (or absent) when fall_expected is true");
+  }
+  s.Finish();
+}
+
+}  // namespace
+
+double Scenario::LastEventTime() const {
+  double t = 0.0;
+  for (const auto& c : commands) t = std::max(t, c.at_s);
+  for (const auto& p : pushes) t = std::max(t, p.at_s);
+  return t;
+}
+
+namespace {
+
+Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
+                   const robot::RobotConfig& robot) {
+  Scenario sc;
+  sc.file = source_name;
+  sc.name = std::filesystem::path(source_name).stem().string();
+  if (root.Has("planner")) {
+    root.Fail("planner", "(present)",
+              "reserved for the planner's jump / step-up (not implemented yet; docs/sim.md)");
+  }
+  sc.description = root.StringOr("description", "");
+  sc.duration_s = root.Number("duration_s", Range::Positive(kMaxDuration_s));
+  if (const auto start = root.OptionalSection("start")) {
+    const std::string pose = start->StringOr("pose", "standing", {"standing", "sitting"});
+    sc.start.pose = pose == "sitting" ? NamedPose::kSitting : NamedPose::kStanding;
+    sc.start.pitch_rad = start->NumberOr("pitch_rad", 0.0, Range::Closed(-0.5, 0.5));
+    sc.start.theta_rad = start->NumberOr("theta_rad", 0.0, Range::Closed(-0.5, 0.5));
+    start->Finish();
+  }
+  ReadCommands(root, robot, &sc);
+  ReadPushes(root, robot, &sc);
+  ReadBumps(root, robot, &sc);
+  ReadCriteria(root, &sc);
+  root.Finish();
+  return sc;
+}
+
+}  // namespace
+
+Scenario ParseScenario(const std::string& yaml_text, const std::string& source_name,
+                       const robot::RobotConfig& robot) {
+  return ParseRoot(ConfigSection::FromString(yaml_text, source_name), source_name, robot);
+}
+
+Scenario LoadScenario(const std::string& path, const robot::RobotConfig& robot) {
+  return ParseRoot(ConfigSection::LoadFile(path), path, robot);
+}
+
+std::vector<std::string> ListScenarios(const std::string& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    if (e.path().extension() == ".yaml") names.push_back(e.path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::string FindScenarioFile(const std::string& name_or_file,
+                             const std::vector<std::string>& search_dirs) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(name_or_file, ec)) return name_or_file;
+  const bool looks_like_path = name_or_file.find('/') != std::string::npos ||
+                               name_or_file.find(".yaml") != std::string::npos;
+  if (!looks_like_path) {
+    for (const auto& dir : search_dirs) {
+      const auto p = std::filesystem::path(dir) / (name_or_file + ".yaml");
+      if (std::filesystem::is_regular_file(p, ec)) return p.string();
+    }
+  }
+  std::string known;
+  for (const auto& dir : search_dirs) {
+    for (const auto& n : ListScenarios(dir)) known += (known.empty() ? "" : ", ") + n;
+    if (!known.empty()) break;
+  }
+  throw ConfigError("scenario '" + name_or_file + "': no such file" +
+                    (looks_like_path ? std::string() : " or shipped scenario") +
+                    (known.empty() ? std::string(" (no scenarios/ directory found)")
+                                   : " (shipped: " + known + ")"));
+}
+
+const std::vector<std::string>& DefaultScenarioNames() {
+  static const std::vector<std::string> names = {"stand_up",       "balance",    "push_recovery",
+                                                 "drive_and_turn", "leg_change", "bump"};
+  return names;
+}
+
+std::string TerrainXml(const std::vector<ScenarioBump>& bumps) {
+  std::ostringstream o;
+  o.precision(std::numeric_limits<double>::max_digits10);
+  for (const auto& b : bumps) {
+    const double hx = 0.5 * b.length_m, hz = 0.5 * b.height_m;
+    o << "    <geom name=\"bump_" << b.name << "\" type=\"box\" pos=\"" << b.x_m + hx << " 0 " << hz
+      << "\" size=\"" << hx << " 2 " << hz
+      << "\" rgba=\"0.35 0.6 0.35 1\" contype=\"0\" conaffinity=\"1\" condim=\"3\"/>\n";
+  }
+  return o.str();
+}
+
+std::string AddTerrain(const std::string& xml, const std::vector<ScenarioBump>& bumps,
+                       const std::string& source_name) {
+  if (bumps.empty()) return xml;
+  const std::size_t pos = xml.rfind("</worldbody>");
+  if (pos == std::string::npos) {
+    throw ConfigError(source_name + ": no </worldbody> to add the scenario's bumps to");
+  }
+  std::string out = xml;
+  out.insert(pos, TerrainXml(bumps));
+  return out;
+}
+
+}  // namespace wheelleg::sim

@@ -1,0 +1,234 @@
+// Success criteria of a scenario on the monitored samples (scenario_runner.hpp).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "wheelleg/sim/scenario_runner.hpp"
+
+namespace wheelleg::sim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// In kFallen the runtime zeroes the torques (ModeConfig::zero_torque_s, 0.2 s by default):
+/// checked from one CAN cycle after the transition to this long after it. DM motors output
+/// -1/2 LSB for a zero command (-0.013 N*m on a DM8009), hence the bound.
+constexpr double kZeroTorqueWindow_s = 0.15;
+constexpr double kZeroTorqueBound_nm = 0.05;
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+bool IsDown(runtime::Mode m) {
+  return m == runtime::Mode::kFallen || m == runtime::Mode::kSafeStop;
+}
+
+void Add(ScenarioResult* r, std::string name, double value, double limit, bool pass,
+         std::string detail) {
+  r->criteria.push_back({std::move(name), value, limit, pass, std::move(detail)});
+}
+
+}  // namespace
+
+double SettleTime(const std::vector<ScenarioSample>& samples, double t_ref, double t_end,
+                  double pitch_tol_rad, double speed_tol_mps, double hold_s) {
+  // Walk backwards from t_end: the settled interval is the last run of samples within tolerance.
+  double t_settled = kNaN;
+  double t_last = kNaN;
+  for (auto it = samples.rbegin(); it != samples.rend(); ++it) {
+    if (it->t_s > t_end) continue;
+    if (it->t_s < t_ref) break;
+    if (std::isnan(t_last)) t_last = it->t_s;
+    const bool ok = std::abs(it->pitch_rad) <= pitch_tol_rad &&
+                    std::abs(it->dx_mps - it->cmd_speed_mps) <= speed_tol_mps && !IsDown(it->mode);
+    if (!ok) break;
+    t_settled = it->t_s;
+  }
+  if (std::isnan(t_settled) || t_last - t_settled < hold_s) return kNaN;
+  return t_settled - t_ref;
+}
+
+ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSample>& samples,
+                                double loop_closure_max_m, SimStatus sim_status,
+                                const std::string& sim_message) {
+  ScenarioResult r;
+  r.scenario = sc.name;
+  r.loop_closure_max_m = loop_closure_max_m;
+  r.sim_status = sim_status;
+  r.sim_message = sim_message;
+  const ScenarioCriteria& c = sc.success;
+  if (samples.empty()) {
+    Add(&r, "samples", 0.0, 1.0, false, "no control cycle ran");
+    r.failure = r.criteria.back().detail;
+    return r;
+  }
+  const ScenarioSample& first = samples.front();
+  const ScenarioSample& last = samples.back();
+  const double t_end = last.t_s;
+  r.final_mode = last.mode;
+  r.travel_m = last.x_m - first.x_m;
+  r.yaw_change_rad = last.yaw_rad - first.yaw_rad;
+  r.final_leg_length_m = last.leg_length_m;
+
+  double speed_sq = 0.0, torque_sq = 0.0;
+  double fall_t = kNaN, balance_t = kNaN;
+  for (const auto& s : samples) {
+    if (s.t_s >= c.check_from_s)
+      r.max_abs_pitch_rad = std::max(r.max_abs_pitch_rad, std::abs(s.pitch_rad));
+    const double e = s.dx_mps - s.cmd_speed_mps;
+    speed_sq += e * e;
+    torque_sq += s.torque_sq_sum_nm2 / 6.0;
+    r.max_torque_nm = std::max(r.max_torque_nm, s.torque_abs_max_nm);
+    if (IsDown(s.mode) && std::isnan(fall_t)) fall_t = s.t_s;
+    if (s.mode == runtime::Mode::kBalance && std::isnan(balance_t)) balance_t = s.t_s;
+    const bool in_window =
+        c.max_speed_error_mps ? (s.t_s >= c.speed_from_s && s.t_s <= c.speed_to_s) : true;
+    if (in_window) r.max_speed_error_mps = std::max(r.max_speed_error_mps, std::abs(e));
+  }
+  const double n = static_cast<double>(samples.size());
+  r.rms_speed_error_mps = std::sqrt(speed_sq / n);
+  r.rms_torque_nm = std::sqrt(torque_sq / n);
+  r.settle_time_s = SettleTime(samples, sc.LastEventTime(), t_end, c.settle_pitch_rad,
+                               c.settle_speed_mps, c.settle_hold_s);
+
+  // Always: the plant ran without a MuJoCo warning or error, the loop stayed closed, and the run
+  // reached its end.
+  Add(&r, "mujoco", sim_status == SimStatus::kOk ? 0.0 : 1.0, 0.0, sim_status == SimStatus::kOk,
+      sim_status == SimStatus::kOk
+          ? "no MuJoCo warning"
+          : "MuJoCo: " + std::string(ToString(sim_status)) + ": " + sim_message);
+  Add(&r, "max_loop_closure_m", loop_closure_max_m, c.max_loop_closure_m,
+      loop_closure_max_m <= c.max_loop_closure_m,
+      "five-bar loop closure max " + Fmt(loop_closure_max_m * 1e3) + " mm (bound " +
+          Fmt(c.max_loop_closure_m * 1e3) + " mm)");
+  const double dt_end = sc.duration_s - t_end;
+  const bool completed = sim_status == SimStatus::kOk && dt_end < 0.05;
+  Add(&r, "duration_s", t_end, sc.duration_s, completed,
+      "ran " + Fmt(t_end) + " of " + Fmt(sc.duration_s) + " s");
+
+  if (c.fall_expected) {
+    const bool fell = last.mode == runtime::Mode::kFallen;
+    Add(&r, "fall_expected", fell ? 1.0 : 0.0, 1.0, fell,
+        fell ? "ended in fallen (at " + Fmt(fall_t) + " s)"
+             : "expected a fall, ended in " + std::string(runtime::ToString(last.mode)));
+    if (fell) {
+      double zero_max = 0.0;
+      for (const auto& s : samples) {
+        if (s.t_s > fall_t + 0.005 && s.t_s <= fall_t + kZeroTorqueWindow_s) {
+          zero_max = std::max(zero_max, s.torque_abs_max_nm);
+        }
+      }
+      Add(&r, "torques_zeroed", zero_max, kZeroTorqueBound_nm, zero_max <= kZeroTorqueBound_nm,
+          "largest torque in the first " + Fmt(kZeroTorqueWindow_s) + " s after the fall " +
+              Fmt(zero_max) + " N*m");
+    }
+  } else {
+    const bool fell = !std::isnan(fall_t);
+    Add(&r, "no_fall", fell ? fall_t : 0.0, 0.0, !fell,
+        fell ? "entered fallen/safe_stop at " + Fmt(fall_t) + " s" : "never fallen");
+  }
+  if (c.max_abs_pitch_rad) {
+    Add(&r, "max_abs_pitch_rad", r.max_abs_pitch_rad, *c.max_abs_pitch_rad,
+        r.max_abs_pitch_rad <= *c.max_abs_pitch_rad,
+        "max |pitch| " + Fmt(r.max_abs_pitch_rad) + " rad (bound " + Fmt(*c.max_abs_pitch_rad) +
+            ", from " + Fmt(c.check_from_s) + " s)");
+  }
+  if (c.final_mode) {
+    const bool ok = last.mode == *c.final_mode;
+    Add(&r, "final_mode", static_cast<double>(last.mode), static_cast<double>(*c.final_mode), ok,
+        "final mode " + std::string(runtime::ToString(last.mode)) + " (expected " +
+            std::string(runtime::ToString(*c.final_mode)) + ")");
+  }
+  if (c.balance_by_s) {
+    const bool ok = !std::isnan(balance_t) && balance_t <= *c.balance_by_s;
+    Add(&r, "balance_by_s", balance_t, *c.balance_by_s, ok,
+        std::isnan(balance_t)
+            ? "never reached balance"
+            : "balance at " + Fmt(balance_t) + " s (bound " + Fmt(*c.balance_by_s) + " s)");
+  }
+  if (c.settle_time_s) {
+    const bool ok = !std::isnan(r.settle_time_s) && r.settle_time_s <= *c.settle_time_s;
+    Add(&r, "settle_time_s", r.settle_time_s, *c.settle_time_s, ok,
+        std::isnan(r.settle_time_s)
+            ? "not settled (|pitch| <= " + Fmt(c.settle_pitch_rad) + " rad, |dx - cmd| <= " +
+                  Fmt(c.settle_speed_mps) + " m/s for " + Fmt(c.settle_hold_s) + " s)"
+            : "settled " + Fmt(r.settle_time_s) + " s after the last event (bound " +
+                  Fmt(*c.settle_time_s) + " s)");
+  }
+  if (c.max_speed_error_mps) {
+    Add(&r, "max_speed_error_mps", r.max_speed_error_mps, *c.max_speed_error_mps,
+        r.max_speed_error_mps <= *c.max_speed_error_mps,
+        "max |dx - cmd| " + Fmt(r.max_speed_error_mps) + " m/s over [" + Fmt(c.speed_from_s) +
+            ", " + Fmt(c.speed_to_s) + "] s (bound " + Fmt(*c.max_speed_error_mps) + ")");
+  }
+  if (c.min_travel_m) {
+    const bool ok =
+        *c.min_travel_m >= 0 ? r.travel_m >= *c.min_travel_m : r.travel_m <= *c.min_travel_m;
+    Add(&r, "min_travel_m", r.travel_m, *c.min_travel_m, ok,
+        "travelled " + Fmt(r.travel_m) + " m (needed " + Fmt(*c.min_travel_m) + " m)");
+  }
+  if (c.min_yaw_change_rad) {
+    const double yaw = std::abs(r.yaw_change_rad);
+    Add(&r, "min_yaw_change_rad", yaw, *c.min_yaw_change_rad, yaw >= *c.min_yaw_change_rad,
+        "turned " + Fmt(yaw) + " rad (needed " + Fmt(*c.min_yaw_change_rad) + " rad)");
+  }
+  if (c.max_leg_length_error_m) {
+    std::vector<double> times;
+    for (const auto& cmd : sc.commands) {
+      if (cmd.leg_length_m) times.push_back(cmd.at_s);
+    }
+    double worst = 0.0;
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      const double from = times[i] + c.leg_settle_s;
+      const double to = i + 1 < times.size() ? times[i + 1] : t_end + 1.0;
+      for (const auto& s : samples) {
+        if (s.t_s >= from && s.t_s < to) {
+          worst = std::max(worst, std::abs(s.leg_length_m - s.cmd_leg_length_m));
+        }
+      }
+    }
+    Add(&r, "max_leg_length_error_m", worst, *c.max_leg_length_error_m,
+        !times.empty() && worst <= *c.max_leg_length_error_m,
+        times.empty()
+            ? "no leg-length command in the scenario"
+            : "max |L0 - cmd| " + Fmt(worst * 1e3) + " mm, " + Fmt(c.leg_settle_s) +
+                  " s after each command (bound " + Fmt(*c.max_leg_length_error_m * 1e3) + " mm)");
+  }
+
+  // Pushes: recovered = not down and settled before the next push.
+  for (std::size_t i = 0; i < sc.pushes.size(); ++i) {
+    const ScenarioPush& p = sc.pushes[i];
+    // Up to (not including) the next push.
+    const double next = i + 1 < sc.pushes.size() ? sc.pushes[i + 1].at_s - 1e-9 : t_end;
+    PushOutcome o;
+    o.name = p.name;
+    o.at_s = p.at_s;
+    o.impulse_ns = p.impulse_ns;
+    bool down = false;
+    for (const auto& s : samples) {
+      if (s.t_s >= p.at_s && s.t_s <= next && IsDown(s.mode)) down = true;
+    }
+    o.settle_s = SettleTime(samples, p.at_s, next, c.settle_pitch_rad, c.settle_speed_mps,
+                            std::min(c.settle_hold_s, 0.5 * (next - p.at_s)));
+    o.recovered = !down && !std::isnan(o.settle_s) && p.at_s <= t_end;
+    if (o.recovered) {
+      r.largest_push_recovered_ns = std::max(r.largest_push_recovered_ns, std::abs(p.impulse_ns));
+    }
+    r.pushes.push_back(o);
+  }
+
+  r.success = true;
+  for (const auto& cr : r.criteria) {
+    if (!cr.pass) {
+      r.success = false;
+      if (r.failure.empty()) r.failure = cr.name + ": " + cr.detail;
+    }
+  }
+  return r;
+}
+
+}  // namespace wheelleg::sim

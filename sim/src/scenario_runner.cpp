@@ -1,0 +1,306 @@
+#include "wheelleg/sim/scenario_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+
+#include "wheelleg/common/config_section.hpp"
+
+namespace wheelleg::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw common::ConfigError(path + ": cannot read the model file");
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+MujocoPlant MakePlant(const robot::RobotConfig& robot, const Scenario& sc,
+                      const ScenarioRunOptions& o) {
+  if (o.model_path.empty()) {
+    if (sc.bumps.empty()) return MujocoPlant::Generated(robot, o.model);
+    return MujocoPlant::FromXml(AddTerrain(GenerateMjcf(robot, o.model), sc.bumps, "generated"),
+                                robot, "generated model of " + robot.file);
+  }
+  if (sc.bumps.empty()) return MujocoPlant::LoadExternal(o.model_path, robot);
+  return MujocoPlant::FromXml(AddTerrain(ReadFile(o.model_path), sc.bumps, o.model_path), robot,
+                              o.model_path);
+}
+
+/// The script's command values at time t (what the runner compares the robot with).
+struct CommandState {
+  double speed_mps = 0.0;
+  double yaw_rate_radps = 0.0;
+  double leg_length_m = 0.0;
+};
+
+class ScriptCursor {
+ public:
+  ScriptCursor(const Scenario& sc, double leg0) : sc_(&sc) { state_.leg_length_m = leg0; }
+  const CommandState& At(double t_s) {
+    while (next_ < sc_->commands.size() && sc_->commands[next_].at_s <= t_s) {
+      const ScenarioCommand& c = sc_->commands[next_++];
+      if (c.forward_speed_mps) state_.speed_mps = *c.forward_speed_mps;
+      if (c.yaw_rate_radps) state_.yaw_rate_radps = *c.yaw_rate_radps;
+      if (c.leg_length_m) state_.leg_length_m = *c.leg_length_m;
+    }
+    return state_;
+  }
+
+ private:
+  const Scenario* sc_;
+  std::size_t next_ = 0;
+  CommandState state_;
+};
+
+}  // namespace
+
+std::vector<runtime::OperatorCommand> OperatorScript(const Scenario& sc, double start_leg_length_m,
+                                                     double heartbeat_s) {
+  std::vector<runtime::OperatorCommand> script;
+  runtime::OperatorCommand cur;
+  cur.leg_length_m = start_leg_length_m;
+  cur.deadman = true;
+  std::size_t next = 0;
+  const double dt = heartbeat_s > 0.0 ? heartbeat_s : 0.05;
+  const auto beats = static_cast<long>(std::floor(sc.duration_s / dt));
+  for (long k = 0; k <= beats; ++k) {
+    const double t_beat = static_cast<double>(k) * dt;
+    // Commands up to (and at) this beat, each its own entry at its own time.
+    while (next < sc.commands.size() && sc.commands[next].at_s <= t_beat + 1e-12) {
+      const ScenarioCommand& c = sc.commands[next++];
+      if (c.forward_speed_mps) cur.forward_speed_mps = *c.forward_speed_mps;
+      if (c.yaw_rate_radps) cur.yaw_rate_radps = *c.yaw_rate_radps;
+      if (c.leg_length_m) cur.leg_length_m = *c.leg_length_m;
+      if (c.deadman) cur.deadman = *c.deadman;
+      runtime::OperatorCommand e = cur;
+      e.stamp_s = c.at_s;
+      e.request = c.request;
+      e.estop = c.estop;
+      script.push_back(e);
+    }
+    runtime::OperatorCommand beat = cur;
+    beat.stamp_s = t_beat;
+    if (script.empty() || script.back().stamp_s < t_beat) script.push_back(beat);
+  }
+  return script;
+}
+
+ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
+                           const ControllerFactory& make_controller, const ScenarioRunOptions& o) {
+  MujocoPlant plant = MakePlant(robot, sc, o);
+  InitialPose pose = plant.NamedInitialPose(sc.start.pose);
+  pose.phi_rad += sc.start.pitch_rad;
+  pose.theta_rad += sc.start.theta_rad;
+  if (plant.Reset(pose) != SimStatus::kOk) {
+    throw common::ConfigError(sc.file + ": start: pose not reachable on " + robot.file + ": " +
+                              plant.status_message());
+  }
+  SilBridge bridge(&plant, robot.can, MotorJointMapOf(robot), o.bridge);
+  std::vector<std::unique_ptr<drivers::MotorBus>> buses;
+  SilIo io;
+  for (const auto& b : robot.can.buses) {
+    buses.push_back(std::make_unique<drivers::MotorBus>(b.name, robot.can.MotorsOnBus(b.name),
+                                                        &bridge.port(b.name)));
+    io.buses.push_back(buses.back().get());
+  }
+  runtime::ScriptedOperatorSource source(OperatorScript(sc, pose.leg_length_m, o.heartbeat_s));
+  std::unique_ptr<runtime::LogWriter> log;
+  if (!o.log_path.empty()) log = std::make_unique<runtime::LogWriter>(o.log_path);
+  io.imu = &bridge.imu();
+  io.operator_source = &source;
+  io.log = log.get();
+  std::unique_ptr<SilController> controller = make_controller(robot, io);
+
+  std::ofstream truth;
+  if (!o.truth_csv_path.empty()) {
+    truth.open(o.truth_csv_path);
+    if (!truth) throw common::ConfigError(o.truth_csv_path + ": cannot write the truth CSV");
+    truth << "time_s,x_m,dx_mps,theta_rad,dtheta_radps,phi_rad,dphi_radps,yaw_rad,"
+             "left_l0_m,right_l0_m,left_theta_rad,right_theta_rad,base_height_m,loop_error_m,"
+             "cmd_speed_mps,cmd_yaw_rate_radps,cmd_leg_length_m,mode,"
+             "left_t1_nm,left_t2_nm,left_wheel_nm,right_t1_nm,right_t2_nm,right_wheel_nm,"
+             "push_ns\n"
+          << std::setprecision(9);
+  }
+
+  const double dt_s = plant.timestep_s();
+  const auto steps = static_cast<std::uint64_t>(std::llround(sc.duration_s / dt_s));
+  const double cycle_s = dt_s * bridge.steps_per_cycle();
+  std::vector<ScenarioSample> samples;
+  samples.reserve(static_cast<std::size_t>(steps / bridge.steps_per_cycle() + 2));
+  ScriptCursor cursor(sc, pose.leg_length_m);
+  std::size_t next_push = 0;
+  double push_in_cycle_ns = 0.0;
+
+  // MPC in simulated time.
+  struct PendingPlan {
+    std::int64_t deliver_ns;
+    runtime::MpcPlan plan;
+  };
+  std::deque<PendingPlan> pending;
+  const auto mpc_period_ns = static_cast<std::int64_t>(std::llround(o.mpc.period_s * 1e9));
+  const auto mpc_latency_ns = static_cast<std::int64_t>(std::llround(o.mpc.latency_s * 1e9));
+  std::int64_t next_solve_ns = 0;
+  auto* requests = controller->mpc_requests();
+  auto* plans = controller->mpc_plans();
+  const bool serve_mpc = o.mpc.solve && requests != nullptr && plans != nullptr;
+
+  ScenarioResult timing;
+  double step_wall_sum = 0.0, solve_wall_sum = 0.0, frame_wall = 0.0;
+  double yaw_unwrapped = 0.0, yaw_prev = 0.0;
+  bool first_truth = true;
+  double next_frame_s = 0.0;
+  double next_progress_s = 1.0;
+  SimStatus status = SimStatus::kOk;
+  GroundTruth gt;
+  const Clock::time_point t0 = Clock::now();
+
+  for (std::uint64_t k = 0; k < steps; ++k) {
+    const double t_s = static_cast<double>(k) * dt_s;
+    while (next_push < sc.pushes.size() && sc.pushes[next_push].at_s <= t_s + 0.5 * dt_s) {
+      const ScenarioPush& p = sc.pushes[next_push++];
+      plant.GetGroundTruth(&gt);
+      const double h =
+          p.height_m ? *p.height_m
+                     : gt.base_height_m + robot.dynamics.body_com_offset_m * std::cos(gt.state[4]);
+      (void)plant.ApplyImpulse(Eigen::Vector3d(p.impulse_ns, p.lateral_impulse_ns, 0.0), h);
+      push_in_cycle_ns += p.impulse_ns;
+    }
+    status = bridge.BeginStep();
+    if (status != SimStatus::kOk) break;
+    if (o.on_frame && o.frame_period_s > 0.0 && t_s + 0.5 * dt_s >= next_frame_s) {
+      const Clock::time_point f0 = Clock::now();
+      o.on_frame(plant, t_s);
+      frame_wall += Seconds(Clock::now() - f0);
+      next_frame_s += o.frame_period_s;
+    }
+    if (bridge.IsCycleStep()) {
+      const std::int64_t now_ns = bridge.now_ns();
+      if (serve_mpc) {
+        while (!pending.empty() && pending.front().deliver_ns <= now_ns) {
+          plans->Publish(pending.front().plan);
+          pending.pop_front();
+        }
+      }
+      const Clock::time_point s0 = Clock::now();
+      const runtime::CycleRecord& rec = controller->Step(now_ns, bridge.CycleDeadlineNs());
+      const double step_wall = Seconds(Clock::now() - s0);
+      step_wall_sum += step_wall;
+      timing.step_wall_max_s = std::max(timing.step_wall_max_s, step_wall);
+      if (step_wall > cycle_s) ++timing.overruns;
+      const auto mode = static_cast<runtime::Mode>(rec.mode);
+      if (serve_mpc && now_ns >= next_solve_ns) {
+        next_solve_ns += mpc_period_ns;
+        runtime::MpcRequest req;
+        if (requests->TakeLatest(&req)) {
+          const Clock::time_point m0 = Clock::now();
+          runtime::MpcPlan plan = o.mpc.solve(req, now_ns);
+          const double w = Seconds(Clock::now() - m0);
+          solve_wall_sum += w;
+          timing.mpc_solve_wall_max_s = std::max(timing.mpc_solve_wall_max_s, w);
+          ++timing.mpc_solves;
+          if (!plan.usable) ++timing.fallbacks;
+          pending.push_back({req.stamp_ns + mpc_latency_ns, plan});
+        }
+      }
+
+      plant.GetGroundTruth(&gt);
+      if (first_truth) {
+        yaw_prev = gt.yaw_rad;
+        yaw_unwrapped = gt.yaw_rad;
+        first_truth = false;
+      }
+      yaw_unwrapped += std::remainder(gt.yaw_rad - yaw_prev, 2.0 * std::numbers::pi);
+      yaw_prev = gt.yaw_rad;
+      const CommandState& cmd = cursor.At(t_s);
+      ScenarioSample s;
+      s.t_s = t_s;
+      s.pitch_rad = gt.state[4];
+      s.x_m = gt.state[2];
+      s.dx_mps = gt.state[3];
+      s.yaw_rad = yaw_unwrapped;
+      s.leg_length_m = 0.5 * (gt.legs[0].leg_length_m + gt.legs[1].leg_length_m);
+      s.cmd_speed_mps = cmd.speed_mps;
+      s.cmd_leg_length_m = cmd.leg_length_m;
+      s.mode = mode;
+      const JointTorques& tq = bridge.applied_torques();
+      for (const auto& leg : tq) {
+        for (double v : {leg.hip_rear_nm, leg.hip_front_nm, leg.wheel_nm}) {
+          s.torque_abs_max_nm = std::max(s.torque_abs_max_nm, std::abs(v));
+          s.torque_sq_sum_nm2 += v * v;
+        }
+      }
+      samples.push_back(s);
+      if (truth.is_open()) {
+        truth << t_s << ',' << gt.state[2] << ',' << gt.state[3] << ',' << gt.state[0] << ','
+              << gt.state[1] << ',' << gt.state[4] << ',' << gt.state[5] << ',' << yaw_unwrapped
+              << ',' << gt.legs[0].leg_length_m << ',' << gt.legs[1].leg_length_m << ','
+              << gt.legs[0].theta_rad << ',' << gt.legs[1].theta_rad << ',' << gt.base_height_m
+              << ',' << std::max(gt.legs[0].loop_error_m, gt.legs[1].loop_error_m) << ','
+              << cmd.speed_mps << ',' << cmd.yaw_rate_radps << ',' << cmd.leg_length_m << ','
+              << static_cast<int>(mode) << ',' << tq[0].hip_rear_nm << ',' << tq[0].hip_front_nm
+              << ',' << tq[0].wheel_nm << ',' << tq[1].hip_rear_nm << ',' << tq[1].hip_front_nm
+              << ',' << tq[1].wheel_nm << ',' << push_in_cycle_ns << '\n';
+      }
+      push_in_cycle_ns = 0.0;
+      if (o.progress != nullptr && t_s + 1e-9 >= next_progress_s) {
+        next_progress_s += 1.0;
+        const double wall = Seconds(Clock::now() - t0) - frame_wall;
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "%s t = %4.1f / %.1f s  mode %-9s pitch %+7.4f rad  x %+6.2f m  "
+                      "dx %+5.2f m/s  %5.1fx real time\n",
+                      o.progress_label.c_str(), t_s, sc.duration_s,
+                      std::string(runtime::ToString(mode)).c_str(), s.pitch_rad, s.x_m, s.dx_mps,
+                      wall > 0 ? t_s / wall : 0.0);
+        *o.progress << line << std::flush;
+      }
+    }
+    status = bridge.EndStep();
+    if (status != SimStatus::kOk) break;
+  }
+  const double wall_s = Seconds(Clock::now() - t0) - frame_wall;
+  if (log) {
+    log->Close();
+    timing.log_records = log->written();
+    timing.log_dropped = log->dropped();
+  }
+  ScenarioResult r = EvaluateScenario(sc, samples, plant.max_loop_error_m(), status,
+                                      status == SimStatus::kOk ? "" : plant.status_message());
+  r.simulated_s = samples.empty() ? 0.0 : samples.back().t_s + cycle_s;
+  r.wall_s = wall_s;
+  r.sim_realtime_factor = wall_s > 0.0 ? r.simulated_s / wall_s : 0.0;
+  r.cycles = samples.size();
+  r.overruns = timing.overruns;
+  r.step_wall_max_s = timing.step_wall_max_s;
+  r.step_wall_mean_s = samples.empty() ? 0.0 : step_wall_sum / static_cast<double>(samples.size());
+  r.mpc_solves = timing.mpc_solves;
+  r.fallbacks = timing.fallbacks;
+  r.mpc_solve_wall_max_s = timing.mpc_solve_wall_max_s;
+  r.mpc_solve_wall_mean_s =
+      timing.mpc_solves ? solve_wall_sum / static_cast<double>(timing.mpc_solves) : 0.0;
+  r.log_records = timing.log_records;
+  r.log_dropped = timing.log_dropped;
+  if (r.log_dropped > 0) {
+    r.criteria.push_back({"log_dropped", static_cast<double>(r.log_dropped), 0.0, false,
+                          std::to_string(r.log_dropped) + " cycle records dropped by the log"});
+    if (r.success) r.failure = "log_dropped: " + r.criteria.back().detail;
+    r.success = false;
+  }
+  return r;
+}
+
+}  // namespace wheelleg::sim
