@@ -1,7 +1,7 @@
 # The `wheelleg` command-line tool: one binary, one source file per subcommand.
-add_library(wheelleg_cli STATIC command_line.cpp json_output.cpp)
+add_library(wheelleg_cli STATIC command_line.cpp json_output.cpp plot.cpp)
 target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wheelleg_cli PUBLIC wheelleg::common Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(wheelleg_cli PUBLIC wheelleg::common wheelleg::runtime Eigen3::Eigen nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg_cli)
 
 add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg.cpp cmd_can.cpp cmd_mpc.cpp cmd_log.cpp)

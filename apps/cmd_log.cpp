@@ -13,6 +13,7 @@
 
 #include "command_line.hpp"
 #include "commands.hpp"
+#include "plot.hpp"
 #include "wheelleg/runtime/cycle_log.hpp"
 
 namespace wheelleg::apps {
@@ -40,22 +41,6 @@ ParsedLog Load(const std::string& path) {
   return std::move(r.log);
 }
 
-void WriteCsv(const ParsedLog& log, std::ostream& out) {
-  for (std::size_t f = 0; f < log.fields.size(); ++f) out << (f ? "," : "") << log.fields[f].name;
-  out << "\n" << std::setprecision(17);
-  for (std::size_t i = 0; i < log.record_count; ++i) {
-    for (std::size_t f = 0; f < log.fields.size(); ++f) {
-      if (f) out << ",";
-      if (log.fields[f].type == LogFieldType::kUint64) {
-        out << log.words[i * log.fields.size() + f];
-      } else {
-        out << log.Value(i, f);
-      }
-    }
-    out << "\n";
-  }
-}
-
 int RunCsv(Args args, std::ostream& out, std::ostream& err) {
   auto [path, rest] = SplitLog(args, "csv");
   CommandLine cl("wheelleg log csv LOG [flags]",
@@ -66,11 +51,11 @@ int RunCsv(Args args, std::ostream& out, std::ostream& err) {
   if (cl.Has("out")) {
     std::ofstream f(cl.Get("out"));
     if (!f) throw UsageError("--out: cannot write '" + cl.Get("out") + "'");
-    WriteCsv(log, f);
+    WriteLogCsv(log, f);
     err << "wheelleg log csv: " << log.record_count << " records, " << log.fields.size()
         << " fields -> " << cl.Get("out") << "\n";
   } else {
-    WriteCsv(log, out);
+    WriteLogCsv(log, out);
   }
   return 0;
 }
@@ -93,40 +78,32 @@ int RunPlot(Args args, std::ostream& out, std::ostream& err) {
   {
     std::ofstream f(csv);
     if (!f) throw UsageError("--out: cannot write '" + csv.string() + "'");
-    WriteCsv(log, f);
+    WriteLogCsv(log, f);
   }
-  int x = log.FieldIndex("time_s");
-  if (x < 0) x = 0;
-  std::map<std::string, std::vector<int>> groups;
+  const std::string x_name = log.FieldIndex("time_s") >= 0 ? "time_s" : log.fields[0].name;
+  std::map<std::string, std::vector<std::size_t>> groups;
   for (std::size_t f = 0; f < log.fields.size(); ++f) {
-    if (static_cast<int>(f) == x) continue;
     const std::string& name = log.fields[f].name;
-    groups[name.substr(0, name.find('_'))].push_back(static_cast<int>(f));
+    if (name == x_name) continue;
+    groups[name.substr(0, name.find('_'))].push_back(f);
   }
-  std::ostringstream gp;
-  gp << "set datafile separator ','\nset grid\nunset key\n";
+  std::vector<PlotFigure> figures;
   std::vector<std::string> pngs;
   for (const auto& [group, fields] : groups) {
-    const std::string png = (dir / (group + ".png")).string();
-    pngs.push_back(png);
-    gp << "set terminal pngcairo size 900," << 60 + 160 * fields.size() << "\n"
-       << "set output '" << png << "'\n"
-       << "set multiplot layout " << fields.size() << ",1 title '" << group << "'\n";
-    for (int f : fields) {
+    PlotFigure fig;
+    fig.png = (dir / (group + ".png")).string();
+    fig.title = group;
+    fig.panel_height_px = 160;
+    for (std::size_t f : fields) {
       const auto& fld = log.fields[f];
-      gp << "set ylabel '" << fld.name << " [" << fld.unit << "]' noenhanced\n"
-         << "plot '" << csv.string() << "' every ::1 using " << x + 1 << ":" << f + 1
-         << " with lines\n";
+      fig.panels.push_back(
+          {fld.name + " [" + fld.unit + "]", {{csv.string(), x_name, fld.name, fld.name, false}}});
     }
-    gp << "unset multiplot\nset output\n";
+    pngs.push_back(fig.png);
+    figures.push_back(std::move(fig));
   }
-  const std::filesystem::path script = dir / "plot.gp";
-  std::ofstream(script) << gp.str();
-  const std::string cmd = "gnuplot " + script.string() + " 2>" + (dir / "gnuplot.log").string();
-  if (std::system(cmd.c_str()) != 0) {
-    std::ifstream log_file(dir / "gnuplot.log");
-    err << "wheelleg log plot: gnuplot failed (is gnuplot-nox installed? scripts/wheelleg setup): "
-        << std::string(std::istreambuf_iterator<char>(log_file), {}) << "\n";
+  if (std::string e = RenderPlots(figures, dir / "plot.gp", dir / "gnuplot.log"); !e.empty()) {
+    err << "wheelleg log plot: " << e << "\n";
     return 1;
   }
   for (const auto& p : pngs) out << p << "\n";

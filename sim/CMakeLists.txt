@@ -22,5 +22,5 @@ endif()
 # Scenarios (scenarios/*.yaml) and their runner: plant + bridge + MotorBus + the controller under
 # test (the onboard runtime) + cycle log, with the success criteria (docs/sim.md "Scenarios").
 wheelleg_add_module(sim_scenario
-  SOURCES src/scenario.cpp src/scenario_eval.cpp src/scenario_runner.cpp
+  SOURCES src/scenario.cpp src/scenario_eval.cpp src/scenario_runner.cpp src/scenario_runtime.cpp
   PUBLIC_DEPS wheelleg::sim wheelleg::runtime wheelleg::common)

@@ -43,10 +43,12 @@ double TotalMass(const robot::RobotConfig& robot) {
   return d.body_mass_kg + d.leg_mass_kg + d.wheel_mass_kg;
 }
 
-/// A leg length given as leg_length_m or leg_length_frac (exactly one may be present).
+/// A leg length given as leg_length_m or leg_length_frac (at most one may be present), within
+/// the robot's operating range control.leg_length_range_m.
 std::optional<double> LegLength(const ConfigSection& s, const robot::RobotConfig& robot) {
-  const double lo = robot.dynamics.leg_length_min_m;
-  const double hi = robot.dynamics.leg_length_max_m;
+  // The runtime's operating range of the leg-length command (control.leg_length_range_m).
+  const double lo = robot.control.leg_length_range_m[0];
+  const double hi = robot.control.leg_length_range_m[1];
   const bool has_m = s.Has("leg_length_m");
   const bool has_frac = s.Has("leg_length_frac");
   if (has_m && has_frac) {

@@ -116,6 +116,35 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
                                                         &bridge.port(b.name)));
     io.buses.push_back(buses.back().get());
   }
+  // Preflight: configure, wait for the DM register replies, enable, wait for the enables.
+  std::string bring_up_failure;
+  if (o.bring_up) {
+    for (auto* b : io.buses) b->ConfigureAll();
+    for (int k = 0; k < 50; ++k) {
+      if (k == 40) {
+        for (auto* b : io.buses) {
+          if (b->ActivateAll() != drivers::LifecycleStatus::kOk && bring_up_failure.empty()) {
+            bring_up_failure = "bus " + b->name() + ": activation refused";
+          }
+        }
+      }
+      if (bridge.BeginStep() != SimStatus::kOk) break;
+      if (bridge.IsCycleStep()) {
+        for (auto* b : io.buses) (void)b->Cycle(bridge.CycleDeadlineNs());
+      }
+      if (bridge.EndStep() != SimStatus::kOk) break;
+    }
+    for (auto* b : io.buses) {
+      for (std::size_t i = 0; i < b->size() && bring_up_failure.empty(); ++i) {
+        if (b->state(i).lifecycle != drivers::Lifecycle::kActive ||
+            b->state(i).freshness != drivers::Freshness::kFresh) {
+          bring_up_failure = "motor " + b->config(i).name + " did not come up (" +
+                             std::string(drivers::ToString(b->state(i).lifecycle)) + ", " +
+                             std::string(drivers::ToString(b->state(i).freshness)) + ")";
+        }
+      }
+    }
+  }
   runtime::ScriptedOperatorSource source(OperatorScript(sc, pose.leg_length_m, o.heartbeat_s));
   std::unique_ptr<runtime::LogWriter> log;
   if (!o.log_path.empty()) log = std::make_unique<runtime::LogWriter>(o.log_path);
@@ -168,7 +197,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   GroundTruth gt;
   const Clock::time_point t0 = Clock::now();
 
-  for (std::uint64_t k = 0; k < steps; ++k) {
+  for (std::uint64_t k = bridge.step(); k < steps; ++k) {
     const double t_s = static_cast<double>(k) * dt_s;
     while (next_push < sc.pushes.size() && sc.pushes[next_push].at_s <= t_s + 0.5 * dt_s) {
       const ScenarioPush& p = sc.pushes[next_push++];
@@ -280,7 +309,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   }
   ScenarioResult r = EvaluateScenario(sc, samples, plant.max_loop_error_m(), status,
                                       status == SimStatus::kOk ? "" : plant.status_message());
-  r.simulated_s = samples.empty() ? 0.0 : samples.back().t_s + cycle_s;
+  r.simulated_s = samples.empty() ? 0.0 : samples.back().t_s + cycle_s - samples.front().t_s;
   r.wall_s = wall_s;
   r.sim_realtime_factor = wall_s > 0.0 ? r.simulated_s / wall_s : 0.0;
   r.cycles = samples.size();
@@ -294,6 +323,12 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
       timing.mpc_solves ? solve_wall_sum / static_cast<double>(timing.mpc_solves) : 0.0;
   r.log_records = timing.log_records;
   r.log_dropped = timing.log_dropped;
+  controller->Report(&r);
+  if (!bring_up_failure.empty()) {
+    r.criteria.insert(r.criteria.begin(), {"bring_up", 1.0, 0.0, false, bring_up_failure});
+    r.failure = "bring_up: " + bring_up_failure;
+    r.success = false;
+  }
   if (r.log_dropped > 0) {
     r.criteria.push_back({"log_dropped", static_cast<double>(r.log_dropped), 0.0, false,
                           std::to_string(r.log_dropped) + " cycle records dropped by the log"});

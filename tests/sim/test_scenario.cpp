@@ -15,8 +15,13 @@ namespace {
 
 using testing::kPresets;
 
+/// dm_balance with the leg-length operating range set here: [0.1, 0.16] m.
 const robot::RobotConfig& Dm() {
-  static const robot::RobotConfig r = robot::LoadRobotConfig(kPresets[0]);
+  static const robot::RobotConfig r = [] {
+    robot::RobotConfig c = robot::LoadRobotConfig(kPresets[0]);
+    c.control.leg_length_range_m = {0.1, 0.16};
+    return c;
+  }();
   return r;
 }
 
@@ -70,9 +75,8 @@ TEST(Scenario, FractionsAndSpeedChangesResolveWithTheRobotsParameters) {
   EXPECT_DOUBLE_EQ(*sc.commands[0].leg_length_m, 0.1);
   EXPECT_DOUBLE_EQ(*sc.commands[0].forward_speed_mps, 0.5);
   EXPECT_FALSE(sc.commands[0].yaw_rate_radps.has_value());
-  // config/dm_balance.yaml: leg length range 0.065 .. 0.18 m (README: "0.065 - 0.18 m"):
-  // 0.065 + 0.25 * 0.115 = 0.09375 m.
-  EXPECT_NEAR(*sc.commands[1].leg_length_m, 0.09375, 1e-12);
+  // Operating range [0.1, 0.16] m (Dm()): 0.1 + 0.25 * 0.06 = 0.115 m.
+  EXPECT_NEAR(*sc.commands[1].leg_length_m, 0.115, 1e-12);
   // Total mass 1.44 + 0.045 + 0.6 = 2.085 kg (docs/sim.md: 20.433 N standing weight at 9.8):
   // 0.1 m/s -> 0.2085 N*s.
   ASSERT_EQ(sc.pushes.size(), 2U);
@@ -103,7 +107,7 @@ TEST(Scenario, BadFilesAreErrorsNamingFileAndKey) {
        "success: {}\n",
        "commands.a.leg_length_frac"},
       {"duration_s: 2\ncommands: {a: {at_s: 1, leg_length_m: 0.5}}\nsuccess: {}\n",
-       "commands.a.leg_length_m"},  // beyond the robot's 0.18 m
+       "commands.a.leg_length_m"},  // beyond the operating range's 0.16 m
       {"duration_s: 2\npushes: {p: {at_s: 1}}\nsuccess: {}\n", "pushes.p.impulse_ns"},
       {"duration_s: 2\nbumps: {b: {x_m: 1, length_m: 0.1, height_m: 0.07}}\nsuccess: {}\n",
        "bumps.b.height_m"},  // higher than the 0.0603 m wheel radius

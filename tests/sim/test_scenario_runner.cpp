@@ -24,12 +24,20 @@ using testing::kPresets;
 /// every cycle with its cycle number and time.
 class RecordingController final : public SilController {
  public:
-  explicit RecordingController(const SilIo& io) : io_(io) {
-    for (auto* b : io_.buses) b->ConfigureAll();
-  }
+  explicit RecordingController(const SilIo& io) : io_(io) {}
   const runtime::CycleRecord& Step(std::int64_t now_ns,
                                    std::int64_t deadline_ns) noexcept override {
     const double now_s = static_cast<double>(now_ns) * 1e-9;
+    if (cycle_ == 0) {
+      first_step_s = now_s;
+      for (auto* b : io_.buses) {
+        for (std::size_t i = 0; i < b->size(); ++i) {
+          all_active_at_first_step = all_active_at_first_step &&
+                                     b->state(i).lifecycle == drivers::Lifecycle::kActive &&
+                                     b->state(i).freshness == drivers::Freshness::kFresh;
+        }
+      }
+    }
     (void)io_.operator_source->Poll(now_s, &cmd_);
     max_command_age_s = std::max(max_command_age_s, runtime::OperatorAge(cmd_, now_s));
     if (cmd_.request != runtime::ModeRequest::kNone) request_times_s.push_back(now_s);
@@ -57,6 +65,8 @@ class RecordingController final : public SilController {
   std::vector<Arrival> plan_arrivals;
   std::vector<double> request_times_s;
   double max_command_age_s = 0.0;
+  double first_step_s = -1.0;
+  bool all_active_at_first_step = true;
   std::map<std::int64_t, double> speed_at_;
 
  private:
@@ -92,7 +102,9 @@ struct RecordedRun {
   std::vector<std::int64_t> solve_times_ns;
 };
 
-RecordedRun RunRecording(const std::string& preset, const std::string& yaml, ScenarioRunOptions o) {
+RecordedRun RunRecording(const std::string& preset, const std::string& yaml, ScenarioRunOptions o,
+                         bool bring_up = false) {
+  o.bring_up = bring_up;  // false: the controller starts at t = 0 with inactive motors
   const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
   const Scenario sc = ParseScenario(yaml, "runner.yaml", robot);
   RecordedRun run;
@@ -230,6 +242,17 @@ TEST(ScenarioRunner, APushChangesTheRobotsMomentumByItsImpulse) {
   EXPECT_GT(dv, 0.01);
   EXPECT_LT(dv, 0.1);
   EXPECT_NEAR(dx_at(dir + "/push.csv", 0.098), dx_at(dir + "/nopush.csv", 0.098), 1e-12);
+}
+
+TEST(ScenarioRunner, BringUpEnablesEveryMotorBeforeTheControllersFirstStep) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const RecordedRun run = RunRecording(preset, "duration_s: 0.2\n", {}, true);
+    EXPECT_DOUBLE_EQ(run.controller->first_step_s, 0.05);  // 50 plant steps of 1 ms
+    EXPECT_TRUE(run.controller->all_active_at_first_step);
+    EXPECT_EQ(run.result.cycles, 75U);  // (0.2 - 0.05) s at 500 Hz
+    EXPECT_TRUE(run.result.success) << run.result.failure;
+  }
 }
 
 TEST(ScenarioRunner, BadStartOrModelIsAConfigErrorNamingIt) {

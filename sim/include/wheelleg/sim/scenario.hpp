@@ -5,10 +5,11 @@
 /// on the ground), how long it runs, and what counts as success. Format, with every key, unit and
 /// default: docs/sim.md "Scenarios"; the shipped files are the examples.
 ///
-/// Robot independence. Leg lengths may be given as a fraction of the robot file's leg-length
-/// range (`leg_length_frac`, 0 = shortest, 1 = longest) and pushes as the speed change they give
-/// the whole robot (`speed_change_mps`: impulse = total mass x speed change), so one file runs on
-/// every preset; absolute values (`leg_length_m`, `impulse_ns`) are accepted too.
+/// Robot independence. Leg lengths may be given as a fraction of the robot's operating range of
+/// the leg-length command (`leg_length_frac`, 0 = control.leg_length_range_m[0], 1 = [1]) and
+/// pushes as the speed change they give the whole robot (`speed_change_mps`: impulse = total mass x
+/// speed change), so one file runs on every preset; absolute values (`leg_length_m`, `impulse_ns`)
+/// are accepted too.
 ///
 /// Parsing is strict (common::ConfigSection): an unknown key, a missing required key, a value out
 /// of range, events out of the run's time, or a reserved key (`planner:`, the place of the

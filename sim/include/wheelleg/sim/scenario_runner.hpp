@@ -67,6 +67,9 @@ class SilController {
   /// The MPC link; nullptr when the controller has no MPC.
   virtual runtime::Mailbox<runtime::MpcRequest>* mpc_requests() noexcept { return nullptr; }
   virtual runtime::Mailbox<runtime::MpcPlan>* mpc_plans() noexcept { return nullptr; }
+  /// Adds the controller's own counters to the result at the end of the run (fallbacks as the
+  /// controller counted them, ...).
+  virtual void Report(struct ScenarioResult* /*result*/) const {}
 };
 
 /// Makes the controller for one run (called once, after the rig is built).
@@ -90,6 +93,10 @@ struct ScenarioRunOptions {
   std::string model_path;  ///< external MJCF (naming convention of mjcf_model.hpp); "": generated
   SimModelOptions model;   ///< options of the generated model
   SilBridgeOptions bridge;
+  /// Before the controller's first Step: configure and enable every motor on every bus (the
+  /// preflight of `wheelleg run` on the robot) over 50 plant steps; the controller then starts
+  /// at t = 0.05 s. A motor that does not come up is a failed run (criterion bring_up).
+  bool bring_up = true;
   std::string log_path;        ///< the runtime's binary cycle log; "": none
   std::string truth_csv_path;  ///< ground truth + commands per cycle (CSV); "": none
   MpcSchedule mpc;
@@ -161,7 +168,11 @@ struct ScenarioResult {
   double step_wall_max_s = 0.0;
   double step_wall_mean_s = 0.0;
   std::uint64_t mpc_solves = 0;
-  std::uint64_t fallbacks = 0;  ///< MPC plans not usable (the loop ran its LQR instead)
+  std::uint64_t fallbacks = 0;         ///< MPC plans not usable (the loop ran its LQR instead)
+  std::uint64_t mpc_stale_cycles = 0;  ///< cycles in MPC mode without a fresh usable plan
+  std::uint64_t mpc_cycles = 0;        ///< cycles run on an MPC plan
+  std::uint64_t clamped_cycles = 0;    ///< cycles with a joint torque at its motor limit
+  double max_switch_jump_nm = 0.0;     ///< largest input jump at an LQR <-> MPC switch
   double mpc_solve_wall_max_s = 0.0;
   double mpc_solve_wall_mean_s = 0.0;
   std::uint64_t log_records = 0;
