@@ -25,3 +25,8 @@ wheelleg_add_test(test_scenario
   SOURCES test_scenario.cpp test_scenario_runner.cpp
   DEPS wheelleg::sim_scenario wheelleg::lqr
   LABELS "sim")
+# The onboard runtime closed around the plant over emulated CAN (issue 9).
+wheelleg_add_test(test_runtime_sil
+  SOURCES test_runtime_sil.cpp
+  DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
+  LABELS "sim")
