@@ -61,12 +61,12 @@ else()
   add_subdirectory(mpc)
   add_subdirectory(estimation)
   add_subdirectory(runtime)
-  add_subdirectory(apps)
   if(MuJoCo_FOUND)
     add_subdirectory(sim)
   else()
     message(STATUS "MuJoCo not found (libmujoco-dev): sim/, its tests and benchmark are not built")
   endif()
+  add_subdirectory(apps)  # after sim/: `wheelleg sim` is built when wheelleg::sim_scenario exists
 endif()
 
 if(WHEELLEG_BUILD_TESTS)

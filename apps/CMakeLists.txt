@@ -9,4 +9,15 @@ add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg
 target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot
   wheelleg::kinematics wheelleg::drivers wheelleg::mpc wheelleg::runtime nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg)
+# `wheelleg sim` (MuJoCo SIL scenarios): only with MuJoCo; the filmstrip/video only with EGL.
+if(TARGET wheelleg::sim_scenario)
+  target_sources(wheelleg PRIVATE cmd_sim.cpp)
+  target_link_libraries(wheelleg PRIVATE wheelleg::sim_scenario)
+  target_compile_definitions(wheelleg PRIVATE WHEELLEG_HAVE_SIM
+    WHEELLEG_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+  if(TARGET wheelleg::sim_render)
+    target_link_libraries(wheelleg PRIVATE wheelleg::sim_render)
+    target_compile_definitions(wheelleg PRIVATE WHEELLEG_HAVE_RENDER)
+  endif()
+endif()
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -26,5 +26,7 @@ int RunMpc(Args args, std::ostream& out, std::ostream& err);
 int RunLog(Args args, std::ostream& out, std::ostream& err);  // wheelleg log csv|plot (cmd_log.cpp)
 /// `wheelleg run --robot R`: the onboard controller on the robot (cmd_run.cpp).
 int RunRun(Args args, std::ostream& out, std::ostream& err);
+/// wheelleg sim [compare]: scenarios in the MuJoCo SIL (apps/cmd_sim.cpp; built with MuJoCo).
+int RunSim(Args args, std::ostream& out, std::ostream& err);
 
 }  // namespace wheelleg::apps

@@ -20,6 +20,10 @@ std::vector<Subcommand> AllSubcommands() {
       {"log", "binary cycle log of the controller to CSV or PNG plots", RunLog},
       {"run", "the onboard controller: preflight, real-time loop, MPC thread (on the robot)",
        RunRun},
+#ifdef WHEELLEG_HAVE_SIM
+      {"sim", "MuJoCo software-in-the-loop scenarios with the onboard runtime; sim compare",
+       RunSim},
+#endif
   };
 }
 

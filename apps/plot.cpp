@@ -64,7 +64,8 @@ std::string RenderPlots(const std::vector<PlotFigure>& figures, const std::files
     return "no column '" + name + "' in '" + csv + "'";
   };
   std::ostringstream gp;
-  gp << "set datafile separator ','\nset grid\n";
+  // Fixed margins: the panels of a figure line up whether or not they have a key.
+  gp << "set datafile separator ','\nset grid\nset lmargin 12\nset rmargin 26\n";
   for (const auto& fig : figures) {
     const std::size_t n = fig.panels.size();
     gp << "set terminal pngcairo size " << fig.width_px << ","
@@ -73,7 +74,7 @@ std::string RenderPlots(const std::vector<PlotFigure>& figures, const std::files
        << "set multiplot layout " << n << ",1 title " << Quote(fig.title) << " noenhanced\n";
     for (const auto& panel : fig.panels) {
       gp << "set ylabel " << Quote(panel.ylabel) << " noenhanced\n";
-      gp << (panel.series.size() > 1 ? "set key outside right top noenhanced\n" : "unset key\n");
+      gp << "set key at screen 0.99, graph 1 right top noenhanced\n";
       gp << "plot ";
       for (std::size_t s = 0; s < panel.series.size(); ++s) {
         const PlotSeries& ser = panel.series[s];

@@ -1,6 +1,9 @@
 #include "wheelleg/sim/scenario_runtime.hpp"
 
 #include <algorithm>
+#include <memory>
+
+#include "wheelleg/runtime/mpc_worker.hpp"
 
 namespace wheelleg::sim {
 namespace {
@@ -26,6 +29,22 @@ void RuntimeController::Report(ScenarioResult* r) const {
   r->mpc_cycles = c.mpc_cycles;
   r->clamped_cycles = c.clamped_commands;
   r->max_switch_jump_nm = runtime_.max_switch_jump().cwiseAbs().maxCoeff();
+}
+
+MpcSchedule SimulatedMpc(const robot::RobotConfig& robot, double period_s, double latency_s) {
+  runtime::MpcWorkerOptions wo;
+  wo.solve_period_s = period_s;
+  wo.mpc.deadline_s = std::numeric_limits<double>::infinity();
+  wo.warm_up_leg_length_m = robot.control.stand_leg_length_m;
+  auto worker = std::make_shared<runtime::MpcWorker>(robot.dynamics, robot.limits, robot.lqr, wo);
+  worker->WarmUp();
+  MpcSchedule s;
+  s.period_s = period_s;
+  s.latency_s = latency_s;
+  s.solve = [worker](const runtime::MpcRequest& request, std::int64_t now_ns) {
+    return worker->SolveOnce(request, now_ns);
+  };
+  return s;
 }
 
 ControllerFactory RuntimeControllerFactory(std::optional<robot::BalanceLaw> law) {

@@ -30,3 +30,8 @@ wheelleg_add_test(test_runtime_sil
   SOURCES test_runtime_sil.cpp
   DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
   LABELS "sim")
+# Every shipped scenario x {lqr, mpc} x both presets with the onboard runtime (docs/sim.md).
+wheelleg_add_test(test_scenario_sil
+  SOURCES test_scenario_sil.cpp
+  DEPS wheelleg::sim_scenario
+  LABELS "sim")

@@ -3,6 +3,7 @@
 /// The onboard runtime (runtime::Runtime, issue 9) as the controller of a scenario run, and the
 /// MPC served in simulated time (scenario_runner.hpp).
 
+#include <limits>
 #include <optional>
 
 #include "wheelleg/robot/control_config.hpp"
@@ -33,6 +34,16 @@ class RuntimeController final : public SilController {
  private:
   runtime::Runtime runtime_;
 };
+
+/// The MPC of the runtime served in simulated time: one runtime::MpcWorker (built and warmed up
+/// here, outside the timed loop) whose SolveOnce answers the loop's latest request every
+/// `period_s`, the plan reaching the loop `latency_s` after the request's sampling instant. The
+/// solver's wall-clock deadline is switched off (MpcOptions::deadline_s = inf) so that a run does
+/// not depend on the machine's load: the latency is the modelled one, and the wall time of every
+/// solve is measured and reported instead (ScenarioResult::mpc_solve_wall_*). Defaults: the
+/// solve period of `wheelleg run` (20 ms) and the MPC's own wall deadline (8 ms) as latency.
+MpcSchedule SimulatedMpc(const robot::RobotConfig& robot, double period_s = 0.02,
+                         double latency_s = 0.008);
 
 /// A factory of RuntimeControllers; `law` (if given) replaces the robot file's control.balance.
 ControllerFactory RuntimeControllerFactory(std::optional<robot::BalanceLaw> law = std::nullopt);
