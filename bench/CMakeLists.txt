@@ -24,7 +24,7 @@ endif()
 wheelleg_add_bench(bench_mpc SOURCES mpc_bench.cpp DEPS wheelleg::mpc wheelleg::robot)
 target_compile_definitions(bench_mpc PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(TARGET wheelleg::sim)
-  wheelleg_add_bench(bench_sim SOURCES sim_bench.cpp DEPS wheelleg::sim wheelleg::lqr)
+  wheelleg_add_bench(bench_sim SOURCES sim_bench.cpp DEPS wheelleg::sim wheelleg::sim_scenario wheelleg::lqr)
   target_compile_definitions(bench_sim PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)  # test controller
   if(TARGET wheelleg::sim_render)

@@ -7,6 +7,7 @@
 #include "balance_controller.hpp"
 #include "sim_test_util.hpp"
 #include "wheelleg/sim/mujoco_plant.hpp"
+#include "wheelleg/sim/scenario_runtime.hpp"
 #ifdef WHEELLEG_BENCH_RENDER
 #include "wheelleg/sim/render.hpp"
 #endif
@@ -95,5 +96,43 @@ void BM_RenderSideView(benchmark::State& st) {
 }
 BENCHMARK(BM_RenderSideView)->Unit(benchmark::kMillisecond)->Iterations(30);
 #endif
+
+// The full SIL of `wheelleg sim`: the balance scenario (scenarios/balance.yaml, 5 s) with the
+// onboard runtime over emulated CAN + SimImu + the cycle log off, LQR (arg 1 = 0) or MPC served
+// in simulated time (arg 1 = 1; one MpcWorker per run, warmed up outside the timing), preset
+// arg 0. Counters: sim_realtime_factor = simulated s / wall s of the run loop (the runner's own
+// measure, what `wheelleg sim --json` reports) and cpu_realtime_factor = simulated s per CPU s.
+// Target: >= 20x with the LQR.
+void BM_ScenarioBalance(benchmark::State& st) {
+  const robot::RobotConfig& robot = Robot(static_cast<int>(st.range(0)));
+  const bool mpc = st.range(1) == 1;
+  const sim::Scenario sc = sim::LoadScenario(WHEELLEG_SOURCE_DIR "/scenarios/balance.yaml", robot);
+  double simulated = 0.0, wall = 0.0;
+  bool ok = true;
+  for (auto _ : st) {
+    st.PauseTiming();
+    sim::ScenarioRunOptions o;
+    if (mpc) o.mpc = sim::SimulatedMpc(robot);
+    st.ResumeTiming();
+    const sim::ScenarioResult r = sim::RunScenario(
+        robot, sc,
+        sim::RuntimeControllerFactory(mpc ? robot::BalanceLaw::kMpc : robot::BalanceLaw::kLqr), o);
+    simulated += r.simulated_s;
+    wall += r.wall_s;
+    ok = ok && r.success;
+  }
+  if (!ok) st.SkipWithError("the balance scenario failed its criteria");
+  st.counters["sim_realtime_factor"] = wall > 0.0 ? simulated / wall : 0.0;
+  st.counters["cpu_realtime_factor"] =
+      benchmark::Counter(simulated / static_cast<double>(st.iterations()),
+                         benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_ScenarioBalance)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
 
 }  // namespace

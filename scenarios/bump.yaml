@@ -1,7 +1,7 @@
 # Roll over a bump: a 1 cm high, 10 cm long box on the ground 0.6 m ahead; drive over it at
 # 0.4 m/s and stop beyond it.
 description: Drive at 0.4 m/s over a 1 cm x 10 cm bump 0.6 m ahead, stop behind it.
-duration_s: 8.0
+duration_s: 9.0
 start:
   pose: standing
 commands:

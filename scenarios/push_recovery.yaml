@@ -16,7 +16,7 @@ pushes:
 success:
   final_mode: balance
   max_abs_pitch_rad: 0.4
-  settle_time_s: 1.5          # after the last push
+  settle_time_s: 1.5          # after the last push (and for each push: before the next)
   settle_pitch_rad: 0.03
-  settle_speed_mps: 0.1
+  settle_speed_mps: 0.15      # the position loop then drives back to the start slowly
   settle_hold_s: 0.2

@@ -35,3 +35,18 @@ add_test(NAME run_command_vm
           $<TARGET_FILE:wheelleg> $<TARGET_FILE:can_emulator> $<TARGET_FILE:wit_imu_emulator>)
 set_tests_properties(run_command_vm PROPERTIES
   LABELS "vm;no_sanitizer" SKIP_RETURN_CODE 77 TIMEOUT 500)
+
+# `wheelleg sim` / `sim compare` (MuJoCo SIL): one ctest entry for the binary, labelled
+# no_sanitizer like sim_render (the filmstrip goes through Mesa's EGL, whose dlopened driver
+# LeakSanitizer reports; docs/sim.md "Sanitizers").
+if(TARGET wheelleg::sim_scenario AND TARGET wheelleg::sim_render)
+  find_package(PNG REQUIRED)  # libpng-dev: the independent decoder of the filmstrip
+  add_executable(test_sim_cli test_sim_cli.cpp)
+  target_link_libraries(test_sim_cli PRIVATE PNG::PNG nlohmann_json::nlohmann_json
+    wheelleg_test_support GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_sim_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
+  wheelleg_set_warnings(test_sim_cli)
+  add_dependencies(test_sim_cli wheelleg)
+  add_test(NAME sim_cli COMMAND test_sim_cli WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(sim_cli PROPERTIES LABELS "sim;no_sanitizer" TIMEOUT 300)
+endif()
