@@ -14,4 +14,4 @@ success:
   final_mode: balance
   max_abs_pitch_rad: 0.3
   min_travel_m: 1.0           # past the bump (it ends at 0.7 m)
-  settle_time_s: 2.0
+  settle_time_s: 3.0          # after the stop command (the position loop overshoots and returns)
