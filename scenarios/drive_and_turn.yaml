@@ -14,7 +14,7 @@ success:
   max_abs_pitch_rad: 0.25
   max_speed_error_mps: 0.1    # tracking while driving (and turning), once the speed-up is over
   speed_from_s: 4.0
-  speed_to_s: 6.0
+  speed_to_s: 5.9            # (the stop command comes at 6.0)
   min_travel_m: 1.2
   min_yaw_change_rad: 0.75    # half of the 1.5 rad commanded (1 rad/s for 1.5 s)
   settle_time_s: 3.0          # after the stop command (the position loop overshoots and returns)
