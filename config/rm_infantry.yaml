@@ -57,6 +57,24 @@ lqr:
   schedule_step_m: 0.01
   fit_degree: 3
 
+# Onboard runtime (runtime/, docs/runtime.md): balance law, auxiliary loops, mode thresholds.
+# yaw/roll gains and the fallen damping are not given: derived from the masses (docs/runtime.md).
+control:
+  balance: lqr                      # lqr | mpc (u0 + K_mpc (x - x0) of a fresh plan, else LQR)
+  # The loop's DARE weights: lqr.r = [1, 0.25] (Reborn's) leaves 3.2 ms of latency margin at
+  # L0 = 0.11 m at 500 Hz, under the 4 ms target; r = [10, 4] gives 8.1 ms (docs/runtime.md 11).
+  balance_weights: {q: [160, 160, 200, 120, 2000, 50], r: [10, 4]}
+  wheel_stator: link2               # wheel motor on the rear shank BC (as the sim/ model)
+  latency_compensation_periods: 1   # feedback is one 500 Hz CAN cycle old: predicted forward
+  leg_length_range_m: [0.158, 0.35]  # the shortest legs reach only +-0.08 rad of hip angle
+  stand_leg_length_m: 0.23
+  leg_length: {natural_frequency_radps: 30, damping_ratio: 1.0, max_rate_mps: 0.2}
+  anti_split: {stiffness_ratio: 5.0, damping_ratio: 0.7}
+  speed: {max_mps: 1.0, max_accel_mps2: 1.0, max_position_error_m: 0.3}
+  mpc: {max_age_s: 0.05, blend_s: 0.02}
+  modes: {fall_pitch_rad: 0.6, fall_leg_angle_rad: 0.9, fall_roll_rad: 1.0, motor_max_age_s: 0.01,
+          imu_max_age_s: 0.01, operator_max_age_s: 0.25}
+
 # CAN buses and motors, read by drivers::CanConfig (docs/drivers.md). RM-size layout of SMBU
 # PolarBear StandardRobot++ (wheel-leg-practice.md section 2 F: DM8009 joints in MIT mode and
 # LK MF9025 hub wheels; USTB Reborn, section 2 C, also drives MF9025 hub wheels): one bus per
