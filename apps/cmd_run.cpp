@@ -352,6 +352,7 @@ const char* kDescription =
 }  // namespace
 
 int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
+  const StopSignals signals;  // first: a SIGTERM during the (slow) set-up is seen, not fatal
   std::vector<std::string> args(args_in.begin(), args_in.end());
   const auto can_overrides = TakeCanOverrides(&args);
   CommandLine cl(
@@ -383,7 +384,8 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
       1e-3 * cl.NumberOr("answer-timeout-ms", 500.0, Range::Closed(10.0, 60000.0));
   const double mpc_period_s = 1e-3 * cl.NumberOr("mpc-period-ms", 20.0, Range::Closed(1.0, 1000.0));
   const int rt_priority = static_cast<int>(cl.IntegerOr("rt-priority", 80, 1, 99));
-  const std::string controller = cl.Choice("controller", {"lqr", "mpc"}, "");
+  const std::string controller =
+      cl.Has("controller") ? cl.Choice("controller", {"lqr", "mpc"}, "lqr") : "";
   if ((cl.Has("rt-priority") || cl.Has("rt-required")) && !cl.Has("rt")) {
     throw UsageError("--rt-priority and --rt-required need --rt");
   }
@@ -394,8 +396,6 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
   ApplyCanOverrides(can_overrides, &robot);
   if (controller == "lqr") robot.control.balance = robot::BalanceLaw::kLqr;
   if (controller == "mpc") robot.control.balance = robot::BalanceLaw::kMpc;
-
-  const StopSignals signals;
 
   // 2. Operator source and log (files: before any bus traffic).
   std::unique_ptr<runtime::OperatorSource> operator_source;
@@ -469,20 +469,26 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
     ro.fifo_required = ro.lock_memory_required = cl.Has("rt-required");
   }
   if (cpu >= 0) ro.cpus = {static_cast<int>(cpu)};
-  ro.max_cycles = duration_s > 0
-                      ? static_cast<std::uint64_t>(std::ceil(duration_s * robot.can.loop_rate_hz))
-                      : 0;
   ro.stop_flag = &g_signal;
   // The bus cycle of each step reads feedback until 80 % of the period.
   const std::int64_t bus_budget_ns = ro.period_ns * 8 / 10;
+  // --duration is wall time from the first release (skipped periods count).
+  const auto duration_ns = static_cast<std::int64_t>(std::llround(duration_s * 1e9));
+  std::int64_t first_release_ns = 0;
+  runtime::RealtimeLoop* loop_ptr = nullptr;  // set before Start(); the step runs after it
   TransitionLog transitions;
   runtime::RealtimeLoop loop(
       ro,
       [&](const runtime::LoopTick& t) {
+        if (t.cycle == 0) first_release_ns = t.release_ns;
         (void)rt.Step(t.wake_ns, t.release_ns + bus_budget_ns);
         transitions.Update(rt.modes());
+        if (duration_ns > 0 && t.release_ns + ro.period_ns - first_release_ns >= duration_ns) {
+          loop_ptr->RequestStop();
+        }
       },
       nullptr);
+  loop_ptr = &loop;
   const runtime::RealtimeSetupReport setup = loop.Start();
   err << "wheelleg run: " << robot.name << ", " << robot.can.loop_rate_hz << " Hz, balance "
       << robot::ToString(robot.control.balance) << ", " << pre.buses.size() << " buses\n";
@@ -539,7 +545,12 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
                 {"fallbacks", ws.fallbacks},
                 {"solve_time", HistogramJson(ws.solve_time)}};
   }
-  if (log) j["log"] = {{"file", cl.Get("log")}, {"dropped", log->dropped()}};
+  // One record pushed per cycle: written = cycles - dropped.
+  const std::uint64_t log_dropped = log ? log->dropped() : 0;
+  if (log) {
+    j["log"] = {
+        {"file", cl.Get("log")}, {"records", st.cycles - log_dropped}, {"dropped", log_dropped}};
+  }
   if (json) {
     out << j.dump() << "\n";
   } else {
@@ -559,6 +570,10 @@ int RunRun(Args args_in, std::ostream& out, std::ostream& err) {
       const runtime::MpcWorkerStats ws = worker->stats();
       out << "  MPC: " << ws.requests_taken << " solves, " << ws.usable_plans << " usable, "
           << ws.fallbacks << " fallbacks, solve time " << HistogramText(ws.solve_time) << "\n";
+    }
+    if (log) {
+      out << "  log " << cl.Get("log") << ": " << st.cycles - log_dropped << " records, "
+          << log_dropped << " dropped\n";
     }
     out << "  every motor disabled: " << motors << " motors, " << disable_frames
         << " disable frames sent\n";

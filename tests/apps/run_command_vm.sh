@@ -11,10 +11,10 @@
 #   2. DM limit registers differ (can_emulator --wrong-limits) -> exit 1, limit mismatch named
 #   3. a bus interface that does not exist (--can left=vcan9)  -> exit 1 naming bus and interface
 #   4. no IMU (no --imu)                                       -> exit 1 "no IMU"
-#   5. a serial device that sends nothing                      -> exit 1 "no IMU data"
+#   5. a serial device that sends nothing (wit_imu_emulator --silent) -> exit 1 "no IMU data"
 #   6. everything answers, SIGTERM after ~3 s                  -> exit 0, summary "stopped by
 #      SIGTERM", and on the bus (candump) the last frame to each DM motor's CAN_ID is the
-#      disable frame FF FF FF FF FF FF FF FD
+#      disable frame FF FF FF FF FF FF FF FD; the log has one record per cycle
 #   7. --controller mpc --duration 2 --json                    -> exit 0, "stopped_by":"duration",
 #      the MPC thread ran (an "mpc" object in the summary)
 set -u
@@ -137,26 +137,46 @@ run_case "missing interface" 1 "bus 'left': interface vcan9 missing.*No such dev
   --can left=vcan9 --imu "$IMU" --answer-timeout-ms 300
 run_case "no IMU" 1 "no IMU: the robot file has no IMU section; give --imu DEVICE" \
   --answer-timeout-ms 300
-run_case "silent IMU" 1 "no IMU data: no complete WIT-motion sample .* from /dev/null" \
-  --imu /dev/null --answer-timeout-ms 300
+"$WITEMU" --silent >"$dir/wit_silent.out" 2>&1 &
+wit_silent=$!
+i=0
+while ! grep -q ready "$dir/wit_silent.out" 2>/dev/null; do
+  i=$((i + 1))
+  [ "$i" -gt 100 ] && { echo "FAIL: wit_imu_emulator --silent did not start"; exit 1; }
+  sleep 0.1
+done
+SILENT_IMU=$(sed -n 's/^ready //p' "$dir/wit_silent.out")
+run_case "silent IMU" 1 "no IMU data: no complete WIT-motion sample .* from $SILENT_IMU at 921600 baud within 300 ms" \
+  --imu "$SILENT_IMU" --answer-timeout-ms 300
+kill "$wit_silent"
+wait "$wit_silent" 2>/dev/null
 # JSON error object on stdout for a refusal.
 "$CLI" run --robot "$ROBOT" --answer-timeout-ms 300 --json >"$dir/out" 2>/dev/null
 grep -q '"error":{"kind":"runtime","message":"wheelleg run: refusing to start' "$dir/out" ||
   grep -q '"kind": *"runtime"' "$dir/out" || bad "no JSON error object: $(cat "$dir/out")"
 
-# 6. Running: SIGTERM after 3 s; the disable frames on the bus.
-candump -L can0 can1 >"$dir/candump.log" 2>&1 &
-dump=$!
-sleep 0.5
+# 6. Running: SIGTERM 3 s after the loop started; candump records from then on and ends by
+# itself 2 s after the last frame (-T), so its output is complete.
 "$CLI" run --robot "$ROBOT" --imu "$IMU" --log "$dir/run.wlog" >"$dir/out" 2>"$dir/err" &
 run=$!
+i=0
+while ! grep -q "^wheelleg run: dm_balance, 500 Hz" "$dir/err" 2>/dev/null; do
+  i=$((i + 1))
+  if [ "$i" -gt 600 ] || ! kill -0 "$run" 2>/dev/null; then
+    bad "run: the loop did not start"
+    cat "$dir/err"
+    break
+  fi
+  sleep 0.1
+done
+candump -L -T 2000 can0 can1 >"$dir/candump.log" 2>&1 &
+dump=$!
 sleep 3
 kill -TERM "$run"
 wait "$run"
 rc=$?
-sleep 0.3
-kill "$dump"
-wait "$dump" 2>/dev/null
+wait "$dump"
+echo "candump: $(wc -l <"$dir/candump.log") frames"
 cat "$dir/err" "$dir/out" | sed 's/^/    /'
 if [ "$rc" != 0 ]; then
   bad "run + SIGTERM: exit $rc"
@@ -178,7 +198,15 @@ for pair in can0:001 can0:002 can0:003 can1:004 can1:005 can1:006; do
   esac
 done
 "$CLI" log csv "$dir/run.wlog" --out "$dir/run.csv" >/dev/null 2>&1 || bad "the run's log does not parse"
-[ "$(wc -l <"$dir/run.csv")" -gt 100 ] || bad "the run's log has fewer than 100 records"
+# Every cycle's record is in the log: CSV lines - 1 (header) = the records the summary reports
+# (= cycles - dropped), and there is at least one.
+records=$(sed -n 's/^  log .*: \([0-9]*\) records, .*/\1/p' "$dir/out")
+lines=$(($(wc -l <"$dir/run.csv") - 1))
+if [ -z "$records" ] || [ "$records" = 0 ] || [ "$lines" != "$records" ]; then
+  bad "the log has $lines records, the summary says '$records'"
+else
+  echo "ok: the log holds the $records records of the run"
+fi
 
 # 7. The MPC thread, stopped by --duration.
 "$CLI" run --robot "$ROBOT" --imu "$IMU" --controller mpc --duration 2 --json >"$dir/out" 2>"$dir/err"
