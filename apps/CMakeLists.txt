@@ -1,7 +1,7 @@
 # The `wheelleg` command-line tool: one binary, one source file per subcommand.
-add_library(wheelleg_cli STATIC command_line.cpp json_output.cpp)
+add_library(wheelleg_cli STATIC command_line.cpp json_output.cpp plot.cpp)
 target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wheelleg_cli PUBLIC wheelleg::common Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(wheelleg_cli PUBLIC wheelleg::common wheelleg::runtime Eigen3::Eigen nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg_cli)
 
 add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg.cpp cmd_can.cpp cmd_mpc.cpp cmd_log.cpp
@@ -9,4 +9,15 @@ add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg
 target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot
   wheelleg::kinematics wheelleg::drivers wheelleg::mpc wheelleg::runtime nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg)
+# `wheelleg sim` (MuJoCo SIL scenarios): only with MuJoCo; the filmstrip/video only with EGL.
+if(TARGET wheelleg::sim_scenario)
+  target_sources(wheelleg PRIVATE cmd_sim.cpp)
+  target_link_libraries(wheelleg PRIVATE wheelleg::sim_scenario)
+  target_compile_definitions(wheelleg PRIVATE WHEELLEG_HAVE_SIM
+    WHEELLEG_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+  if(TARGET wheelleg::sim_render)
+    target_link_libraries(wheelleg PRIVATE wheelleg::sim_render)
+    target_compile_definitions(wheelleg PRIVATE WHEELLEG_HAVE_RENDER)
+  endif()
+endif()
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -20,8 +20,18 @@ if(TARGET wheelleg::sim_render)
   add_test(NAME sim_render COMMAND test_sim_render WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(sim_render PROPERTIES LABELS "sim;no_sanitizer")
 endif()
+# Scenario files, criteria and the runner (with a scripted stand-in controller).
+wheelleg_add_test(test_scenario
+  SOURCES test_scenario.cpp test_scenario_runner.cpp
+  DEPS wheelleg::sim_scenario wheelleg::lqr
+  LABELS "sim")
 # The onboard runtime closed around the plant over emulated CAN (issue 9).
 wheelleg_add_test(test_runtime_sil
   SOURCES test_runtime_sil.cpp
   DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
+  LABELS "sim")
+# Every shipped scenario x {lqr, mpc} x both presets with the onboard runtime (docs/sim.md).
+wheelleg_add_test(test_scenario_sil
+  SOURCES test_scenario_sil.cpp
+  DEPS wheelleg::sim_scenario
   LABELS "sim")

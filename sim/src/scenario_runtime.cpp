@@ -1,0 +1,58 @@
+#include "wheelleg/sim/scenario_runtime.hpp"
+
+#include <algorithm>
+#include <memory>
+
+#include "wheelleg/runtime/mpc_worker.hpp"
+
+namespace wheelleg::sim {
+namespace {
+
+runtime::RuntimeIo ToRuntimeIo(const SilIo& io) {
+  runtime::RuntimeIo r;
+  r.buses = io.buses;
+  r.imu = io.imu;
+  r.operator_source = io.operator_source;
+  r.log = io.log;
+  return r;
+}
+
+}  // namespace
+
+RuntimeController::RuntimeController(const robot::RobotConfig& robot, const SilIo& io)
+    : runtime_(robot, ToRuntimeIo(io)) {}
+
+void RuntimeController::Report(ScenarioResult* r) const {
+  const runtime::RuntimeCounters& c = runtime_.counters();
+  r->fallbacks = c.mpc_plans_unusable;
+  r->mpc_stale_cycles = c.mpc_stale_cycles;
+  r->mpc_cycles = c.mpc_cycles;
+  r->clamped_cycles = c.clamped_commands;
+  r->max_switch_jump_nm = runtime_.max_switch_jump().cwiseAbs().maxCoeff();
+}
+
+MpcSchedule SimulatedMpc(const robot::RobotConfig& robot, double period_s, double latency_s) {
+  runtime::MpcWorkerOptions wo;
+  wo.solve_period_s = period_s;
+  wo.mpc.deadline_s = std::numeric_limits<double>::infinity();
+  wo.warm_up_leg_length_m = robot.control.stand_leg_length_m;
+  auto worker = std::make_shared<runtime::MpcWorker>(robot.dynamics, robot.limits, robot.lqr, wo);
+  worker->WarmUp();
+  MpcSchedule s;
+  s.period_s = period_s;
+  s.latency_s = latency_s;
+  s.solve = [worker](const runtime::MpcRequest& request, std::int64_t now_ns) {
+    return worker->SolveOnce(request, now_ns);
+  };
+  return s;
+}
+
+ControllerFactory RuntimeControllerFactory(std::optional<robot::BalanceLaw> law) {
+  return [law](const robot::RobotConfig& robot, const SilIo& io) {
+    robot::RobotConfig r = robot;
+    if (law) r.control.balance = *law;
+    return std::unique_ptr<SilController>(std::make_unique<RuntimeController>(r, io));
+  };
+}
+
+}  // namespace wheelleg::sim
