@@ -7,3 +7,7 @@ wheelleg_add_test(test_mpc_cli SOURCES test_mpc_cli.cpp DEPS nlohmann_json::nloh
 target_include_directories(test_mpc_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../apps)
 target_compile_definitions(test_mpc_cli PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
 add_dependencies(test_mpc_cli wheelleg)
+
+# Regression against the fixture recorded before the optim/ port (tests/mpc/data/).
+wheelleg_add_test(test_mpc_regression SOURCES test_mpc_regression.cpp
+  DEPS wheelleg::mpc wheelleg::robot)
