@@ -2,10 +2,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/UmfPackSupport>
-#include <IpIpoptApplication.hpp>
-#include <IpTNLP.hpp>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -14,238 +11,88 @@
 namespace wheelleg::mpc {
 namespace {
 
-std::atomic<bool> g_ipopt_busy{false};
-
 using Clock = std::chrono::steady_clock;
 
-/// The Ipopt TNLP: every callback forwards to the Transcription; solution and multipliers are
-/// copied into the controller's buffers in finalize_solution.
-class CollocationTnlp final : public Ipopt::TNLP {
+/// The transcription as the optimisation layer's sparse NLP (no Ipopt type: the one Ipopt
+/// adapter is optim::IpoptSolver). Every function forwards to the Transcription; the defects are
+/// equalities (g_lo = g_hi = 0).
+class CollocationNlp final : public optim::SparseNlp {
  public:
-  CollocationTnlp(Transcription* transcription, std::vector<double>* primal,
-                  std::vector<double>* lambda, std::vector<double>* z_lower,
-                  std::vector<double>* z_upper)
-      : t_(transcription), primal_(primal), lambda_(lambda), z_lower_(z_lower), z_upper_(z_upper) {}
-
-  /// deadline: Ipopt is stopped when the next iteration is predicted to end after it (the last
-  /// iteration's duration), unless the current iterate already meets the tolerances (then Ipopt
-  /// terminates on its own at this iteration). now: the clock.
-  void Arm(Clock::time_point deadline, bool warm, Clock::time_point (*now)(), double tol,
-           double constr_viol_tol) {
-    deadline_ = deadline;
-    warm_ = warm;
-    now_ = now;
-    tol_ = tol;
-    constr_viol_tol_ = constr_viol_tol;
-    have_last_iteration_ = false;
-    deadline_hit_ = false;
-    have_solution_ = false;
-    iterations_ = 0;
-    callback_time_s_ = 0.0;
-    objective_ = std::numeric_limits<double>::quiet_NaN();
+  explicit CollocationNlp(Transcription* transcription) : t_(transcription) {}
+  [[nodiscard]] optim::NlpDimensions dimensions() const override {
+    return {t_->num_variables(), t_->num_constraints(), t_->jacobian_nonzeros(),
+            t_->hessian_nonzeros()};
   }
-  [[nodiscard]] bool deadline_hit() const { return deadline_hit_; }
-  [[nodiscard]] bool have_solution() const { return have_solution_; }
-  [[nodiscard]] double objective() const { return objective_; }
-  [[nodiscard]] int iterations() const { return iterations_; }
-
-  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
-                    Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override {
-    n = t_->num_variables();
-    m = t_->num_constraints();
-    nnz_jac_g = t_->jacobian_nonzeros();
-    nnz_h_lag = t_->hessian_nonzeros();
-    index_style = C_STYLE;
+  void JacobianStructure(int* rows, int* cols) const override { t_->JacobianStructure(rows, cols); }
+  void HessianStructure(int* rows, int* cols) const override { t_->HessianStructure(rows, cols); }
+  void Bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const override {
+    t_->Bounds(x_lo, x_hi);
+    for (int i = 0; i < t_->num_constraints(); ++i) g_lo[i] = g_hi[i] = 0.0;
+  }
+  void SetPoint(const double* x) override { t_->Prepare(x); }
+  bool Objective(const double* x, double* f) override {
+    *f = t_->Objective(x);
     return true;
   }
-  bool get_bounds_info(Ipopt::Index, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
-                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
-    t_->Bounds(x_l, x_u);
-    for (Ipopt::Index i = 0; i < m; ++i) g_l[i] = g_u[i] = 0.0;
+  bool ObjectiveGradient(const double* x, double* gradient) override {
+    t_->ObjectiveGradient(x, gradient);
     return true;
   }
-  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
-                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m, bool init_lambda,
-                          Ipopt::Number* lambda) override {
-    if (init_x) std::copy(primal_->begin(), primal_->begin() + n, x);
-    if (init_z) {
-      std::copy(z_lower_->begin(), z_lower_->begin() + n, z_L);
-      std::copy(z_upper_->begin(), z_upper_->begin() + n, z_U);
-    }
-    if (init_lambda) std::copy(lambda_->begin(), lambda_->begin() + m, lambda);
-    return true;
-  }
-  struct Timed {  // adds the callback's wall time to the TNLP's total
-    explicit Timed(double* total) : total_(total), start_(Clock::now()) {}
-    ~Timed() { *total_ += std::chrono::duration<double>(Clock::now() - start_).count(); }
-    double* total_;
-    Clock::time_point start_;
-  };
-  [[nodiscard]] double callback_time_s() const { return callback_time_s_; }
-  /// Past the hard deadline: the derivative callbacks (once per iteration, before MUMPS
-  /// factorizes) then return false, which makes Ipopt 3.11 abort the solve at once (an
-  /// evaluation error outside the line search); finer-grained than the intermediate callback,
-  /// which comes only at the start of an iteration.
-  bool PastDeadline() {
-    if (now_() < deadline_) return false;
-    deadline_hit_ = true;
-    return true;
-  }
-
-  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj) override {
-    const Timed timed(&callback_time_s_);
-    if (new_x) t_->Prepare(x);
-    obj = t_->Objective(x);
-    return std::isfinite(obj);
-  }
-  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool new_x,
-                   Ipopt::Number* grad_f) override {
-    const Timed timed(&callback_time_s_);
-    if (new_x) t_->Prepare(x);
-    t_->ObjectiveGradient(x, grad_f);
-    return true;
-  }
-  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index,
-              Ipopt::Number* g) override {
-    const Timed timed(&callback_time_s_);
-    if (new_x) t_->Prepare(x);
+  bool Constraints(const double* x, double* g) override {
     t_->Constraints(x, g);
     return true;
   }
-  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index, Ipopt::Index,
-                  Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
-    const Timed timed(&callback_time_s_);
-    if (values == nullptr) {
-      t_->JacobianStructure(iRow, jCol);
-      return true;
-    }
-    if (PastDeadline()) return false;
-    if (new_x) t_->Prepare(x);
+  bool JacobianValues(const double*, double* values) override {
     t_->JacobianValues(values);
     return true;
   }
-  bool eval_h(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
-              Ipopt::Index, const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* iRow,
-              Ipopt::Index* jCol, Ipopt::Number* values) override {
-    const Timed timed(&callback_time_s_);
-    if (values == nullptr) {
-      t_->HessianStructure(iRow, jCol);
-      return true;
-    }
-    if (PastDeadline()) return false;
-    if (new_x) t_->Prepare(x);
-    t_->HessianValues(x, obj_factor, lambda, values);
-    return true;
-  }
-  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
-                         const Ipopt::Number* z_L, const Ipopt::Number* z_U, Ipopt::Index m,
-                         const Ipopt::Number*, const Ipopt::Number* lambda, Ipopt::Number obj_value,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    std::copy(x, x + n, primal_->begin());
-    std::copy(z_L, z_L + n, z_lower_->begin());
-    std::copy(z_U, z_U + n, z_upper_->begin());
-    std::copy(lambda, lambda + m, lambda_->begin());
-    objective_ = obj_value;
-    have_solution_ = true;
-  }
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number /*obj*/,
-                             Ipopt::Number inf_pr, Ipopt::Number inf_du, Ipopt::Number mu,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
-    iterations_ = std::max(iterations_, static_cast<int>(iter));
-    const Clock::time_point now = now_();
-    const Clock::duration last = have_last_iteration_ ? now - last_callback_ : Clock::duration{};
-    last_callback_ = now;
-    have_last_iteration_ = true;
-    const bool converging_here = inf_pr <= constr_viol_tol_ && inf_du <= tol_ && mu <= tol_;
-    if (now >= deadline_ || (!converging_here && now + last > deadline_)) {
-      deadline_hit_ = true;
-      return false;
-    }
+  bool HessianValues(const double* x, double sigma, const double* lambda, double* values) override {
+    t_->HessianValues(x, sigma, lambda, values);
     return true;
   }
 
  private:
   Transcription* t_;
-  std::vector<double>* primal_;
-  std::vector<double>* lambda_;
-  std::vector<double>* z_lower_;
-  std::vector<double>* z_upper_;
-  Clock::time_point deadline_{};
-  Clock::time_point (*now_)() = &Clock::now;
-  double tol_ = 0.0, constr_viol_tol_ = 0.0;
-  Clock::time_point last_callback_{};
-  bool have_last_iteration_ = false;
-  bool warm_ = false;
-  bool deadline_hit_ = false;
-  bool have_solution_ = false;
-  double objective_ = 0.0;
-  int iterations_ = 0;
-  double callback_time_s_ = 0.0;
 };
 
-/// The Ipopt application with every option from the code (none from files): see docs/mpc.md
-/// section 3. Null if Ipopt rejects an option.
-Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const MpcOptions& options) {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  Ipopt::OptionsList& o = *app->Options();
-  o.SetIntegerValue("print_level", 0);
-  o.SetStringValue("sb", "yes");
-  o.SetStringValue("linear_solver", "mumps");
-  o.SetStringValue("hessian_approximation", "exact");
-  o.SetStringValue("mu_strategy", "monotone");
-  o.SetStringValue("nlp_scaling_method", "none");
-  o.SetStringValue("fixed_variable_treatment", "make_parameter");
-  o.SetNumericValue("tol", options.tolerance);
-  o.SetNumericValue("acceptable_tol", options.acceptable_tolerance);
-  o.SetIntegerValue("acceptable_iter", 3);
-  o.SetNumericValue("constr_viol_tol", 0.1 * options.max_defect);
-  o.SetNumericValue("acceptable_constr_viol_tol", 0.1 * options.max_defect);
-  o.SetIntegerValue("max_iter", options.max_iterations);
-  o.SetIntegerValue("mumps_mem_percent", 5);
-  o.SetIntegerValue("mumps_scaling", 0);
-  o.SetIntegerValue("mumps_permuting_scaling", 0);
-  o.SetNumericValue("warm_start_bound_push", 1e-6);
-  o.SetNumericValue("warm_start_bound_frac", 1e-6);
-  o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
-  o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-  o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
-  // "": no options file. Initialize() would read ./ipopt.opt, which overrides the options above
-  // (a stray one with `linear_solver ma27` made every solve fail, an unknown option made this
-  // constructor throw).
-  if (app->Initialize(std::string()) != Ipopt::Solve_Succeeded) return {};
-  return app;
+/// The solver options of the MPC (docs/mpc.md section 3); the rest are optim's defaults.
+optim::IpoptOptions SolverOptions(const MpcOptions& options) {
+  optim::IpoptOptions o;
+  o.linear_solver = options.linear_solver;
+  o.max_iterations = options.max_iterations;
+  o.tolerance = options.tolerance;
+  o.acceptable_tolerance = options.acceptable_tolerance;
+  o.constraint_violation_tolerance = 0.1 * options.max_defect;
+  o.acceptable_constraint_violation_tolerance = 0.1 * options.max_defect;
+  return o;
 }
 
-MpcStatus FromIpopt(Ipopt::ApplicationReturnStatus status, bool deadline_hit) {
-  using S = Ipopt::ApplicationReturnStatus;
-  if (deadline_hit) return MpcStatus::kDeadline;
+MpcStatus FromSolver(optim::SolveStatus status) {
+  using S = optim::SolveStatus;
   switch (status) {
-    case S::Solve_Succeeded:
+    case S::kOptimal:
       return MpcStatus::kOptimal;
-    case S::Solved_To_Acceptable_Level:
+    case S::kAcceptable:
       return MpcStatus::kAcceptable;
-    case S::Maximum_Iterations_Exceeded:
-      return MpcStatus::kMaxIterations;
-    case S::Infeasible_Problem_Detected:
-      return MpcStatus::kInfeasible;
-    case S::Restoration_Failed:
-      return MpcStatus::kRestorationFailed;
-    case S::User_Requested_Stop:
+    case S::kDeadline:
       return MpcStatus::kDeadline;
-    case S::Invalid_Number_Detected:
-      return MpcStatus::kNonFiniteResult;
-    case S::Invalid_Option:
-    case S::Invalid_Problem_Definition:
-    case S::Unrecoverable_Exception:
-    case S::NonIpopt_Exception_Thrown:
-    case S::Insufficient_Memory:
-    case S::Internal_Error:
-      return MpcStatus::kSolverError;
-    default:
+    case S::kMaxIterations:
+      return MpcStatus::kMaxIterations;
+    case S::kInfeasible:
+      return MpcStatus::kInfeasible;
+    case S::kRestorationFailed:
+      return MpcStatus::kRestorationFailed;
+    case S::kNotConverged:
       return MpcStatus::kNotConverged;
+    case S::kNonFiniteResult:
+      return MpcStatus::kNonFiniteResult;
+    case S::kSolverBusy:
+      return MpcStatus::kSolverBusy;
+    case S::kSolverError:
+    case S::kLinearSolverUnavailable:
+      return MpcStatus::kSolverError;
   }
+  return MpcStatus::kSolverError;
 }
 
 }  // namespace
@@ -300,14 +147,11 @@ const char* ToString(KktStatus status) {
   return "unknown";
 }
 
-IpoptSolveSlot::IpoptSolveSlot() : acquired_(!g_ipopt_busy.exchange(true)) {}
-IpoptSolveSlot::~IpoptSolveSlot() {
-  if (acquired_) g_ipopt_busy.store(false);
-}
-
 struct MpcController::IpoptState {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  Ipopt::SmartPtr<CollocationTnlp> nlp;
+  explicit IpoptState(Transcription* t, const MpcOptions& options)
+      : nlp(t), solver(&nlp, SolverOptions(options)) {}
+  CollocationNlp nlp;
+  optim::IpoptSolver solver;
 };
 
 // The KKT system of the refinement, at a point (w, lambda) with a guessed active set,
@@ -451,10 +295,13 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   }
   transcription_->SetLimits(box);
 
-  ipopt_ = std::make_unique<IpoptState>();
-  ipopt_->nlp = new CollocationTnlp(transcription_.get(), &primal_, &lambda_, &z_lower_, &z_upper_);
-  ipopt_->app = MakeIpoptApplication(options);
-  if (Ipopt::IsNull(ipopt_->app)) throw std::runtime_error("mpc: Ipopt initialization failed");
+  try {
+    ipopt_ = std::make_unique<IpoptState>(transcription_.get(), options);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("mpc: ") + e.what());
+  } catch (const std::runtime_error&) {
+    throw std::runtime_error("mpc: Ipopt initialization failed");
+  }
 }
 
 MpcController::~MpcController() = default;
@@ -763,9 +610,6 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
       ColdStart(x);
     }
     Eigen::Map<State>(primal_.data()) = x;
-    Ipopt::OptionsList& o = *ipopt_->app->Options();
-    o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-    o.SetNumericValue("mu_init", warm ? 1e-4 : 0.1);
     const auto seconds = [](double v) {
       return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(v));
     };
@@ -773,26 +617,22 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
                                            ? start + seconds(options_.deadline_s)
                                            : Clock::time_point::max();
     // Ipopt must leave time for the checks after it (defects, copies): the longest recent one.
-    const Clock::time_point ipopt_deadline =
+    optim::SolveControl control;
+    control.warm_start = warm;
+    control.mu_init = warm ? 1e-4 : 0.1;
+    control.deadline =
         std::isfinite(options_.deadline_s) ? deadline - seconds(post_ipopt_s_.Max()) : deadline;
-    ipopt_->nlp->Arm(ipopt_deadline, warm,
-                     options_.clock_for_testing ? options_.clock_for_testing : &Clock::now,
-                     options_.tolerance, 0.1 * options_.max_defect);
-    const Clock::time_point ipopt_start = Now();
-    const Ipopt::ApplicationReturnStatus ipopt_status =
-        ipopt_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(ipopt_->nlp));
-    const Clock::time_point ipopt_end = Now();
-    status = FromIpopt(ipopt_status, ipopt_->nlp->deadline_hit());
-    s.iterations = ipopt_->nlp->iterations();
-    s.callback_time_s = ipopt_->nlp->callback_time_s();
-    s.ipopt_time_s = std::chrono::duration<double>(ipopt_end - ipopt_start).count();
-    bool finite = ipopt_->nlp->have_solution();
-    for (double v : primal_) finite = finite && std::isfinite(v);
-    if (!ipopt_->nlp->have_solution()) {
-      if (MpcSucceeded(status)) status = MpcStatus::kNotConverged;
-    } else if (!finite) {
-      status = MpcStatus::kNonFiniteResult;
-    } else if (MpcSucceeded(status) && !(t.MaxDefect(primal_.data()) <= options_.max_defect)) {
+    control.now = options_.clock_for_testing ? options_.clock_for_testing : &Clock::now;
+    const optim::SolveResult res = ipopt_->solver.Solve(
+        control, {primal_.data(), z_lower_.data(), z_upper_.data(), lambda_.data()}, &slot);
+    const Clock::time_point ipopt_end = res.finished_at;
+    status = FromSolver(res.status);
+    s.iterations = res.iterations;
+    s.callback_time_s = res.callback_time_s;
+    s.ipopt_time_s = res.ipopt_time_s;
+    const bool finite = res.solution_finite;
+    if (res.has_solution && finite && MpcSucceeded(status) &&
+        !(t.MaxDefect(primal_.data()) <= options_.max_defect)) {
       status = MpcStatus::kDefectTooLarge;
     }
     // Time of the mandatory work after Ipopt (checks, outputs), for the next solves' budgets.
@@ -830,8 +670,8 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
     // Outputs: the refined solution if the refinement verified it, else Ipopt's (on a fallback
     // they are informative only, see MpcSolution).
     const std::vector<double>& w = MpcSucceeded(status) ? refined_ : primal_;
-    if (ipopt_->nlp->have_solution() && finite) {
-      s.objective = MpcSucceeded(status) ? t.Objective(w.data()) : ipopt_->nlp->objective();
+    if (res.has_solution && finite) {
+      s.objective = MpcSucceeded(status) ? t.Objective(w.data()) : res.objective;
       s.max_defect = t.MaxDefect(w.data());
       for (int k = 0; k <= options_.transcription.horizon_intervals; ++k) {
         const int j = k * t.stride();

@@ -1,9 +1,10 @@
 #pragma once
 /// @file mpc_controller.hpp
 /// Receding-horizon nonlinear MPC of the wheel-leg robot: the collocation NLP of
-/// transcription.hpp solved by Ipopt (3.11.9, MUMPS), with the continuous-time LQR at the current
-/// leg length as terminal cost (x_N' P(L0) x_N) and as fallback (feedback_law.hpp:
-/// u = sat(-K(L0) (x - x_ref)), the reference included).
+/// transcription.hpp solved by Ipopt (3.11.9, MUMPS) through the optimisation layer's one Ipopt
+/// adapter (optim/ipopt_solver.hpp: options, statuses, deadline, solve slot), with the
+/// continuous-time LQR at the current leg length as terminal cost (x_N' P(L0) x_N) and as fallback
+/// (feedback_law.hpp: u = sat(-K(L0) (x - x_ref)), the reference included).
 ///
 /// State x, input u, units and signs: dynamics/wheel_leg_model.hpp. Reference: theta, phi and
 /// their rates 0; x_ref(t) = position_m + speed_mps * t, dx_ref = speed_mps (t from the solve).
@@ -17,8 +18,8 @@
 /// IpoptSolveSlot without blocking; if another solve holds it, Solve() returns kSolverBusy with
 /// the LQR input. Run exactly one MPC per process (other Ipopt users in separate processes).
 ///
-/// Ipopt options come only from MpcOptions (this code): no ipopt.opt file is read, whatever the
-/// working directory holds.
+/// Ipopt options come only from MpcOptions (this code, through optim::IpoptOptions): no ipopt.opt
+/// file is read, whatever the working directory holds.
 ///
 /// Warm start: the last successful primal and dual solution, shifted in time by the solves since
 /// it (solve_period_s each), kept across failed solves; cold start (RK4 rollout of the saturated
@@ -55,6 +56,7 @@
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
 #include "wheelleg/mpc/feedback_law.hpp"
 #include "wheelleg/mpc/transcription.hpp"
+#include "wheelleg/optim/ipopt_solver.hpp"
 
 namespace wheelleg::mpc {
 
@@ -92,18 +94,8 @@ enum class KktStatus {
 };
 const char* ToString(KktStatus status);
 
-/// Process-wide slot for one Ipopt solve at a time. Acquisition never blocks.
-class IpoptSolveSlot {
- public:
-  IpoptSolveSlot();
-  ~IpoptSolveSlot();
-  IpoptSolveSlot(const IpoptSolveSlot&) = delete;
-  IpoptSolveSlot& operator=(const IpoptSolveSlot&) = delete;
-  [[nodiscard]] bool acquired() const { return acquired_; }
-
- private:
-  bool acquired_;
-};
+/// Process-wide slot for one Ipopt solve at a time (owner: optim/ipopt_solver.hpp).
+using IpoptSolveSlot = optim::IpoptSolveSlot;
 
 enum class MpcModelKind {
   kNonlinear,   ///< the wheel-leg equations
@@ -126,6 +118,9 @@ struct MpcOptions {
   std::chrono::steady_clock::time_point (*clock_for_testing)() = nullptr;
   bool use_state_bounds = true;  ///< |theta| <= theta_max, |phi| <= phi_max
   bool use_input_bounds = true;  ///< |T|, |Tp| <= torque limits
+  /// Ipopt's linear solver (optim::LinearSolver). One that is not available in this build makes
+  /// every solve fall back with kSolverError.
+  optim::LinearSolver linear_solver = optim::LinearSolver::kMumps;
 };
 
 /// Result of one Solve. Horizon-sized members are allocated once by the controller.
@@ -190,7 +185,7 @@ class MpcController {
   /// The decision vector of the last solve (for tests: num_variables()).
   [[nodiscard]] const std::vector<double>& last_primal() const { return primal_; }
 
-  struct IpoptState;  // Ipopt objects (private, mpc/src)
+  struct IpoptState;  // the NLP view of the transcription and its optim::IpoptSolver (mpc/src)
 
  private:
   bool UpdateLegLength(double leg_length_m);
