@@ -102,7 +102,11 @@ void PlanarModel::WeightedHessian(Phase phase, const double* z, const double* we
   }
 }
 
-double PlanarModel::ApexHeight(const double* s, double* gradient, double* hessian) const {
+namespace {
+/// value, gradient and Hessian over s of a scalar function of the CoM [x, z, dx, dz].
+template <typename Fn>
+double ComFunction(const PlanarParams& p, const double* s, double* gradient, double* hessian,
+                   const Fn& fn) {
   using D1 = dynamics::Dual<double, kNs>;
   using D2 = dynamics::Dual<D1, kNs>;
   std::array<D2, kNs> sd;
@@ -114,15 +118,26 @@ double PlanarModel::ApexHeight(const double* s, double* gradient, double* hessia
     sd[k] = si;
   }
   std::array<D2, 4> c;
-  CenterOfMassOf(p_, sd.data(), c.data());
-  const D2 apex = c[1] + c[3] * c[3] / (2.0 * p_.g);
+  PlanarModel::CenterOfMassOf(p, sd.data(), c.data());
+  const D2 value = fn(c);
   for (int a = 0; a < kNs; ++a) {
-    if (gradient) gradient[a] = apex.d[a].v;
+    if (gradient) gradient[a] = value.d[a].v;
     if (hessian) {
-      for (int b = 0; b < kNs; ++b) hessian[a * kNs + b] = apex.d[a].d[b];
+      for (int b = 0; b < kNs; ++b) hessian[a * kNs + b] = value.d[a].d[b];
     }
   }
-  return apex.v.v;
+  return value.v.v;
+}
+}  // namespace
+
+double PlanarModel::ApexHeight(const double* s, double* gradient, double* hessian) const {
+  const double g = p_.g;
+  return ComFunction(p_, s, gradient, hessian,
+                     [g](const auto& c) { return c[1] + c[3] * c[3] / (2.0 * g); });
+}
+
+double PlanarModel::ComVerticalSpeed(const double* s, double* gradient, double* hessian) const {
+  return ComFunction(p_, s, gradient, hessian, [](const auto& c) { return c[3]; });
 }
 
 }  // namespace wheelleg::planner

@@ -1,1 +1,1 @@
-wheelleg_add_test(test_planner SOURCES test_planar_model.cpp DEPS wheelleg::planner wheelleg::robot)
+wheelleg_add_test(test_planner SOURCES test_planar_model.cpp test_vertical_jump.cpp DEPS wheelleg::planner wheelleg::robot)

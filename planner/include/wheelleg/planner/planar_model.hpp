@@ -93,6 +93,8 @@ class PlanarModel {
   /// apex(s) = z_com + dz_com^2 / (2 g): the CoM apex height of a ballistic flight starting at s
   /// (m), its gradient (10) and Hessian (10 x 10, row-major) over s.
   double ApexHeight(const double* s, double* gradient, double* hessian) const;
+  /// dz_com(s): the CoM's vertical speed (m/s), its gradient and Hessian over s (as ApexHeight).
+  double ComVerticalSpeed(const double* s, double* gradient, double* hessian) const;
 
   /// The closed form, generic in the scalar type S (double or dual numbers). out: sdot (10)
   /// followed by [Fn, Ft] (2).
