@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "wheelleg/common/config_section.hpp"
+#include "wheelleg/planner/joint_loads.hpp"
 #include "wheelleg/planner/vertical_jump.hpp"
 #include "wheelleg/robot/robot_config.hpp"
 
@@ -114,6 +115,37 @@ TEST(VerticalJump, AJumpTooHighForTheLegForceIsNotAccepted) {
   EXPECT_FALSE(optim::Succeeded(plan.status)) << optim::ToString(plan.status);
   std::printf("infeasible task: %s after %d iterations, %.2f s\n", optim::ToString(plan.status),
               plan.iterations, plan.solve_time_s);
+}
+
+// The plans' hip-motor loads through the five-bar VMC (a report: the NLP does not bound them
+// yet). Checked by virtual work per leg at every node: T . dq = (F/2) dL0 + (Tp/2) dphi0.
+TEST(VerticalJump, JointLoadsOfThePlanSatisfyVirtualWork) {
+  for (const Case& c :
+       {Case{"config/rm_infantry.yaml", "config/tasks/vertical_jump_rm_infantry.yaml"},
+        Case{"config/dm_balance.yaml", "config/tasks/vertical_jump_dm_balance.yaml"}}) {
+    const robot::RobotConfig robot = robot::LoadRobotConfig(c.robot);
+    VerticalJumpPlanner planner(robot.dynamics, robot.limits, VerticalJumpTask::FromFile(c.task));
+    const JumpPlan plan = planner.Solve();
+    ASSERT_TRUE(plan.accepted);
+    const kinematics::FiveBar leg(robot.five_bar.params);
+    const JointLoads loads = ComputeJointLoads(leg, plan);
+    EXPECT_TRUE(loads.ok) << robot.name;
+    double worst = 0.0;
+    for (int j = 0; j < static_cast<int>(plan.time_s.size()); ++j) {
+      const double motor = loads.torque_nm.col(j).dot(loads.speed_radps.col(j));
+      const double virt =
+          0.5 * plan.inputs(PlanarIndex::kLegForce, j) *
+              plan.states(PlanarIndex::kLegLengthDot, j) +
+          0.5 * plan.inputs(PlanarIndex::kHipTorque, j) *
+              (plan.states(PlanarIndex::kThetaDot, j) + plan.states(PlanarIndex::kPhiDot, j));
+      worst = std::max(worst, std::abs(motor - virt) / std::max(1.0, std::abs(virt)));
+    }
+    EXPECT_LT(worst, 1e-9) << robot.name;
+    std::printf(
+        "%s: peak joint torque %.2f N*m (limit %.2f, %d nodes over), peak joint speed %.1f rad/s\n",
+        robot.name.c_str(), loads.peak_joint_torque_nm, leg.params().joint_torque_max_nm,
+        loads.nodes_over_torque_limit, loads.peak_joint_speed_radps);
+  }
 }
 
 std::string TaskError(const std::string& yaml) {
