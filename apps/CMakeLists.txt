@@ -4,8 +4,8 @@ target_include_directories(wheelleg_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wheelleg_cli PUBLIC wheelleg::common Eigen3::Eigen nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg_cli)
 
-add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg.cpp cmd_can.cpp cmd_mpc.cpp cmd_log.cpp)
+add_executable(wheelleg main.cpp cmd_lqr.cpp cmd_gains.cpp cmd_check.cpp cmd_leg.cpp cmd_can.cpp cmd_mpc.cpp cmd_log.cpp cmd_plan.cpp)
 target_link_libraries(wheelleg PRIVATE wheelleg_cli wheelleg::lqr wheelleg::robot
-  wheelleg::kinematics wheelleg::drivers wheelleg::mpc wheelleg::runtime nlohmann_json::nlohmann_json)
+  wheelleg::kinematics wheelleg::drivers wheelleg::mpc wheelleg::planner wheelleg::runtime nlohmann_json::nlohmann_json)
 wheelleg_set_warnings(wheelleg)
 install(TARGETS wheelleg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -24,5 +24,7 @@ int RunCan(Args args, std::ostream& out, std::ostream& err);
 /// wheelleg mpc step|sim|roa (apps/cmd_mpc.cpp).
 int RunMpc(Args args, std::ostream& out, std::ostream& err);
 int RunLog(Args args, std::ostream& out, std::ostream& err);  // wheelleg log csv|plot (cmd_log.cpp)
+/// wheelleg plan --robot R --task FILE: offline jump plan (apps/cmd_plan.cpp).
+int RunPlan(Args args, std::ostream& out, std::ostream& err);
 
 }  // namespace wheelleg::apps

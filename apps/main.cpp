@@ -18,6 +18,7 @@ std::vector<Subcommand> AllSubcommands() {
       {"can", "CAN bus budget, candump decoding and motor bring-up", RunCan},
       {"mpc", "nonlinear MPC: one solve, a closed loop, MPC vs LQR region of attraction", RunMpc},
       {"log", "binary cycle log of the controller to CSV or PNG plots", RunLog},
+      {"plan", "offline jump plan of a robot for a task file (planner/)", RunPlan},
   };
 }
 
