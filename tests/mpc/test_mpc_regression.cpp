@@ -159,3 +159,31 @@ TEST(MpcRegression, SolvesMatchTheFixtureRecordedBeforeTheOptimPort) {
 
 }  // namespace
 }  // namespace wheelleg::mpc
+
+namespace wheelleg::mpc {
+namespace {
+
+// The linear-solver choice reaches the MPC through optim/: a solver this build does not have
+// (suitesparse, until linsolve/ is wired) makes the solve fall back with kSolverError and the
+// LQR input, without running Ipopt; mumps (the default) solves.
+TEST(MpcLinearSolver, AnUnavailableLinearSolverFallsBackToTheLqr) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
+  MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.linear_solver = optim::LinearSolver::kSuiteSparse;
+  MpcController mpc(model, robot.limits, robot.lqr, o);
+  const State x = (State() << 0.1, 0.0, 0.0, 0.0, 0.05, 0.0).finished();
+  const MpcSolution& s = mpc.Solve(x, {}, l0);
+  EXPECT_EQ(s.status, MpcStatus::kSolverError);
+  EXPECT_TRUE(s.fallback);
+  EXPECT_EQ(s.iterations, 0);
+  EXPECT_TRUE(s.u0.isApprox(mpc.LqrInput(x, {})));
+  o.linear_solver = optim::LinearSolver::kMumps;
+  MpcController ok(model, robot.limits, robot.lqr, o);
+  EXPECT_TRUE(MpcSucceeded(ok.Solve(x, {}, l0).status));
+}
+
+}  // namespace
+}  // namespace wheelleg::mpc
