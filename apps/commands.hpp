@@ -28,5 +28,7 @@ int RunLog(Args args, std::ostream& out, std::ostream& err);  // wheelleg log cs
 int RunRun(Args args, std::ostream& out, std::ostream& err);
 /// wheelleg sim [compare]: scenarios in the MuJoCo SIL (apps/cmd_sim.cpp; built with MuJoCo).
 int RunSim(Args args, std::ostream& out, std::ostream& err);
+/// wheelleg plan --robot R --task FILE: offline jump plan (apps/cmd_plan.cpp).
+int RunPlan(Args args, std::ostream& out, std::ostream& err);
 
 }  // namespace wheelleg::apps

@@ -24,6 +24,7 @@ std::vector<Subcommand> AllSubcommands() {
       {"sim", "MuJoCo software-in-the-loop scenarios with the onboard runtime; sim compare",
        RunSim},
 #endif
+      {"plan", "offline jump plan of a robot for a task file (planner/)", RunPlan},
   };
 }
 
