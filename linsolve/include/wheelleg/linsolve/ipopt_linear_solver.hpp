@@ -1,0 +1,102 @@
+#pragma once
+/// @file ipopt_linear_solver.hpp
+/// The SuiteSparse LDL' solver (sparse_ldl.hpp) inside Ipopt 3.11 (Debian 12), and the choice
+/// between it and MUMPS.
+///
+/// Mechanism (docs/linsolve.md): Debian's Ipopt is built with the HSL "linear solver loader"
+/// (HSLLoader.h). RegisterSuiteSparseMa27() installs four routines with the MA27 calling
+/// contract through LSL_setMA27; the Ipopt options `linear_solver ma27` and
+/// `linear_system_scaling none` then make Ipopt drive them exactly as it drives HSL MA27
+/// (analysis, factorization with the negative-eigenvalue count in INFO(15), back-solves; the
+/// workspace requests of INFO(5)/INFO(6) and the re-calls on IFLAG -3/-4 are honoured). The
+/// routine pointers are process-global: every IpoptApplication of the process that selects
+/// ma27 uses them. No HSL library is needed or loaded.
+///
+/// Symbolic analyses are cached process-wide by exact sparsity pattern (Ipopt re-runs the
+/// analysis on every OptimizeTNLP; a known pattern costs one comparison). The factors live in
+/// the cache entry (one per pattern); a back-solve whose factor was replaced by another Ipopt
+/// interface with the same pattern re-factorizes from its own values first.
+///
+/// Ordering and retry: CAMD with the primal rows before the constraint rows (the trailing
+/// diagonal block of the pattern, TrailingDiagonalBlockStart); on a zero or non-finite pivot the
+/// same values are re-factorized once with plain AMD (counted: amd_retries). Still singular:
+/// INFO(1) = -5 (Ipopt then perturbs the KKT matrix, as with MUMPS). Still non-finite, or a
+/// corrupted workspace: a fatal INFO(1) (counted: failures), which ends the Ipopt solve with an
+/// error status. The fallback to MUMPS is then the caller's: re-run the solve with
+/// IpoptLinearSolver::kMumps (Ipopt 3.11 cannot switch linear solver inside a solve); the
+/// counters below tell it why.
+///
+/// Thread safety: the routines take one process-wide mutex (never contended in the intended
+/// use: one Ipopt solve at a time per process, mpc_controller.hpp); they allocate only when they
+/// meet a new sparsity pattern. Ipopt's own MA27 interface allocates per factorization and
+/// back-solve (its IW1 / W buffers), outside this code.
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+namespace Ipopt {
+class OptionsList;
+}
+
+namespace wheelleg::linsolve {
+
+/// The linear solver of an Ipopt solve. Robot file / CLI spelling: "mumps" | "suitesparse".
+enum class IpoptLinearSolver { kMumps, kSuiteSparse };
+const char* ToString(IpoptLinearSolver solver);
+/// "mumps" / "suitesparse"; nullopt for anything else.
+[[nodiscard]] std::optional<IpoptLinearSolver> ParseIpoptLinearSolver(std::string_view name);
+
+/// Installs the SuiteSparse MA27-contract routines with LSL_setMA27 (idempotent). False if the
+/// loader does not report MA27 available afterwards (an Ipopt build without the loader).
+[[nodiscard]] bool RegisterSuiteSparseMa27();
+
+/// Sets `linear_solver` (and, for kSuiteSparse, registers the routines and sets
+/// `linear_system_scaling none`) on an application's options. False if registration fails or
+/// Ipopt rejects an option.
+[[nodiscard]] bool ConfigureIpoptLinearSolver(Ipopt::OptionsList* options,
+                                              IpoptLinearSolver solver);
+
+/// Process-wide counters of the MA27-contract routines (since start or ResetMa27Statistics).
+struct Ma27Statistics {
+  std::uint64_t analyses = 0;                ///< ma27ad calls
+  std::uint64_t analysis_cache_hits = 0;     ///< ... of which the pattern was already analysed
+  std::uint64_t factorizations = 0;          ///< ma27bd calls that factorized
+  std::uint64_t amd_retries = 0;             ///< CAMD factor failed, re-factorized with AMD
+  std::uint64_t amd_retry_successes = 0;     ///< ... and the AMD factor succeeded
+  std::uint64_t singular = 0;                ///< INFO(1) = -5 returned to Ipopt
+  std::uint64_t failures = 0;                ///< fatal INFO(1) (non-finite factor, bad workspace)
+  std::uint64_t workspace_requests = 0;      ///< INFO(1) = -3 / -4 returned (LIW / LA too small)
+  std::uint64_t solves = 0;                  ///< ma27cd calls
+  std::uint64_t solve_refactorizations = 0;  ///< ma27cd found its factor replaced: re-factorized
+  std::uint64_t solve_failures = 0;          ///< ma27cd could not solve: RHS set to NaN
+  double factor_time_s = 0.0;                ///< wall time inside ma27bd
+  double solve_time_s = 0.0;                 ///< wall time inside ma27cd
+  double analysis_time_s = 0.0;              ///< wall time inside ma27ad
+  int last_negative_eigenvalues = -1;        ///< INFO(15) of the last successful factorization
+};
+[[nodiscard]] Ma27Statistics GetMa27Statistics();
+void ResetMa27Statistics();
+
+/// The four routines, with the argument lists of HSLLoader.h's ma27*_t (int = ipfint on Debian),
+/// for tests that drive the contract directly. Fortran numbering in the comments: INFO(k) is
+/// info[k - 1].
+namespace ma27 {
+void Initialize(int* icntl, double* cntl);  ///< ma27id: ICNTL(30), CNTL(5) defaults
+void Analyse(int* n, int* nz, const int* irn, const int* icn, int* iw, int* liw, int* ikeep,
+             int* iw1, int* nsteps, int* iflag, int* icntl, double* cntl, int* info,
+             double* ops);  ///< ma27ad
+void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la, int* iw, int* liw,
+            int* ikeep, int* nsteps, int* maxfrt, int* iw1, int* icntl, double* cntl,
+            int* info);  ///< ma27bd
+void Solve(int* n, double* a, int* la, int* iw, int* liw, double* w, int* maxfrt, double* rhs,
+           int* iw1, int* nsteps, int* icntl, double* cntl);  ///< ma27cd
+/// Integer workspace the routines need in IW (INFO(6) and the INFO(2) of IFLAG -3).
+inline constexpr int kIwHeader = 8;
+/// INFO(1) of a fatal failure specific to this implementation (not an HSL code).
+inline constexpr int kFatalNonFinite = -20;
+inline constexpr int kFatalWorkspace = -21;  ///< IW not set up by Factor (or overwritten)
+inline constexpr int kFatalAnalysis = -22;   ///< the ordering failed (AMD/CAMD out of memory)
+}  // namespace ma27
+
+}  // namespace wheelleg::linsolve

@@ -1,0 +1,348 @@
+#include "wheelleg/linsolve/ipopt_linear_solver.hpp"
+
+#include <HSLLoader.h>
+
+#include <IpOptionsList.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <vector>
+
+#include "wheelleg/linsolve/sparse_ldl.hpp"
+
+namespace wheelleg::linsolve {
+
+const char* ToString(IpoptLinearSolver solver) {
+  switch (solver) {
+    case IpoptLinearSolver::kMumps:
+      return "mumps";
+    case IpoptLinearSolver::kSuiteSparse:
+      return "suitesparse";
+  }
+  return "unknown";
+}
+
+std::optional<IpoptLinearSolver> ParseIpoptLinearSolver(std::string_view name) {
+  if (name == "mumps") return IpoptLinearSolver::kMumps;
+  if (name == "suitesparse") return IpoptLinearSolver::kSuiteSparse;
+  return std::nullopt;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kMagicKeep = 0x4c444c4b;  // "LDLK": IKEEP written by Analyse
+constexpr int kMagicIw = 0x4c444c57;    // "LDLW": IW header written by a successful Factor
+constexpr std::size_t kMaxPatterns = 32;
+
+// One analysed sparsity pattern: its two orderings and the current factor's identity.
+struct Entry {
+  int n = 0;
+  std::vector<int> irn, icn;  // the pattern as given (1-based)
+  int generation = 0;
+  std::uint64_t last_use = 0;
+  SparseLdlSolver camd, amd;
+  bool amd_analysed = false;
+  int active = -1;          // solver holding the current factor: 0 camd, 1 amd, -1 none
+  std::uint64_t stamp = 0;  // identity of the current factor (written into IW)
+  SparseLdlSolver& solver(int which) { return which == 1 ? amd : camd; }
+};
+
+struct Registry {
+  std::mutex mutex;
+  std::vector<std::unique_ptr<Entry>> entries;
+  int next_generation = 1;
+  std::uint64_t clock = 0;
+  std::uint64_t next_stamp = 1;
+  Ma27Statistics stats;
+};
+
+Registry& GetRegistry() {
+  static Registry* registry = new Registry();  // never destroyed: usable during static exit
+  return *registry;
+}
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+Entry* Lookup(Registry& reg, int slot, int generation, int n) {
+  if (slot < 0 || static_cast<std::size_t>(slot) >= reg.entries.size()) return nullptr;
+  Entry* e = reg.entries[slot].get();
+  if (e == nullptr || e->generation != generation || e->n != n) return nullptr;
+  e->last_use = ++reg.clock;
+  return e;
+}
+
+// The entry of pattern (n, irn, icn), analysing it if new. Null (and *status set) on failure.
+Entry* FindOrAnalyse(Registry& reg, int n, int nz, const int* irn, const int* icn, int* slot,
+                     LdlStatus* status, bool* hit) {
+  *hit = false;
+  for (std::size_t s = 0; s < reg.entries.size(); ++s) {
+    Entry* e = reg.entries[s].get();
+    if (e == nullptr || e->n != n || e->irn.size() != static_cast<std::size_t>(nz)) continue;
+    if (nz > 0 && (std::memcmp(e->irn.data(), irn, sizeof(int) * nz) != 0 ||
+                   std::memcmp(e->icn.data(), icn, sizeof(int) * nz) != 0)) {
+      continue;
+    }
+    *slot = static_cast<int>(s);
+    *hit = true;
+    e->last_use = ++reg.clock;
+    *status = LdlStatus::kOk;
+    return e;
+  }
+  auto entry = std::make_unique<Entry>();
+  entry->n = n;
+  entry->irn.assign(irn, irn + nz);
+  entry->icn.assign(icn, icn + nz);
+  const std::span<const int> rows(entry->irn), cols(entry->icn);
+  const int leading = TrailingDiagonalBlockStart(n, rows, cols, 1);
+  *status = entry->camd.Analyse(n, rows, cols, LdlOrdering::kConstrainedCamd, leading, 1);
+  if (*status != LdlStatus::kOk) return nullptr;
+  entry->generation = reg.next_generation++;
+  entry->last_use = ++reg.clock;
+  std::size_t s = reg.entries.size();
+  if (s >= kMaxPatterns) {  // replace the least recently used pattern
+    s = 0;
+    for (std::size_t i = 1; i < reg.entries.size(); ++i) {
+      if (reg.entries[i]->last_use < reg.entries[s]->last_use) s = i;
+    }
+    reg.entries[s] = std::move(entry);
+  } else {
+    reg.entries.push_back(std::move(entry));
+  }
+  *slot = static_cast<int>(s);
+  return reg.entries[s].get();
+}
+
+void WriteIwHeader(int* iw, int slot, const Entry& e, int nz) {
+  iw[0] = kMagicIw;
+  iw[1] = slot;
+  iw[2] = e.generation;
+  iw[3] = e.active;
+  iw[4] = static_cast<int>(e.stamp & 0x7fffffffu);
+  iw[5] = static_cast<int>((e.stamp >> 31) & 0x7fffffffu);
+  iw[6] = nz;
+  iw[7] = e.n;
+}
+
+std::uint64_t IwStamp(const int* iw) {
+  return static_cast<std::uint64_t>(iw[4]) | (static_cast<std::uint64_t>(iw[5]) << 31);
+}
+
+}  // namespace
+
+namespace ma27 {
+
+void Initialize(int* icntl, double* cntl) {
+  std::fill(icntl, icntl + 30, 0);
+  icntl[0] = 6;  // ICNTL(1), ICNTL(2): message streams (unused: this code prints nothing)
+  icntl[1] = 6;
+  std::fill(cntl, cntl + 5, 0.0);
+  cntl[0] = 0.1;  // CNTL(1): pivot threshold (no pivoting here: recorded, not used)
+  cntl[1] = 1.0;  // CNTL(2): full-matrix switch (unused)
+  cntl[2] = 0.0;  // CNTL(3): |pivot| <= CNTL(3) is a zero pivot
+}
+
+void Analyse(int* n, int* nz, const int* irn, const int* icn, int* /*iw*/, int* /*liw*/, int* ikeep,
+             int* /*iw1*/, int* nsteps, int* /*iflag*/, int* /*icntl*/, double* /*cntl*/, int* info,
+             double* ops) {
+  const Clock::time_point start = Clock::now();
+  std::fill(info, info + 20, 0);
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  ++reg.stats.analyses;
+  if (*n < 1) {
+    info[0] = -1;
+    info[1] = *n;
+    return;
+  }
+  if (*nz < 0) {
+    info[0] = -2;
+    info[1] = *nz;
+    return;
+  }
+  int out_of_range = 0;
+  for (int k = 0; k < *nz; ++k) {
+    if (irn[k] < 1 || irn[k] > *n || icn[k] < 1 || icn[k] > *n) ++out_of_range;
+  }
+  if (out_of_range > 0) {  // MA27's warning 1 (Ipopt treats it as fatal); nothing analysed
+    info[0] = 1;
+    info[1] = out_of_range;
+    return;
+  }
+  int slot = -1;
+  bool hit = false;
+  LdlStatus status = LdlStatus::kOk;
+  Entry* e = FindOrAnalyse(reg, *n, *nz, irn, icn, &slot, &status, &hit);
+  if (e == nullptr) {
+    info[0] = ma27::kFatalAnalysis;
+    ++reg.stats.failures;
+    return;
+  }
+  if (hit) ++reg.stats.analysis_cache_hits;
+  ikeep[0] = kMagicKeep;
+  ikeep[1] = slot;
+  ikeep[2] = e->generation;
+  *nsteps = 1;
+  *ops = 0.0;
+  info[4] = std::max(*nz, 1);  // INFO(5): LA needed (the values only: factors live here)
+  info[5] = ma27::kIwHeader;   // INFO(6): LIW needed
+  info[8] = e->camd.factor_nonzeros() + *n;  // INFO(9): reals in the factor (L and D)
+  reg.stats.analysis_time_s += Seconds(start);
+}
+
+void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la, int* iw, int* liw,
+            int* ikeep, int* /*nsteps*/, int* maxfrt, int* /*iw1*/, int* /*icntl*/, double* cntl,
+            int* info) {
+  const Clock::time_point start = Clock::now();
+  std::fill(info, info + 20, 0);
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  if (*n < 1 || *nz < 0) {
+    info[0] = *n < 1 ? -1 : -2;
+    info[1] = *n < 1 ? *n : *nz;
+    return;
+  }
+  if (*liw < ma27::kIwHeader || *la < std::max(*nz, 1)) {
+    const bool iw_short = *liw < ma27::kIwHeader;
+    info[0] = iw_short ? -3 : -4;
+    info[1] = iw_short ? ma27::kIwHeader : std::max(*nz, 1);
+    ++reg.stats.workspace_requests;
+    return;
+  }
+  iw[0] = 0;  // no valid factor in IW until the end
+  int slot = ikeep[0] == kMagicKeep ? ikeep[1] : -1;
+  Entry* e = slot >= 0 ? Lookup(reg, slot, ikeep[2], *n) : nullptr;
+  if (e != nullptr && e->irn.size() != static_cast<std::size_t>(*nz)) e = nullptr;
+  if (e == nullptr) {  // IKEEP stale (pattern evicted) or never analysed: analyse now
+    bool hit = false;
+    LdlStatus status = LdlStatus::kOk;
+    e = FindOrAnalyse(reg, *n, *nz, irn, icn, &slot, &status, &hit);
+    if (e == nullptr) {
+      info[0] = status == LdlStatus::kIndexOutOfRange ? 1 : ma27::kFatalAnalysis;
+      ++reg.stats.failures;
+      return;
+    }
+    ikeep[0] = kMagicKeep;
+    ikeep[1] = slot;
+    ikeep[2] = e->generation;
+  }
+  ++reg.stats.factorizations;
+  LdlOptions options;
+  options.singular_pivot_tolerance = std::isfinite(cntl[2]) && cntl[2] > 0.0 ? cntl[2] : 0.0;
+  const std::span<const double> values(a, static_cast<std::size_t>(*nz));
+  e->camd.set_options(options);
+  e->active = -1;
+  LdlFactorResult r = e->camd.Factor(values);
+  int which = 0;
+  if (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite) {
+    ++reg.stats.amd_retries;
+    if (!e->amd_analysed) {
+      e->amd_analysed =
+          e->amd.Analyse(*n, e->irn, e->icn, LdlOrdering::kAmd, 0, 1) == LdlStatus::kOk;
+    }
+    if (e->amd_analysed) {
+      e->amd.set_options(options);
+      const LdlFactorResult retry = e->amd.Factor(values);
+      if (retry.ok()) ++reg.stats.amd_retry_successes;
+      // A non-finite CAMD factor with a singular AMD one: the matrix is singular.
+      if (retry.ok() || retry.status == LdlStatus::kSingular) {
+        r = retry;
+        which = 1;
+      }
+    }
+  }
+  if (r.ok()) {
+    e->active = which;
+    e->stamp = reg.next_stamp++;
+    WriteIwHeader(iw, slot, *e, *nz);
+    info[8] = e->solver(which).factor_nonzeros() + *n;  // INFO(9)
+    info[14] = r.negative_eigenvalues;                  // INFO(15)
+    *maxfrt = 1;
+    reg.stats.last_negative_eigenvalues = r.negative_eigenvalues;
+  } else if (r.status == LdlStatus::kSingular) {
+    info[0] = -5;
+    info[1] = r.zero_pivot + 1;  // INFO(2): the elimination step of the zero pivot
+    ++reg.stats.singular;
+  } else {
+    info[0] = ma27::kFatalNonFinite;
+    info[1] = r.zero_pivot + 1;
+    ++reg.stats.failures;
+  }
+  reg.stats.factor_time_s += Seconds(start);
+}
+
+void Solve(int* n, double* a, int* la, int* iw, int* liw, double* /*w*/, int* /*maxfrt*/,
+           double* rhs, int* /*iw1*/, int* /*nsteps*/, int* /*icntl*/, double* /*cntl*/) {
+  const Clock::time_point start = Clock::now();
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  ++reg.stats.solves;
+  const std::size_t count = *n > 0 ? static_cast<std::size_t>(*n) : 0;
+  auto fail = [&] {  // MA27CD has no status argument: a NaN solution is Ipopt's signal
+    std::fill(rhs, rhs + count, std::numeric_limits<double>::quiet_NaN());
+    ++reg.stats.solve_failures;
+    reg.stats.solve_time_s += Seconds(start);
+  };
+  if (*liw < ma27::kIwHeader || iw[0] != kMagicIw || iw[3] < 0 || iw[3] > 1) return fail();
+  Entry* e = Lookup(reg, iw[1], iw[2], *n);
+  const int nz = iw[6];
+  if (e == nullptr || nz < 0 || nz > *la || e->irn.size() != static_cast<std::size_t>(nz)) {
+    return fail();
+  }
+  const int which = iw[3];
+  SparseLdlSolver& solver = e->solver(which);
+  if (e->active != which || e->stamp != IwStamp(iw)) {
+    // Another Ipopt interface with the same pattern factorized since: this interface's values
+    // are still in A(1..NZ) (Factor does not overwrite them).
+    ++reg.stats.solve_refactorizations;
+    if (which == 1 && !e->amd_analysed) return fail();
+    if (!solver.Factor(std::span<const double>(a, static_cast<std::size_t>(nz))).ok()) {
+      e->active = -1;
+      return fail();
+    }
+    e->active = which;
+    e->stamp = IwStamp(iw);
+  }
+  if (solver.Solve(std::span<double>(rhs, count)) != LdlStatus::kOk) return fail();
+  reg.stats.solve_time_s += Seconds(start);
+}
+
+}  // namespace ma27
+
+bool RegisterSuiteSparseMa27() {
+  static const bool registered = [] {
+    LSL_setMA27(&ma27::Analyse, &ma27::Factor, &ma27::Solve, &ma27::Initialize);
+    return LSL_isMA27available() != 0;
+  }();
+  return registered;
+}
+
+bool ConfigureIpoptLinearSolver(Ipopt::OptionsList* options, IpoptLinearSolver solver) {
+  if (options == nullptr) return false;
+  if (solver == IpoptLinearSolver::kMumps) return options->SetStringValue("linear_solver", "mumps");
+  if (!RegisterSuiteSparseMa27()) return false;
+  return options->SetStringValue("linear_solver", "ma27") &&
+         options->SetStringValue("linear_system_scaling", "none");
+}
+
+Ma27Statistics GetMa27Statistics() {
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  return reg.stats;
+}
+
+void ResetMa27Statistics() {
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  reg.stats = Ma27Statistics{};
+}
+
+}  // namespace wheelleg::linsolve

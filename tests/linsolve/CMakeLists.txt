@@ -1,0 +1,3 @@
+wheelleg_add_test(test_linsolve
+  SOURCES test_sparse_ldl.cpp
+  DEPS wheelleg::linsolve Eigen3::Eigen)
