@@ -4,5 +4,5 @@ find_package(WheellegMpcDeps REQUIRED)  # cmake/FindWheellegMpcDeps.cmake (also 
 
 wheelleg_add_module(mpc
   SOURCES src/transcription.cpp src/feedback_law.cpp src/mpc_controller.cpp src/closed_loop.cpp
-  PUBLIC_DEPS wheelleg::dynamics wheelleg::lqr Eigen3::Eigen
+  PUBLIC_DEPS wheelleg::dynamics wheelleg::lqr wheelleg::linsolve Eigen3::Eigen
   PRIVATE_DEPS wheelleg_deps::ipopt wheelleg_deps::umfpack)

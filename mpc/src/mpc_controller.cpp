@@ -192,7 +192,7 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const MpcOptions& 
   Ipopt::OptionsList& o = *app->Options();
   o.SetIntegerValue("print_level", 0);
   o.SetStringValue("sb", "yes");
-  o.SetStringValue("linear_solver", "mumps");
+  if (!linsolve::ConfigureIpoptLinearSolver(&o, options.linear_solver)) return {};
   o.SetStringValue("hessian_approximation", "exact");
   o.SetStringValue("mu_strategy", "monotone");
   o.SetStringValue("nlp_scaling_method", "none");

@@ -52,6 +52,7 @@
 #include <vector>
 
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
+#include "wheelleg/linsolve/ipopt_linear_solver.hpp"
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
 #include "wheelleg/mpc/feedback_law.hpp"
 #include "wheelleg/mpc/transcription.hpp"
@@ -126,6 +127,9 @@ struct MpcOptions {
   std::chrono::steady_clock::time_point (*clock_for_testing)() = nullptr;
   bool use_state_bounds = true;  ///< |theta| <= theta_max, |phi| <= phi_max
   bool use_input_bounds = true;  ///< |T|, |Tp| <= torque limits
+  /// Ipopt's linear solver: MUMPS, or SuiteSparse LDL' through the MA27 contract
+  /// (linsolve/ipopt_linear_solver.hpp; same solutions, faster).
+  linsolve::IpoptLinearSolver linear_solver = linsolve::IpoptLinearSolver::kMumps;
 };
 
 /// Result of one Solve. Horizon-sized members are allocated once by the controller.
