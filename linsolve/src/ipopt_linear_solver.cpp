@@ -13,6 +13,7 @@
 #include <span>
 #include <vector>
 
+#include "mumps_fallback.hpp"
 #include "wheelleg/linsolve/sparse_ldl.hpp"
 
 namespace wheelleg::linsolve {
@@ -49,7 +50,8 @@ struct Entry {
   std::uint64_t last_use = 0;
   SparseLdlSolver camd, amd;
   bool amd_analysed = false;
-  int active = -1;          // solver holding the current factor: 0 camd, 1 amd, -1 none
+  std::unique_ptr<internal::MumpsFallback> mumps;  // created on the first fallback
+  int active = -1;          // solver holding the current factor: 0 camd, 1 amd, 2 mumps, -1 none
   std::uint64_t stamp = 0;  // identity of the current factor (written into IW)
   SparseLdlSolver& solver(int which) { return which == 1 ? amd : camd; }
 };
@@ -60,6 +62,7 @@ struct Registry {
   int next_generation = 1;
   std::uint64_t clock = 0;
   std::uint64_t next_stamp = 1;
+  bool force_mumps = false;
   Ma27Statistics stats;
 };
 
@@ -240,9 +243,15 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
   const std::span<const double> values(a, static_cast<std::size_t>(*nz));
   e->camd.set_options(options);
   e->active = -1;
-  LdlFactorResult r = e->camd.Factor(values);
+  // Ipopt raises CNTL(1) above its ma27_pivtol default only after a back-solve failed its
+  // residual test (IncreaseQuality): from then on, in that solve, MUMPS factorizes.
+  const bool quality_request = cntl[0] > 1.5 * ma27::kIpoptDefaultPivtol;
+  if (quality_request) ++reg.stats.quality_requests;
+  LdlFactorResult r;
+  r.status = LdlStatus::kNonFinite;
+  if (!quality_request) r = e->camd.Factor(values);
   int which = 0;
-  if (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite) {
+  if (!quality_request && (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite)) {
     ++reg.stats.amd_retries;
     if (!e->amd_analysed) {
       e->amd_analysed =
@@ -259,21 +268,40 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
       }
     }
   }
+  if (!r.ok() || reg.force_mumps || quality_request) {
+    // Both unpivoted orderings met a zero / non-finite pivot (which does not prove K singular:
+    // [0 1; 1 0] has no 1x1 pivot order): MUMPS with pivoting decides.
+    ++reg.stats.mumps_fallbacks;
+    if (!e->mumps) e->mumps = std::make_unique<internal::MumpsFallback>(*n, e->irn, e->icn);
+    int negative = 0;
+    const internal::MumpsFallback::Result m = e->mumps->Factor(values, &negative);
+    if (m == internal::MumpsFallback::Result::kOk) {
+      ++reg.stats.mumps_fallback_successes;
+      r = LdlFactorResult{};
+      r.status = LdlStatus::kOk;
+      r.negative_eigenvalues = negative;
+      which = 2;
+    } else if (m == internal::MumpsFallback::Result::kSingular) {
+      r.status = LdlStatus::kSingular;
+    } else {
+      r.status = LdlStatus::kNonFinite;
+    }
+  }
   if (r.ok()) {
     e->active = which;
     e->stamp = reg.next_stamp++;
     WriteIwHeader(iw, slot, *e, *nz);
-    info[8] = e->solver(which).factor_nonzeros() + *n;  // INFO(9)
-    info[14] = r.negative_eigenvalues;                  // INFO(15)
+    info[8] = (which == 2 ? e->camd : e->solver(which)).factor_nonzeros() + *n;  // INFO(9)
+    info[14] = r.negative_eigenvalues;                                           // INFO(15)
     *maxfrt = 1;
     reg.stats.last_negative_eigenvalues = r.negative_eigenvalues;
   } else if (r.status == LdlStatus::kSingular) {
     info[0] = -5;
-    info[1] = r.zero_pivot + 1;  // INFO(2): the elimination step of the zero pivot
+    info[1] = std::max(r.zero_pivot, 0) + 1;  // INFO(2): the step of the zero pivot
     ++reg.stats.singular;
   } else {
     info[0] = ma27::kFatalNonFinite;
-    info[1] = r.zero_pivot + 1;
+    info[1] = std::max(r.zero_pivot, 0) + 1;
     ++reg.stats.failures;
   }
   reg.stats.factor_time_s += Seconds(start);
@@ -291,28 +319,40 @@ void Solve(int* n, double* a, int* la, int* iw, int* liw, double* /*w*/, int* /*
     ++reg.stats.solve_failures;
     reg.stats.solve_time_s += Seconds(start);
   };
-  if (*liw < ma27::kIwHeader || iw[0] != kMagicIw || iw[3] < 0 || iw[3] > 1) return fail();
+  if (*liw < ma27::kIwHeader || iw[0] != kMagicIw || iw[3] < 0 || iw[3] > 2) return fail();
   Entry* e = Lookup(reg, iw[1], iw[2], *n);
   const int nz = iw[6];
   if (e == nullptr || nz < 0 || nz > *la || e->irn.size() != static_cast<std::size_t>(nz)) {
     return fail();
   }
   const int which = iw[3];
-  SparseLdlSolver& solver = e->solver(which);
+  const std::span<const double> values(a, static_cast<std::size_t>(nz));
+  const std::span<double> x(rhs, count);
   if (e->active != which || e->stamp != IwStamp(iw)) {
     // Another Ipopt interface with the same pattern factorized since: this interface's values
     // are still in A(1..NZ) (Factor does not overwrite them).
     ++reg.stats.solve_refactorizations;
-    if (which == 1 && !e->amd_analysed) return fail();
-    if (!solver.Factor(std::span<const double>(a, static_cast<std::size_t>(nz))).ok()) {
-      e->active = -1;
-      return fail();
+    e->active = -1;
+    bool ok = false;
+    if (which == 2) {
+      int negative = 0;
+      ok = e->mumps && e->mumps->Factor(values, &negative) == internal::MumpsFallback::Result::kOk;
+    } else if (which == 0 || e->amd_analysed) {
+      ok = e->solver(which).Factor(values).ok();
     }
+    if (!ok) return fail();
     e->active = which;
     e->stamp = IwStamp(iw);
   }
-  if (solver.Solve(std::span<double>(rhs, count)) != LdlStatus::kOk) return fail();
+  const bool solved = which == 2 ? e->mumps->Solve(x) : e->solver(which).Solve(x) == LdlStatus::kOk;
+  if (!solved) return fail();
   reg.stats.solve_time_s += Seconds(start);
+}
+
+void ForceMumpsFallbackForTesting(bool force) {
+  Registry& reg = GetRegistry();
+  const std::lock_guard<std::mutex> lock(reg.mutex);
+  reg.force_mumps = force;
 }
 
 }  // namespace ma27

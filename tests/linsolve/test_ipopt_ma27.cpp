@@ -73,6 +73,7 @@ struct Ma27Caller {
   std::vector<double> a;
   int info[20] = {};
   int recalls = 0;
+  double pivtol = 1e-8;  // CNTL(1) as Ipopt sets it before each MA27BD (ma27_pivtol)
 
   Ma27Caller() { ma27::Initialize(icntl, cntl); }
   int Analyse(const Kkt& k) {
@@ -98,7 +99,7 @@ struct Ma27Caller {
     for (int attempt = 0; attempt < 10; ++attempt) {
       std::copy(k.a.begin(), k.a.end(), a.begin());
       std::vector<int> iw1(2 * n);
-      cntl[0] = 1e-8;
+      cntl[0] = pivtol;
       ma27::Factor(&n, &nz, k.irn.data(), k.icn.data(), a.data(), &la, iw.data(), &liw,
                    ikeep.data(), &nsteps, &maxfrt, iw1.data(), icntl, cntl, info);
       if (info[0] == -3) {
@@ -188,7 +189,10 @@ TEST(Ma27Contract, SingularMatrixGivesIflagMinus5) {
   EXPECT_EQ(c.Factor(k), -5);
   const Ma27Statistics after = GetMa27Statistics();
   EXPECT_EQ(after.singular - before.singular, 1u);
-  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);  // retried once before reporting
+  // Retried once with AMD, then confirmed by MUMPS (with pivoting) before reporting.
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 0u);
 }
 
 TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
@@ -209,20 +213,65 @@ TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
   const int iflag = c.Factor(k);
   const Ma27Statistics after = GetMa27Statistics();
   EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
-  // AMD's order for this 3x3 is fixed by its degrees; whichever it is, the outcome must be
-  // either a correct factor (INFO(15) = 1: eigenvalues of K have signs +, +, -) or singular.
-  if (iflag == 0) {
-    EXPECT_EQ(after.amd_retry_successes - before.amd_retry_successes, 1u);
-    EXPECT_EQ(c.info[14], 1);
-    std::vector<double> rhs = {1.0, 2.0, 3.0};
-    c.Solve(&rhs);
-    // K x = (1, 2, 3): x0 + x2 = 1, x2 = 2, x0 + x1 = 3 -> x = (-1, 4, 2).
-    EXPECT_NEAR(rhs[0], -1.0, 1e-14);
-    EXPECT_NEAR(rhs[1], 4.0, 1e-14);
-    EXPECT_NEAR(rhs[2], 2.0, 1e-14);
-  } else {
-    EXPECT_EQ(iflag, -5);
-  }
+  // Whichever order AMD picks for this 3x3, either it or the MUMPS fallback factorizes K.
+  ASSERT_EQ(iflag, 0);
+  EXPECT_EQ((after.amd_retry_successes - before.amd_retry_successes) +
+                (after.mumps_fallback_successes - before.mumps_fallback_successes),
+            1u);
+  EXPECT_EQ(c.info[14], 1);  // det < 0 with a positive 1x1 minor: signs +, +, -
+  std::vector<double> rhs = {1.0, 2.0, 3.0};
+  c.Solve(&rhs);
+  // K x = (1, 2, 3): x0 + x2 = 1, x2 = 2, x0 + x1 = 3 -> x = (-1, 4, 2).
+  EXPECT_NEAR(rhs[0], -1.0, 1e-14);
+  EXPECT_NEAR(rhs[1], 4.0, 1e-14);
+  EXPECT_NEAR(rhs[2], 2.0, 1e-14);
+}
+
+// [0 1; 1 0]: nonsingular (eigenvalues +1, -1) but without a 1x1 pivot in any order: both LDL'
+// orderings fail and MUMPS (2x2 pivots) factorizes it.
+TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
+  Kkt k;
+  k.n = 2;
+  k.Add(0, 0, 0.0);
+  k.Add(1, 0, 1.0);
+  k.Add(1, 1, 0.0);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 1u);
+  EXPECT_EQ(c.info[14], 1);
+  std::vector<double> rhs = {1.0, 2.0};
+  c.Solve(&rhs);  // x1 = 1, x0 = 2
+  EXPECT_NEAR(rhs[0], 2.0, 1e-15);
+  EXPECT_NEAR(rhs[1], 1.0, 1e-15);
+}
+
+// Ipopt raises CNTL(1) (IncreaseQuality) after a failed residual test: MUMPS factorizes.
+TEST(Ma27Contract, RaisedPivotToleranceGoesToMumps) {
+  std::mt19937 rng(21);
+  const Kkt k = RandomKkt(&rng, 12, 6, 1e-8);
+  const Eigen::MatrixXd dense = k.Dense();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+  int negative = 0;
+  for (int i = 0; i < k.n; ++i) negative += eig.eigenvalues()(i) < 0.0 ? 1 : 0;
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  c.pivtol = 1e-6;
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.quality_requests - before.quality_requests, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 1u);
+  EXPECT_EQ(c.info[14], negative);
+  std::vector<double> rhs(k.n, 1.0);
+  c.Solve(&rhs);
+  const Eigen::VectorXd x = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+  const Eigen::VectorXd expected = dense.fullPivLu().solve(Eigen::VectorXd::Ones(k.n));
+  EXPECT_LE((x - expected).norm(), 1e-9 * (1.0 + expected.norm()));
 }
 
 TEST(Ma27Contract, AnalysisIsCachedByPatternAndBadInputIsReported) {
@@ -435,6 +484,18 @@ TEST_P(MpcInsideIpopt, SameSolutionAndMultipliersAsMumps) {
       for (int i = 0; i < mpc::kNx; ++i) start[mpc::Transcription::Offset(j) + i] = x0(i);
     }
     const IpoptRun mumps = SolveWith(IpoptLinearSolver::kMumps, &t, start);
+    // The fallback path end to end: every factorization of the shim through its MUMPS.
+    ma27::ForceMumpsFallbackForTesting(true);
+    const Ma27Statistics before_forced = GetMa27Statistics();
+    const IpoptRun forced = SolveWith(IpoptLinearSolver::kSuiteSparse, &t, start);
+    const Ma27Statistics after_forced = GetMa27Statistics();
+    ma27::ForceMumpsFallbackForTesting(false);
+    ASSERT_EQ(forced.status, Ipopt::Solve_Succeeded) << "tilt " << tilt_rad;
+    EXPECT_EQ(after_forced.mumps_fallback_successes - before_forced.mumps_fallback_successes,
+              after_forced.factorizations - before_forced.factorizations);
+    EXPECT_EQ(forced.iterations, mumps.iterations);
+    EXPECT_LE(MaxAbsDiff(forced.x, mumps.x), 1e-6) << "forced fallback, tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(forced.lambda, mumps.lambda), 1e-6) << "forced, tilt " << tilt_rad;
     const Ma27Statistics before = GetMa27Statistics();
     const IpoptRun ldl = SolveWith(IpoptLinearSolver::kSuiteSparse, &t, start);
     const Ma27Statistics after = GetMa27Statistics();

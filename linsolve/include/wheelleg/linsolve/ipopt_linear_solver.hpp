@@ -17,14 +17,23 @@
 /// the cache entry (one per pattern); a back-solve whose factor was replaced by another Ipopt
 /// interface with the same pattern re-factorizes from its own values first.
 ///
-/// Ordering and retry: CAMD with the primal rows before the constraint rows (the trailing
-/// diagonal block of the pattern, TrailingDiagonalBlockStart); on a zero or non-finite pivot the
-/// same values are re-factorized once with plain AMD (counted: amd_retries). Still singular:
-/// INFO(1) = -5 (Ipopt then perturbs the KKT matrix, as with MUMPS). Still non-finite, or a
-/// corrupted workspace: a fatal INFO(1) (counted: failures), which ends the Ipopt solve with an
-/// error status. The fallback to MUMPS is then the caller's: re-run the solve with
-/// IpoptLinearSolver::kMumps (Ipopt 3.11 cannot switch linear solver inside a solve); the
-/// counters below tell it why.
+/// Ordering, retry and fallback (each counted in Ma27Statistics):
+///  1. CAMD with the primal rows before the constraint rows (the trailing diagonal block of the
+///     pattern, TrailingDiagonalBlockStart), unpivoted LDL'.
+///  2. On a zero or non-finite pivot: the same values once more with plain AMD (amd_retries).
+///  3. Still a zero or non-finite pivot: sequential MUMPS (LDL' with 1x1 / 2x2 pivoting) on the
+///     same triplets (mumps_fallbacks); its inertia (INFOG(12)) goes into INFO(15) and the
+///     back-solves of that factor use MUMPS. An unpivoted zero pivot does not prove K singular
+///     ([0 1; 1 0]); MUMPS decides. MUMPS singular (INFO -10): INFO(1) = -5 (Ipopt perturbs the
+///     KKT matrix, as with MUMPS as its solver). MUMPS error: a fatal INFO(1) (failures), the
+///     Ipopt solve ends with an error status; re-running it with IpoptLinearSolver::kMumps is
+///     then the caller's choice (Ipopt 3.11 cannot switch its solver inside a solve).
+///  4. A factorization asked for with CNTL(1) above Ipopt's default ma27_pivtol (1e-8): Ipopt
+///     raises it (IncreaseQuality) only when a back-solve failed its residual test, so such a
+///     factorization goes straight to MUMPS (quality_requests; CNTL(1), MA27's threshold-pivoting
+///     tolerance, has no other meaning without pivoting). Setting ma27_pivtol above 1e-8 makes
+///     every factorization MUMPS's.
+/// Zero pivot: |d| <= CNTL(3) (MA27's own meaning of CNTL(3); ma27id sets 0, Ipopt keeps it).
 ///
 /// Thread safety: the routines take one process-wide mutex (never contended in the intended
 /// use: one Ipopt solve at a time per process, mpc_controller.hpp); they allocate only when they
@@ -59,21 +68,24 @@ const char* ToString(IpoptLinearSolver solver);
 
 /// Process-wide counters of the MA27-contract routines (since start or ResetMa27Statistics).
 struct Ma27Statistics {
-  std::uint64_t analyses = 0;                ///< ma27ad calls
-  std::uint64_t analysis_cache_hits = 0;     ///< ... of which the pattern was already analysed
-  std::uint64_t factorizations = 0;          ///< ma27bd calls that factorized
-  std::uint64_t amd_retries = 0;             ///< CAMD factor failed, re-factorized with AMD
-  std::uint64_t amd_retry_successes = 0;     ///< ... and the AMD factor succeeded
-  std::uint64_t singular = 0;                ///< INFO(1) = -5 returned to Ipopt
-  std::uint64_t failures = 0;                ///< fatal INFO(1) (non-finite factor, bad workspace)
-  std::uint64_t workspace_requests = 0;      ///< INFO(1) = -3 / -4 returned (LIW / LA too small)
-  std::uint64_t solves = 0;                  ///< ma27cd calls
-  std::uint64_t solve_refactorizations = 0;  ///< ma27cd found its factor replaced: re-factorized
-  std::uint64_t solve_failures = 0;          ///< ma27cd could not solve: RHS set to NaN
-  double factor_time_s = 0.0;                ///< wall time inside ma27bd
-  double solve_time_s = 0.0;                 ///< wall time inside ma27cd
-  double analysis_time_s = 0.0;              ///< wall time inside ma27ad
-  int last_negative_eigenvalues = -1;        ///< INFO(15) of the last successful factorization
+  std::uint64_t analyses = 0;             ///< ma27ad calls
+  std::uint64_t analysis_cache_hits = 0;  ///< ... of which the pattern was already analysed
+  std::uint64_t factorizations = 0;       ///< ma27bd calls that factorized
+  std::uint64_t amd_retries = 0;          ///< CAMD factor failed, re-factorized with AMD
+  std::uint64_t amd_retry_successes = 0;  ///< ... and the AMD factor succeeded
+  std::uint64_t mumps_fallbacks = 0;      ///< both orderings failed, or quality request: to MUMPS
+  std::uint64_t mumps_fallback_successes = 0;  ///< ... and MUMPS factorized it
+  std::uint64_t quality_requests = 0;          ///< CNTL(1) raised by Ipopt: MUMPS factorized
+  std::uint64_t singular = 0;                  ///< INFO(1) = -5 returned to Ipopt
+  std::uint64_t failures = 0;                  ///< fatal INFO(1) (non-finite factor, bad workspace)
+  std::uint64_t workspace_requests = 0;        ///< INFO(1) = -3 / -4 returned (LIW / LA too small)
+  std::uint64_t solves = 0;                    ///< ma27cd calls
+  std::uint64_t solve_refactorizations = 0;    ///< ma27cd found its factor replaced: re-factorized
+  std::uint64_t solve_failures = 0;            ///< ma27cd could not solve: RHS set to NaN
+  double factor_time_s = 0.0;                  ///< wall time inside ma27bd
+  double solve_time_s = 0.0;                   ///< wall time inside ma27cd
+  double analysis_time_s = 0.0;                ///< wall time inside ma27ad
+  int last_negative_eigenvalues = -1;          ///< INFO(15) of the last successful factorization
 };
 [[nodiscard]] Ma27Statistics GetMa27Statistics();
 void ResetMa27Statistics();
@@ -96,7 +108,11 @@ inline constexpr int kIwHeader = 8;
 /// INFO(1) of a fatal failure specific to this implementation (not an HSL code).
 inline constexpr int kFatalNonFinite = -20;
 inline constexpr int kFatalWorkspace = -21;  ///< IW not set up by Factor (or overwritten)
-inline constexpr int kFatalAnalysis = -22;   ///< the ordering failed (AMD/CAMD out of memory)
+inline constexpr int kFatalAnalysis = -22;
+/// Ipopt 3.11's default ma27_pivtol (the CNTL(1) of its factorizations until IncreaseQuality).
+inline constexpr double kIpoptDefaultPivtol = 1e-8;
+/// Tests only: every factorization goes to the MUMPS fallback (process-wide).
+void ForceMumpsFallbackForTesting(bool force);  ///< the ordering failed (AMD/CAMD out of memory)
 }  // namespace ma27
 
 }  // namespace wheelleg::linsolve
