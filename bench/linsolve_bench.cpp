@@ -87,7 +87,7 @@ void BM_MpcLinearSolverAlternating(benchmark::State& st) {
   const std::vector<mpc::State>& traj = Trajectory();
   Run runs[2];
   mpc::MpcController* controllers[2] = {&mumps, &ldl};
-  double ldl_linear_s = 0.0;
+  double ldl_linear_s = 0.0, ldl_factor_s = 0.0, ldl_solve_s = 0.0;
   std::uint64_t retries = 0, failures = 0, factorizations = 0;
   std::size_t k = 0;
   for (auto _ : st) {
@@ -110,7 +110,10 @@ void BM_MpcLinearSolverAlternating(benchmark::State& st) {
         ldl_linear_s += (after.factor_time_s - before.factor_time_s) +
                         (after.solve_time_s - before.solve_time_s) +
                         (after.analysis_time_s - before.analysis_time_s);
-        retries += after.amd_retries - before.amd_retries;
+        ldl_factor_s += after.factor_time_s - before.factor_time_s;
+        ldl_solve_s += after.solve_time_s - before.solve_time_s;
+        retries +=
+            after.amd_retries - before.amd_retries + after.mumps_fallbacks - before.mumps_fallbacks;
         failures += after.failures - before.failures;
         factorizations += after.factorizations - before.factorizations;
       }
@@ -128,8 +131,10 @@ void BM_MpcLinearSolverAlternating(benchmark::State& st) {
   }
   const double count = static_cast<double>(runs[1].wall_s.size());
   st.counters["ldl_linear_ms"] = 1e3 * ldl_linear_s / count;
+  st.counters["ldl_factor_ms"] = 1e3 * ldl_factor_s / count;
+  st.counters["ldl_backsolve_ms"] = 1e3 * ldl_solve_s / count;
   st.counters["ldl_factorizations"] = static_cast<double>(factorizations) / count;
-  st.counters["ldl_amd_retries"] = static_cast<double>(retries);
+  st.counters["ldl_retries_fallbacks"] = static_cast<double>(retries);
   st.counters["ldl_failures"] = static_cast<double>(failures);
   st.counters["ratio_median"] = Quantile(runs[0].wall_s, 0.5) / Quantile(runs[1].wall_s, 0.5);
   st.counters["ratio_cpu_median"] = Quantile(runs[0].cpu_s, 0.5) / Quantile(runs[1].cpu_s, 0.5);
@@ -137,6 +142,47 @@ void BM_MpcLinearSolverAlternating(benchmark::State& st) {
 }
 BENCHMARK(BM_MpcLinearSolverAlternating)
     ->ArgName("hermite")
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(200)
+    ->Unit(benchmark::kMillisecond);
+
+// One controller, one linear solver (run each in its own process with --benchmark_filter to
+// see a process without MUMPS: its allocations change glibc's mmap threshold, mpc-solvers.md
+// section 16).
+void BM_MpcLinearSolver(benchmark::State& st) {
+  const dynamics::WheelLegModel model(Config().dynamics);
+  mpc::MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.solve_period_s = 0.01;
+  o.linear_solver = st.range(0) == 0 ? linsolve::IpoptLinearSolver::kMumps
+                                     : linsolve::IpoptLinearSolver::kSuiteSparse;
+  mpc::MpcController controller(model, Config().limits, Config().lqr, o);
+  controller.WarmUp(MidLeg());
+  const std::vector<mpc::State>& traj = Trajectory();
+  Run run;
+  std::size_t k = 0;
+  for (auto _ : st) {
+    const bool first_of_run = k % traj.size() == 0;
+    if (first_of_run) controller.ResetWarmStart();
+    const double cpu0 = ThreadCpuS();
+    const mpc::MpcSolution& sol = controller.Solve(traj[k % traj.size()], {}, MidLeg());
+    const double cpu = ThreadCpuS() - cpu0;
+    ++k;
+    if (first_of_run) continue;
+    run.wall_s.push_back(sol.solve_time_s);
+    run.cpu_s.push_back(cpu);
+    run.iterations += sol.iterations;
+    run.fallbacks += sol.fallback ? 1 : 0;
+  }
+  st.counters["median_ms"] = 1e3 * Quantile(run.wall_s, 0.5);
+  st.counters["p99_ms"] = 1e3 * Quantile(run.wall_s, 0.99);
+  st.counters["cpu_median_ms"] = 1e3 * Quantile(run.cpu_s, 0.5);
+  st.counters["iters"] = run.iterations / static_cast<double>(run.wall_s.size());
+  st.counters["fallbacks"] = run.fallbacks;
+}
+BENCHMARK(BM_MpcLinearSolver)
+    ->ArgName("suitesparse")
     ->Arg(0)
     ->Arg(1)
     ->Iterations(200)

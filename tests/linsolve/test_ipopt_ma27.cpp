@@ -13,6 +13,7 @@
 #include <random>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "wheelleg/linsolve/ipopt_linear_solver.hpp"
 #include "wheelleg/lqr/wheel_leg_lqr.hpp"
 #include "wheelleg/mpc/closed_loop.hpp"
@@ -312,6 +313,30 @@ TEST(Ma27Contract, TwoCallersWithOnePatternKeepTheirOwnFactors) {
     EXPECT_NEAR(r2[i], x1(i) / 1.7, 1e-10 * (1.0 + x1.norm()));
   }
   EXPECT_EQ(GetMa27Statistics().solve_refactorizations - before.solve_refactorizations, 2u);
+}
+
+// After the first factorization of a pattern, MA27BD and MA27CD allocate nothing (the caller's
+// arrays given, as Ipopt's interface holds them; its own IW1 / W allocations are not ours).
+TEST(Ma27Contract, FactorAndSolveAllocateNothingAfterTheFirst) {
+  std::mt19937 rng(31);
+  const Kkt k = RandomKkt(&rng, 40, 20, 1e-8);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  ASSERT_EQ(c.Factor(k), 0);
+  std::vector<double> rhs(k.n, 1.0), w(1);
+  std::vector<int> iw1(2 * k.n);
+  c.Solve(&rhs);
+  std::copy(k.a.begin(), k.a.end(), c.a.begin());
+  const testing::AllocationScope scope;
+  for (int round = 0; round < 3; ++round) {
+    ma27::Factor(&c.n, &c.nz, k.irn.data(), k.icn.data(), c.a.data(), &c.la, c.iw.data(), &c.liw,
+                 c.ikeep.data(), &c.nsteps, &c.maxfrt, iw1.data(), c.icntl, c.cntl, c.info);
+    ASSERT_EQ(c.info[0], 0);
+    ma27::Solve(&c.n, c.a.data(), &c.la, c.iw.data(), &c.liw, w.data(), &c.maxfrt, rhs.data(),
+                iw1.data(), &c.nsteps, c.icntl, c.cntl);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(std::isfinite(rhs[0]));
 }
 
 TEST(Ma27Contract, SolveWithoutAFactorReturnsNan) {
