@@ -1,0 +1,246 @@
+// The SuiteSparse solver inside Ipopt (linear_solver ma27 through LSL_setMA27) on the project's
+// MPC, against Ipopt + MUMPS itself as the reference.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "wheelleg/linsolve/ipopt_linear_solver.hpp"
+#include "wheelleg/lqr/wheel_leg_lqr.hpp"
+#include "wheelleg/mpc/closed_loop.hpp"
+#include "wheelleg/mpc/mpc_controller.hpp"
+#include "wheelleg/mpc/transcription.hpp"
+#include "wheelleg/robot/robot_config.hpp"
+
+namespace wheelleg::linsolve {
+namespace {
+
+robot::RobotConfig DmBalance() { return robot::LoadRobotConfig("config/dm_balance.yaml"); }
+
+// The MPC's NLP (mpc::Transcription) as a TNLP, with the options of MpcController's Ipopt
+// application (mpc_controller.cpp MakeIpoptApplication); solution and all multipliers kept.
+class TranscriptionTnlp final : public Ipopt::TNLP {
+ public:
+  explicit TranscriptionTnlp(mpc::Transcription* t, std::vector<double> start)
+      : t_(t), start_(std::move(start)) {}
+  std::vector<double> x, z_l, z_u, lambda;
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_j, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = t_->num_variables();
+    m = t_->num_constraints();
+    nnz_j = t_->jacobian_nonzeros();
+    nnz_h = t_->hessian_nonzeros();
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    t_->Bounds(x_l, x_u);
+    std::fill(g_l, g_l + m, 0.0);
+    std::fill(g_u, g_u + m, 0.0);
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool, Ipopt::Number* x0, bool, Ipopt::Number*,
+                          Ipopt::Number*, Ipopt::Index, bool, Ipopt::Number*) override {
+    std::copy(start_.begin(), start_.begin() + n, x0);
+    return true;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* w, bool, Ipopt::Number& f) override {
+    t_->Prepare(w);
+    f = t_->Objective(w);
+    return true;
+  }
+  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* w, bool, Ipopt::Number* g) override {
+    t_->Prepare(w);
+    t_->ObjectiveGradient(w, g);
+    return true;
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* w, bool, Ipopt::Index, Ipopt::Number* c) override {
+    t_->Prepare(w);
+    t_->Constraints(w, c);
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* w, bool, Ipopt::Index, Ipopt::Index,
+                  Ipopt::Index* r, Ipopt::Index* c, Ipopt::Number* v) override {
+    if (v == nullptr) {
+      t_->JacobianStructure(r, c);
+      return true;
+    }
+    t_->Prepare(w);
+    t_->JacobianValues(v);
+    return true;
+  }
+  bool eval_h(Ipopt::Index, const Ipopt::Number* w, bool, Ipopt::Number sigma, Ipopt::Index,
+              const Ipopt::Number* l, bool, Ipopt::Index, Ipopt::Index* r, Ipopt::Index* c,
+              Ipopt::Number* v) override {
+    if (v == nullptr) {
+      t_->HessianStructure(r, c);
+      return true;
+    }
+    t_->Prepare(w);
+    t_->HessianValues(w, sigma, l, v);
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* w,
+                         const Ipopt::Number* zl, const Ipopt::Number* zu, Ipopt::Index m,
+                         const Ipopt::Number*, const Ipopt::Number* l, Ipopt::Number,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    x.assign(w, w + n);
+    z_l.assign(zl, zl + n);
+    z_u.assign(zu, zu + n);
+    lambda.assign(l, l + m);
+  }
+
+ private:
+  mpc::Transcription* t_;
+  std::vector<double> start_;
+};
+
+struct IpoptRun {
+  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+  int iterations = -1;
+  std::vector<double> x, z_l, z_u, lambda;
+};
+
+IpoptRun SolveWith(IpoptLinearSolver solver, mpc::Transcription* t,
+                   const std::vector<double>& start) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *app->Options();
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("sb", "yes");
+  EXPECT_TRUE(ConfigureIpoptLinearSolver(&o, solver));
+  o.SetStringValue("hessian_approximation", "exact");
+  o.SetStringValue("mu_strategy", "monotone");
+  o.SetStringValue("nlp_scaling_method", "none");
+  o.SetStringValue("fixed_variable_treatment", "make_parameter");
+  o.SetNumericValue("tol", 1e-10);  // tight: the two runs are compared to 1e-6
+  o.SetIntegerValue("max_iter", 200);
+  o.SetIntegerValue("mumps_mem_percent", 5);
+  o.SetIntegerValue("mumps_scaling", 0);
+  o.SetIntegerValue("mumps_permuting_scaling", 0);
+  EXPECT_EQ(app->Initialize(std::string()), Ipopt::Solve_Succeeded);
+  Ipopt::SmartPtr<TranscriptionTnlp> nlp = new TranscriptionTnlp(t, start);
+  IpoptRun run;
+  run.status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(nlp));
+  run.iterations = app->Statistics()->IterationCount();
+  run.x = nlp->x;
+  run.z_l = nlp->z_l;
+  run.z_u = nlp->z_u;
+  run.lambda = nlp->lambda;
+  return run;
+}
+
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0.0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    d = std::max(d, std::abs(a[i] - b[i]));
+  }
+  return d;
+}
+
+class MpcInsideIpopt : public ::testing::TestWithParam<mpc::CollocationScheme> {};
+
+TEST_P(MpcInsideIpopt, SameSolutionAndMultipliersAsMumps) {
+  const robot::RobotConfig robot = DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
+  const lqr::RiccatiResult lqr = lqr::DesignWheelLegLqr(model, l0, robot.lqr, 0.0);
+  ASSERT_TRUE(lqr.ok());
+  mpc::NonlinearWheelLeg nonlinear(model, l0);
+  mpc::Transcription t({20, 0.02, GetParam()});
+  t.SetModel(&nonlinear);
+  t.SetWeights(robot.lqr.q_diag.asDiagonal(), robot.lqr.r_diag.asDiagonal(), lqr.P);
+  t.SetLimits(mpc::BoxLimits::From(robot.limits));
+  int compared = 0;
+  for (const double tilt_rad : {0.05, 0.2, -0.35}) {
+    mpc::State x0 = mpc::State::Zero();
+    x0(0) = tilt_rad;
+    x0(5) = 0.5 * tilt_rad;
+    t.SetInitialState(x0);
+    std::vector<double> start(t.num_variables(), 0.0);
+    for (int j = 0; j < t.num_points(); ++j) {
+      for (int i = 0; i < mpc::kNx; ++i) start[mpc::Transcription::Offset(j) + i] = x0(i);
+    }
+    const IpoptRun mumps = SolveWith(IpoptLinearSolver::kMumps, &t, start);
+    // The fallback path end to end: every factorization of the shim through its MUMPS.
+    ma27::ForceMumpsFallbackForTesting(true);
+    const Ma27Statistics before_forced = GetMa27Statistics();
+    const IpoptRun forced = SolveWith(IpoptLinearSolver::kSuiteSparse, &t, start);
+    const Ma27Statistics after_forced = GetMa27Statistics();
+    ma27::ForceMumpsFallbackForTesting(false);
+    ASSERT_EQ(forced.status, Ipopt::Solve_Succeeded) << "tilt " << tilt_rad;
+    EXPECT_EQ(after_forced.mumps_fallback_successes - before_forced.mumps_fallback_successes,
+              after_forced.factorizations - before_forced.factorizations);
+    EXPECT_EQ(forced.iterations, mumps.iterations);
+    EXPECT_LE(MaxAbsDiff(forced.x, mumps.x), 1e-6) << "forced fallback, tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(forced.lambda, mumps.lambda), 1e-6) << "forced, tilt " << tilt_rad;
+    const Ma27Statistics before = GetMa27Statistics();
+    const IpoptRun ldl = SolveWith(IpoptLinearSolver::kSuiteSparse, &t, start);
+    const Ma27Statistics after = GetMa27Statistics();
+    ASSERT_EQ(mumps.status, Ipopt::Solve_Succeeded) << "tilt " << tilt_rad;
+    ASSERT_EQ(ldl.status, Ipopt::Solve_Succeeded) << "tilt " << tilt_rad;
+    EXPECT_GT(after.factorizations - before.factorizations, 0u);  // it really ran through us
+    EXPECT_EQ(after.failures - before.failures, 0u);
+    EXPECT_LE(ldl.iterations, mumps.iterations) << "tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(ldl.x, mumps.x), 1e-6) << "primal, tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(ldl.lambda, mumps.lambda), 1e-6) << "defect duals, tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(ldl.z_l, mumps.z_l), 1e-6) << "lower bound duals, tilt " << tilt_rad;
+    EXPECT_LE(MaxAbsDiff(ldl.z_u, mumps.z_u), 1e-6) << "upper bound duals, tilt " << tilt_rad;
+    // u0: the inputs at the first node.
+    for (int i = 0; i < mpc::kNu; ++i) {
+      EXPECT_NEAR(ldl.x[mpc::kNx + i], mumps.x[mpc::kNx + i], 1e-6) << "u0, tilt " << tilt_rad;
+    }
+    ++compared;
+  }
+  EXPECT_EQ(compared, 3);
+}
+
+INSTANTIATE_TEST_SUITE_P(Schemes, MpcInsideIpopt,
+                         ::testing::Values(mpc::CollocationScheme::kTrapezoidal,
+                                           mpc::CollocationScheme::kHermiteSimpson));
+
+// The controller with MpcOptions::linear_solver: warm solves along a closed-loop trajectory
+// (as bench/mpc_bench.cpp), the same outputs as the MUMPS controller.
+TEST(MpcControllerLinearSolver, SuiteSparseGivesTheMumpsOutputsOnAWarmTrajectory) {
+  const robot::RobotConfig robot = DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
+  mpc::ClosedLoopOptions lo;
+  lo.controller = mpc::ControllerKind::kLqr;
+  lo.duration_s = 0.6;
+  lo.keep_log = true;
+  mpc::State start = mpc::State::Zero();
+  start(0) = 0.3;
+  const mpc::ClosedLoopResult path = mpc::RunClosedLoop(model, robot.limits, robot.lqr, start, lo);
+  mpc::MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.solve_period_s = 0.01;
+  mpc::MpcController mumps(model, robot.limits, robot.lqr, o);
+  o.linear_solver = IpoptLinearSolver::kSuiteSparse;
+  mpc::MpcController ldl(model, robot.limits, robot.lqr, o);
+  int solves = 0, iterations_mumps = 0, iterations_ldl = 0;
+  for (std::size_t i = 0; i < path.log.size(); i += 10) {
+    const mpc::State& x = path.log[i].x;
+    const mpc::MpcSolution a = mumps.Solve(x, {}, l0);
+    const mpc::MpcSolution& b = ldl.Solve(x, {}, l0);
+    ASSERT_FALSE(a.fallback) << "solve " << solves;
+    ASSERT_FALSE(b.fallback) << "solve " << solves << ": " << mpc::ToString(b.status);
+    EXPECT_LE(b.iterations, a.iterations) << "solve " << solves;
+    EXPECT_LE((b.u0_mpc - a.u0_mpc).cwiseAbs().maxCoeff(), 1e-6) << "solve " << solves;
+    EXPECT_LE((b.k_mpc - a.k_mpc).cwiseAbs().maxCoeff(), 1e-6) << "solve " << solves;
+    iterations_mumps += a.iterations;
+    iterations_ldl += b.iterations;
+    ++solves;
+  }
+  EXPECT_GE(solves, 5);
+  EXPECT_LE(iterations_ldl, iterations_mumps);
+}
+
+}  // namespace
+}  // namespace wheelleg::linsolve
