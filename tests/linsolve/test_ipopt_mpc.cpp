@@ -108,7 +108,7 @@ struct IpoptRun {
 };
 
 IpoptRun SolveWith(IpoptLinearSolver solver, mpc::Transcription* t,
-                   const std::vector<double>& start) {
+                   const std::vector<double>& start, bool start_with_resto = false) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   Ipopt::OptionsList& o = *app->Options();
   o.SetIntegerValue("print_level", 0);
@@ -123,6 +123,7 @@ IpoptRun SolveWith(IpoptLinearSolver solver, mpc::Transcription* t,
   o.SetIntegerValue("mumps_mem_percent", 5);
   o.SetIntegerValue("mumps_scaling", 0);
   o.SetIntegerValue("mumps_permuting_scaling", 0);
+  if (start_with_resto) o.SetStringValue("start_with_resto", "yes");
   EXPECT_EQ(app->Initialize(std::string()), Ipopt::Solve_Succeeded);
   Ipopt::SmartPtr<TranscriptionTnlp> nlp = new TranscriptionTnlp(t, start);
   IpoptRun run;
@@ -201,6 +202,38 @@ TEST_P(MpcInsideIpopt, SameSolutionAndMultipliersAsMumps) {
   EXPECT_EQ(compared, 3);
 }
 
+// Ipopt's restoration phase (forced with start_with_resto): same path and solution as with
+// MUMPS. Ipopt 3.11 condenses the restoration system onto the original augmented system
+// (IpAlgBuilder.cpp: AugRestoSystemSolver wraps the main AugSystemSolver), so the routines see
+// the main pattern with the restoration's values.
+TEST_P(MpcInsideIpopt, RestorationPhaseGivesTheMumpsSolution) {
+  const robot::RobotConfig robot = DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
+  const lqr::RiccatiResult lqr = lqr::DesignWheelLegLqr(model, l0, robot.lqr, 0.0);
+  ASSERT_TRUE(lqr.ok());
+  mpc::NonlinearWheelLeg nonlinear(model, l0);
+  mpc::Transcription t({20, 0.02, GetParam()});
+  t.SetModel(&nonlinear);
+  t.SetWeights(robot.lqr.q_diag.asDiagonal(), robot.lqr.r_diag.asDiagonal(), lqr.P);
+  t.SetLimits(mpc::BoxLimits::From(robot.limits));
+  mpc::State x0 = mpc::State::Zero();
+  x0(0) = 0.2;
+  t.SetInitialState(x0);
+  std::vector<double> start(t.num_variables(), 0.0);
+  const IpoptRun mumps = SolveWith(IpoptLinearSolver::kMumps, &t, start, true);
+  const Ma27Statistics before = GetMa27Statistics();
+  const IpoptRun ldl = SolveWith(IpoptLinearSolver::kSuiteSparse, &t, start, true);
+  const Ma27Statistics after = GetMa27Statistics();
+  ASSERT_EQ(mumps.status, Ipopt::Solve_Succeeded);
+  ASSERT_EQ(ldl.status, Ipopt::Solve_Succeeded);
+  EXPECT_GT(after.factorizations - before.factorizations, 0u);
+  EXPECT_EQ(after.failures - before.failures, 0u);
+  EXPECT_LE(ldl.iterations, mumps.iterations);
+  EXPECT_LE(MaxAbsDiff(ldl.x, mumps.x), 1e-6);
+  EXPECT_LE(MaxAbsDiff(ldl.lambda, mumps.lambda), 1e-6);
+}
+
 INSTANTIATE_TEST_SUITE_P(Schemes, MpcInsideIpopt,
                          ::testing::Values(mpc::CollocationScheme::kTrapezoidal,
                                            mpc::CollocationScheme::kHermiteSimpson));
@@ -240,6 +273,48 @@ TEST(MpcControllerLinearSolver, SuiteSparseGivesTheMumpsOutputsOnAWarmTrajectory
   }
   EXPECT_GE(solves, 5);
   EXPECT_LE(iterations_ldl, iterations_mumps);
+}
+
+}  // namespace
+}  // namespace wheelleg::linsolve
+
+namespace wheelleg::linsolve {
+namespace {
+
+// An infeasible MPC (the case of tests/mpc MpcFailures.InfeasibleBoundsGiveTheLqrInput): the same
+// failed outcome and iterations as with MUMPS, no failure inside the routines.
+TEST(MpcControllerLinearSolver, InfeasibleProblemEndsAsWithMumps) {
+  const robot::RobotConfig robot = DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
+  dynamics::WheelLegLimits limits = robot.limits;
+  limits.theta_max_rad = 0.05;
+  mpc::MpcOptions o;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.transcription.horizon_intervals = 12;  // a pattern no other test here uses
+  mpc::MpcController mumps(model, limits, robot.lqr, o);
+  o.linear_solver = IpoptLinearSolver::kSuiteSparse;
+  mpc::MpcController ldl(model, limits, robot.lqr, o);
+  mpc::State x;
+  x << 0.04, 300.0, 0.0, 0.0, 0.0, 0.0;
+  const mpc::MpcSolution a = mumps.Solve(x, {}, l0);
+  const Ma27Statistics before = GetMa27Statistics();
+  const mpc::MpcSolution& b = ldl.Solve(x, {}, l0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_TRUE(a.fallback);
+  EXPECT_TRUE(b.fallback);
+  EXPECT_EQ(b.status, a.status) << mpc::ToString(b.status) << " vs " << mpc::ToString(a.status);
+  EXPECT_EQ(b.iterations, a.iterations);
+  EXPECT_EQ(b.u0, a.u0);  // both the LQR law
+  EXPECT_EQ(after.failures - before.failures, 0u);
+  EXPECT_EQ(after.solve_failures - before.solve_failures, 0u);
+  const std::uint64_t new_patterns =
+      (after.analyses - before.analyses) - (after.analysis_cache_hits - before.analysis_cache_hits);
+  RecordProperty("new_patterns", std::to_string(new_patterns));
+  RecordProperty("amd_retries", std::to_string(after.amd_retries - before.amd_retries));
+  RecordProperty("mumps_fallbacks", std::to_string(after.mumps_fallbacks - before.mumps_fallbacks));
+  RecordProperty("singular", std::to_string(after.singular - before.singular));
+  EXPECT_GE(new_patterns, 1u);
 }
 
 }  // namespace
