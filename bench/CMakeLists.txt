@@ -40,3 +40,5 @@ wheelleg_add_bench(runtime_bench SOURCES runtime_bench.cpp DEPS wheelleg::estima
 wheelleg_add_bench(realtime_loop_bench SOURCES realtime_loop_bench.cpp DEPS wheelleg::runtime)
 wheelleg_add_bench(bench_planner SOURCES planner_bench.cpp DEPS wheelleg::planner wheelleg::robot)
 target_compile_definitions(bench_planner PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+wheelleg_add_bench(bench_linsolve SOURCES linsolve_bench.cpp DEPS wheelleg::linsolve wheelleg::mpc wheelleg::robot)
+target_compile_definitions(bench_linsolve PRIVATE WHEELLEG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

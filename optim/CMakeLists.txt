@@ -5,4 +5,4 @@ find_package(WheellegMpcDeps REQUIRED)  # cmake/FindWheellegMpcDeps.cmake (also 
 
 wheelleg_add_module(optim
   SOURCES src/ipopt_solver.cpp src/linear_solver_choice.cpp
-  PRIVATE_DEPS wheelleg_deps::ipopt)
+  PRIVATE_DEPS wheelleg::linsolve wheelleg_deps::ipopt)

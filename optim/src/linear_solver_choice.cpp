@@ -1,11 +1,10 @@
 // THE place where the linear solver inside Ipopt is chosen (`linear_solver: mumps | suitesparse`).
-//
-// HOOK for linsolve/ (issue 12, helper h11-lsolve): the SuiteSparse solver implements the MA27
-// calling contract; wiring it means, in kSuiteSparse below, registering its entry points with
-// Debian Ipopt 3.11's loader (LSL_setMA27, HSLLoader.h), setting "linear_solver" to "ma27" (and
-// its options), returning true from LinearSolverAvailable(kSuiteSparse), and linking
-// wheelleg::linsolve PRIVATE to wheelleg_optim. Nothing else in optim/, mpc/ or planner/ changes.
+// kSuiteSparse is linsolve/'s SuiteSparse LDL' behind the MA27 calling contract, registered with
+// Debian Ipopt 3.11's loader (LSL_setMA27) by linsolve::ConfigureIpoptLinearSolver, which also
+// sets "linear_solver ma27" and its options (docs/linsolve.md).
 #include "linear_solver_choice.hpp"
+
+#include "wheelleg/linsolve/ipopt_linear_solver.hpp"
 
 namespace wheelleg::optim {
 
@@ -14,7 +13,7 @@ bool LinearSolverAvailable(LinearSolver solver) {
     case LinearSolver::kMumps:
       return true;
     case LinearSolver::kSuiteSparse:
-      return false;  // not wired yet (see the file comment)
+      return linsolve::RegisterSuiteSparseMa27();
   }
   return false;
 }
@@ -28,7 +27,7 @@ bool ApplyLinearSolver(const IpoptOptions& options, Ipopt::OptionsList* list) {
       list->SetIntegerValue("mumps_permuting_scaling", 0);
       return true;
     case LinearSolver::kSuiteSparse:
-      return false;  // not wired yet: every Solve() returns kLinearSolverUnavailable
+      return linsolve::ConfigureIpoptLinearSolver(list, linsolve::IpoptLinearSolver::kSuiteSparse);
   }
   return false;
 }

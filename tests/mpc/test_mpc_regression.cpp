@@ -163,26 +163,26 @@ TEST(MpcRegression, SolvesMatchTheFixtureRecordedBeforeTheOptimPort) {
 namespace wheelleg::mpc {
 namespace {
 
-// The linear-solver choice reaches the MPC through optim/: a solver this build does not have
-// (suitesparse, until linsolve/ is wired) makes the solve fall back with kSolverError and the
-// LQR input, without running Ipopt; mumps (the default) solves.
-TEST(MpcLinearSolver, AnUnavailableLinearSolverFallsBackToTheLqr) {
+// The linear-solver choice reaches the MPC through optim/: with suitesparse the controller's
+// outputs are those of mumps (the default) on the same state (tests/linsolve compares whole
+// trajectories and multipliers).
+TEST(MpcLinearSolver, SuiteSparseGivesTheMumpsOutputs) {
   const robot::RobotConfig robot = testing::DmBalance();
   const dynamics::WheelLegModel model(robot.dynamics);
   const double l0 = 0.5 * (robot.dynamics.leg_length_min_m + robot.dynamics.leg_length_max_m);
   MpcOptions o;
   o.deadline_s = std::numeric_limits<double>::infinity();
+  MpcController mumps(model, robot.limits, robot.lqr, o);
   o.linear_solver = optim::LinearSolver::kSuiteSparse;
-  MpcController mpc(model, robot.limits, robot.lqr, o);
+  MpcController ldl(model, robot.limits, robot.lqr, o);
   const State x = (State() << 0.1, 0.0, 0.0, 0.0, 0.05, 0.0).finished();
-  const MpcSolution& s = mpc.Solve(x, {}, l0);
-  EXPECT_EQ(s.status, MpcStatus::kSolverError);
-  EXPECT_TRUE(s.fallback);
-  EXPECT_EQ(s.iterations, 0);
-  EXPECT_TRUE(s.u0.isApprox(mpc.LqrInput(x, {})));
-  o.linear_solver = optim::LinearSolver::kMumps;
-  MpcController ok(model, robot.limits, robot.lqr, o);
-  EXPECT_TRUE(MpcSucceeded(ok.Solve(x, {}, l0).status));
+  const MpcSolution a = mumps.Solve(x, {}, l0);
+  const MpcSolution& b = ldl.Solve(x, {}, l0);
+  ASSERT_TRUE(MpcSucceeded(a.status));
+  ASSERT_TRUE(MpcSucceeded(b.status)) << ToString(b.status);
+  EXPECT_LE((b.u0_mpc - a.u0_mpc).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LE((b.k_mpc - a.k_mpc).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LE(b.iterations, a.iterations);
 }
 
 }  // namespace

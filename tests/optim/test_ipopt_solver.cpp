@@ -153,23 +153,29 @@ TEST(IpoptSolver, BusySlotIsAStatusAndTheIterateIsUntouched) {
   EXPECT_TRUE(Succeeded(solver.Solve({}, b.iterate(), &other).status));
 }
 
-TEST(IpoptSolver, SuiteSparseIsReportedUnavailableUntilWired) {
+// linear_solver: suitesparse (linsolve/'s LDL' behind the MA27 contract) reaches Ipopt through
+// optim/ and solves HS071 to the published solution, like MUMPS.
+TEST(IpoptSolver, SuiteSparseSolvesHs071ToThePublishedSolution) {
   EXPECT_TRUE(LinearSolverAvailable(LinearSolver::kMumps));
-  EXPECT_FALSE(LinearSolverAvailable(LinearSolver::kSuiteSparse));
+  EXPECT_TRUE(LinearSolverAvailable(LinearSolver::kSuiteSparse));
   EXPECT_EQ(ParseLinearSolver("mumps"), LinearSolver::kMumps);
   EXPECT_EQ(ParseLinearSolver("suitesparse"), LinearSolver::kSuiteSparse);
   EXPECT_FALSE(ParseLinearSolver("ma27").has_value());
   EXPECT_FALSE(ParseLinearSolver("MUMPS").has_value());
   Hs071 nlp;
   IpoptOptions o;
+  o.max_iterations = 100;
+  o.tolerance = 1e-10;
   o.linear_solver = LinearSolver::kSuiteSparse;
   IpoptSolver solver(&nlp, o);
   Buffers b;
   const SolveResult r = solver.Solve({}, b.iterate());
-  EXPECT_EQ(r.status, SolveStatus::kLinearSolverUnavailable);
-  EXPECT_STREQ(ToString(r.status), "linear_solver_unavailable");
-  EXPECT_FALSE(r.has_solution);
-  EXPECT_EQ(nlp.points, 0);
+  ASSERT_EQ(r.status, SolveStatus::kOptimal) << ToString(r.status);
+  EXPECT_NEAR(r.objective, 17.0140173, 3e-7);  // the published f* (see the file comment)
+  EXPECT_NEAR(b.x[0], 1.00000000, 1e-6);
+  EXPECT_NEAR(b.x[1], 4.74299963, 1e-6);
+  EXPECT_NEAR(b.x[2], 3.82114998, 1e-6);
+  EXPECT_NEAR(b.x[3], 1.37940829, 1e-6);
 }
 
 TEST(IpoptSolver, IterationLimitIsAStatus) {

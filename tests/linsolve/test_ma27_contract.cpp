@@ -1,0 +1,355 @@
+// The MA27-contract routines driven directly with Ipopt 3.11.9's calling sequence
+// (IpMa27TSolverInterface.cpp: ma27id, ma27ad with LIW = 2 (2 NZ + 3 N + 1), IW / A sized from
+// INFO(6) / INFO(5), ma27bd, ma27cd per right-hand side; re-calls on IFLAG -3 / -4); references:
+// dense Eigen algebra and hand calculations.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "wheelleg/linsolve/ipopt_linear_solver.hpp"
+
+namespace wheelleg::linsolve {
+namespace {
+
+// A 1-based triplet KKT matrix in Ipopt's layout: primal rows first, constraint rows last.
+struct Kkt {
+  int n = 0;
+  std::vector<int> irn, icn;
+  std::vector<double> a;
+  void Add(int r, int c, double v) {
+    irn.push_back(r + 1);
+    icn.push_back(c + 1);
+    a.push_back(v);
+  }
+  [[nodiscard]] Eigen::MatrixXd Dense() const {
+    Eigen::MatrixXd k = Eigen::MatrixXd::Zero(n, n);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      k(irn[i] - 1, icn[i] - 1) += a[i];
+      if (irn[i] != icn[i]) k(icn[i] - 1, irn[i] - 1) += a[i];
+    }
+    return k;
+  }
+};
+
+Kkt RandomKkt(std::mt19937* rng, int nx, int m, double delta) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), prob(0.0, 1.0);
+  Kkt k;
+  k.n = nx + m;
+  for (int i = 0; i < nx; ++i) {
+    k.Add(i, i, (prob(*rng) < 0.4 ? -1.0 : 1.0) * (0.5 + prob(*rng)));
+    k.Add(i, i, 0.1);  // a second diagonal term (Ipopt adds D_x + delta_x separately)
+    for (int j = 0; j < i; ++j) {
+      if (prob(*rng) < 0.2) k.Add(i, j, 0.3 * unit(*rng));
+    }
+  }
+  for (int r = 0; r < m; ++r) {
+    k.Add(nx + r, r, 1.0 + prob(*rng));
+    for (int c = 0; c < nx; ++c) {
+      if (c != r && prob(*rng) < 0.2) k.Add(nx + r, c, unit(*rng));
+    }
+    k.Add(nx + r, nx + r, -delta);
+  }
+  return k;
+}
+
+// Ipopt's MA27 interface, reduced to its calls (same sizes and re-call rule).
+struct Ma27Caller {
+  int icntl[30] = {};
+  double cntl[5] = {};
+  int n = 0, nz = 0, nsteps = 0, maxfrt = 0, liw = 0, la = 0;
+  std::vector<int> iw, ikeep;
+  std::vector<double> a;
+  int info[20] = {};
+  int recalls = 0;
+  double pivtol = 1e-8;  // CNTL(1) as Ipopt sets it before each MA27BD (ma27_pivtol)
+
+  Ma27Caller() { ma27::Initialize(icntl, cntl); }
+  int Analyse(const Kkt& k) {
+    n = k.n;
+    nz = static_cast<int>(k.a.size());
+    liw = 2 * (2 * nz + 3 * n + 1);
+    iw.assign(liw, 0);
+    ikeep.assign(3 * n, 0);
+    std::vector<int> iw1(2 * n);
+    int iflag = 0;
+    double ops = 0.0;
+    ma27::Analyse(&n, &nz, k.irn.data(), k.icn.data(), iw.data(), &liw, ikeep.data(), iw1.data(),
+                  &nsteps, &iflag, icntl, cntl, info, &ops);
+    if (info[0] != 0) return info[0];
+    liw = 5 * info[5];
+    iw.assign(liw, 0);
+    la = std::max(nz, 5 * info[4]);
+    a.assign(la, 0.0);
+    return 0;
+  }
+  // Returns INFO(1) of the last MA27BD call; re-calls on -3 / -4 as Ipopt does.
+  int Factor(const Kkt& k) {
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      std::copy(k.a.begin(), k.a.end(), a.begin());
+      std::vector<int> iw1(2 * n);
+      cntl[0] = pivtol;
+      ma27::Factor(&n, &nz, k.irn.data(), k.icn.data(), a.data(), &la, iw.data(), &liw,
+                   ikeep.data(), &nsteps, &maxfrt, iw1.data(), icntl, cntl, info);
+      if (info[0] == -3) {
+        liw = 2 * info[1];
+        iw.assign(liw, 0);
+        ++recalls;
+      } else if (info[0] == -4) {
+        la = 2 * info[1];
+        a.assign(la, 0.0);
+        ++recalls;
+      } else {
+        return info[0];
+      }
+    }
+    return info[0];
+  }
+  void Solve(std::vector<double>* rhs) {
+    std::vector<double> w(std::max(maxfrt, 1));
+    std::vector<int> iw1(std::max(nsteps, 1));
+    ma27::Solve(&n, a.data(), &la, iw.data(), &liw, w.data(), &maxfrt, rhs->data(), iw1.data(),
+                &nsteps, icntl, cntl);
+  }
+};
+
+TEST(Ma27Contract, InertiaAndSolutionMatchDenseAlgebra) {
+  std::mt19937 rng(2024);
+  int checked = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    const int nx = std::uniform_int_distribution<int>(2, 25)(rng);
+    const int m = std::uniform_int_distribution<int>(1, nx)(rng);
+    const Kkt k = RandomKkt(&rng, nx, m, trial % 2 == 0 ? 0.0 : 1e-8);
+    const Eigen::MatrixXd dense = k.Dense();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+    if (!(eig.eigenvalues().cwiseAbs().minCoeff() > 1e-6)) continue;
+    int negative = 0;
+    for (int i = 0; i < k.n; ++i) negative += eig.eigenvalues()(i) < 0.0 ? 1 : 0;
+    Ma27Caller c;
+    ASSERT_EQ(c.Analyse(k), 0);
+    ASSERT_EQ(c.Factor(k), 0) << "trial " << trial;
+    EXPECT_EQ(c.info[14], negative) << "INFO(15), trial " << trial;
+    std::vector<double> rhs(k.n);
+    for (int i = 0; i < k.n; ++i) rhs[i] = std::sin(1.0 + i);
+    const Eigen::VectorXd b = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+    const Eigen::VectorXd expected = dense.fullPivLu().solve(b);
+    c.Solve(&rhs);
+    const Eigen::VectorXd x = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+    EXPECT_LE((dense * x - b).norm(), 1e-10 * (dense.norm() * x.norm() + b.norm()));
+    EXPECT_LE((x - expected).norm(), 1e-7 * (1.0 + expected.norm())) << "trial " << trial;
+    ++checked;
+  }
+  EXPECT_GE(checked, 80);
+}
+
+TEST(Ma27Contract, WorkspaceTooSmallAsksForMoreThenSucceeds) {
+  std::mt19937 rng(1);
+  const Kkt k = RandomKkt(&rng, 6, 3, 1e-8);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  EXPECT_EQ(c.info[5], ma27::kIwHeader);
+  c.liw = 2;  // smaller than the IW header
+  c.iw.assign(2, 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  EXPECT_EQ(c.recalls, 1);
+  c.la = static_cast<int>(k.a.size()) - 1;  // A cannot hold the values
+  c.recalls = 0;
+  ASSERT_EQ(c.Factor(k), 0);
+  EXPECT_EQ(c.recalls, 1);
+  EXPECT_EQ(GetMa27Statistics().workspace_requests - before.workspace_requests, 2u);
+}
+
+TEST(Ma27Contract, SingularMatrixGivesIflagMinus5) {
+  // [1 0 1; 0 1 1; 1 1 0] plus a duplicate of constraint row 3 (hand calculation as in
+  // test_sparse_ldl: the second copy's pivot is exactly 0 in every elimination order).
+  Kkt k;
+  k.n = 4;
+  k.Add(0, 0, 1.0);
+  k.Add(1, 1, 1.0);
+  for (int r = 2; r < 4; ++r) {
+    k.Add(r, 0, 1.0);
+    k.Add(r, 1, 1.0);
+    k.Add(r, r, 0.0);
+  }
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  EXPECT_EQ(c.Factor(k), -5);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.singular - before.singular, 1u);
+  // Retried once with AMD, then confirmed by MUMPS (with pivoting) before reporting.
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 0u);
+}
+
+TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
+  // x1 enters only linearly (zero Hessian diagonal) and is coupled to nothing but the
+  // constraint: eliminated among the primal rows first (CAMD), its pivot is exactly 0; K itself
+  // is nonsingular (det = -1, hand calculation), so another order factorizes it.
+  Kkt k;
+  k.n = 3;
+  k.Add(0, 0, 1.0);
+  k.Add(1, 1, 0.0);
+  k.Add(2, 0, 1.0);
+  k.Add(2, 1, 1.0);
+  k.Add(2, 2, 0.0);
+  ASSERT_NEAR(k.Dense().determinant(), -1.0, 1e-15);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  const int iflag = c.Factor(k);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  // Whichever order AMD picks for this 3x3, either it or the MUMPS fallback factorizes K.
+  ASSERT_EQ(iflag, 0);
+  EXPECT_EQ((after.amd_retry_successes - before.amd_retry_successes) +
+                (after.mumps_fallback_successes - before.mumps_fallback_successes),
+            1u);
+  EXPECT_EQ(c.info[14], 1);  // det < 0 with a positive 1x1 minor: signs +, +, -
+  std::vector<double> rhs = {1.0, 2.0, 3.0};
+  c.Solve(&rhs);
+  // K x = (1, 2, 3): x0 + x2 = 1, x2 = 2, x0 + x1 = 3 -> x = (-1, 4, 2).
+  EXPECT_NEAR(rhs[0], -1.0, 1e-14);
+  EXPECT_NEAR(rhs[1], 4.0, 1e-14);
+  EXPECT_NEAR(rhs[2], 2.0, 1e-14);
+}
+
+// [0 1; 1 0]: nonsingular (eigenvalues +1, -1) but without a 1x1 pivot in any order: both LDL'
+// orderings fail and MUMPS (2x2 pivots) factorizes it.
+TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
+  Kkt k;
+  k.n = 2;
+  k.Add(0, 0, 0.0);
+  k.Add(1, 0, 1.0);
+  k.Add(1, 1, 0.0);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 1u);
+  EXPECT_EQ(c.info[14], 1);
+  std::vector<double> rhs = {1.0, 2.0};
+  c.Solve(&rhs);  // x1 = 1, x0 = 2
+  EXPECT_NEAR(rhs[0], 2.0, 1e-15);
+  EXPECT_NEAR(rhs[1], 1.0, 1e-15);
+}
+
+// Ipopt raises CNTL(1) (IncreaseQuality) after a failed residual test: MUMPS factorizes.
+TEST(Ma27Contract, RaisedPivotToleranceGoesToMumps) {
+  std::mt19937 rng(21);
+  const Kkt k = RandomKkt(&rng, 12, 6, 1e-8);
+  const Eigen::MatrixXd dense = k.Dense();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+  int negative = 0;
+  for (int i = 0; i < k.n; ++i) negative += eig.eigenvalues()(i) < 0.0 ? 1 : 0;
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  c.pivtol = 1e-6;
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.quality_requests - before.quality_requests, 1u);
+  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 1u);
+  EXPECT_EQ(c.info[14], negative);
+  std::vector<double> rhs(k.n, 1.0);
+  c.Solve(&rhs);
+  const Eigen::VectorXd x = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+  const Eigen::VectorXd expected = dense.fullPivLu().solve(Eigen::VectorXd::Ones(k.n));
+  EXPECT_LE((x - expected).norm(), 1e-9 * (1.0 + expected.norm()));
+}
+
+TEST(Ma27Contract, AnalysisIsCachedByPatternAndBadInputIsReported) {
+  std::mt19937 rng(77);
+  const Kkt k = RandomKkt(&rng, 9, 4, 0.0);
+  Ma27Caller first, second;
+  ASSERT_EQ(first.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(second.Analyse(k), 0);
+  EXPECT_EQ(GetMa27Statistics().analysis_cache_hits - before.analysis_cache_hits, 1u);
+  Kkt bad = k;
+  bad.irn[3] = k.n + 1;
+  Ma27Caller c;
+  EXPECT_EQ(c.Analyse(bad), 1);  // MA27's out-of-range code; Ipopt treats it as fatal
+  EXPECT_EQ(c.info[1], 1);
+  Kkt empty;
+  EXPECT_EQ(c.Analyse(empty), -1);  // N < 1
+}
+
+TEST(Ma27Contract, TwoCallersWithOnePatternKeepTheirOwnFactors) {
+  std::mt19937 rng(8);
+  Kkt k1 = RandomKkt(&rng, 10, 5, 1e-8);
+  Kkt k2 = k1;
+  for (double& v : k2.a) v *= 1.7;
+  Ma27Caller c1, c2;
+  ASSERT_EQ(c1.Analyse(k1), 0);
+  ASSERT_EQ(c2.Analyse(k2), 0);
+  ASSERT_EQ(c1.Factor(k1), 0);
+  ASSERT_EQ(c2.Factor(k2), 0);  // replaces the shared factor of the pattern
+  const Ma27Statistics before = GetMa27Statistics();
+  std::vector<double> r1(k1.n, 1.0), r2(k2.n, 1.0);
+  c1.Solve(&r1);  // must re-factorize from its own values
+  c2.Solve(&r2);
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(k1.n);
+  const Eigen::VectorXd x1 = k1.Dense().fullPivLu().solve(ones);
+  for (int i = 0; i < k1.n; ++i) {
+    EXPECT_NEAR(r1[i], x1(i), 1e-10 * (1.0 + x1.norm()));
+    EXPECT_NEAR(r2[i], x1(i) / 1.7, 1e-10 * (1.0 + x1.norm()));
+  }
+  EXPECT_EQ(GetMa27Statistics().solve_refactorizations - before.solve_refactorizations, 2u);
+}
+
+// After the first factorization of a pattern, MA27BD and MA27CD allocate nothing (the caller's
+// arrays given, as Ipopt's interface holds them; its own IW1 / W allocations are not ours).
+TEST(Ma27Contract, FactorAndSolveAllocateNothingAfterTheFirst) {
+  std::mt19937 rng(31);
+  const Kkt k = RandomKkt(&rng, 40, 20, 1e-8);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  ASSERT_EQ(c.Factor(k), 0);
+  std::vector<double> rhs(k.n, 1.0), w(1);
+  std::vector<int> iw1(2 * k.n);
+  c.Solve(&rhs);
+  std::copy(k.a.begin(), k.a.end(), c.a.begin());
+  const testing::AllocationScope scope;
+  for (int round = 0; round < 3; ++round) {
+    ma27::Factor(&c.n, &c.nz, k.irn.data(), k.icn.data(), c.a.data(), &c.la, c.iw.data(), &c.liw,
+                 c.ikeep.data(), &c.nsteps, &c.maxfrt, iw1.data(), c.icntl, c.cntl, c.info);
+    ASSERT_EQ(c.info[0], 0);
+    ma27::Solve(&c.n, c.a.data(), &c.la, c.iw.data(), &c.liw, w.data(), &c.maxfrt, rhs.data(),
+                iw1.data(), &c.nsteps, c.icntl, c.cntl);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(std::isfinite(rhs[0]));
+}
+
+TEST(Ma27Contract, SolveWithoutAFactorReturnsNan) {
+  std::mt19937 rng(4);
+  const Kkt k = RandomKkt(&rng, 4, 2, 0.0);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);  // no Factor: IW holds no factor header
+  std::vector<double> rhs(k.n, 1.0);
+  c.Solve(&rhs);
+  for (double v : rhs) EXPECT_TRUE(std::isnan(v));
+}
+
+TEST(IpoptLinearSolverChoice, ParsesNamesAndRegisters) {
+  EXPECT_EQ(ParseIpoptLinearSolver("mumps"), IpoptLinearSolver::kMumps);
+  EXPECT_EQ(ParseIpoptLinearSolver("suitesparse"), IpoptLinearSolver::kSuiteSparse);
+  EXPECT_FALSE(ParseIpoptLinearSolver("ma27").has_value());
+  EXPECT_FALSE(ParseIpoptLinearSolver("").has_value());
+  EXPECT_STREQ(ToString(IpoptLinearSolver::kSuiteSparse), "suitesparse");
+  EXPECT_TRUE(RegisterSuiteSparseMa27());
+  EXPECT_FALSE(ConfigureIpoptLinearSolver(nullptr, IpoptLinearSolver::kMumps));
+}
+
+}  // namespace
+}  // namespace wheelleg::linsolve
