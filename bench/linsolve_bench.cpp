@@ -155,8 +155,8 @@ void BM_MpcLinearSolver(benchmark::State& st) {
   mpc::MpcOptions o;
   o.deadline_s = std::numeric_limits<double>::infinity();
   o.solve_period_s = 0.01;
-  o.linear_solver = st.range(0) == 0 ? linsolve::IpoptLinearSolver::kMumps
-                                     : linsolve::IpoptLinearSolver::kSuiteSparse;
+  o.linear_solver =
+      st.range(0) == 0 ? optim::LinearSolver::kMumps : optim::LinearSolver::kSuiteSparse;
   mpc::MpcController controller(model, Config().limits, Config().lqr, o);
   controller.WarmUp(MidLeg());
   const std::vector<mpc::State>& traj = Trajectory();
