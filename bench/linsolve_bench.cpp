@@ -90,7 +90,7 @@ void BM_MpcLinearSolverAlternating(benchmark::State& st) {
   double ldl_linear_s = 0.0, ldl_factor_s = 0.0, ldl_solve_s = 0.0;
   std::uint64_t retries = 0, failures = 0, factorizations = 0;
   std::size_t k = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     const bool first_of_run = k % traj.size() == 0;
     const mpc::State& x = traj[k % traj.size()];
     ++k;
@@ -162,7 +162,7 @@ void BM_MpcLinearSolver(benchmark::State& st) {
   const std::vector<mpc::State>& traj = Trajectory();
   Run run;
   std::size_t k = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     const bool first_of_run = k % traj.size() == 0;
     if (first_of_run) controller.ResetWarmStart();
     const double cpu0 = ThreadCpuS();
@@ -226,7 +226,7 @@ void BM_SparseLdlFactorSolve(benchmark::State& st) {
     return;
   }
   std::vector<double> rhs(nx + m, 1.0);
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     const linsolve::LdlFactorResult f = solver.Factor(values);
     benchmark::DoNotOptimize(f);
     (void)solver.Solve(rhs);

@@ -26,7 +26,7 @@ void BM_VerticalJump(benchmark::State& st) {
   if (warm) (void)p.Solve();
   double iterations = 0.0, accepted = 0.0, count = 0.0;
   int k = 0;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     p.SetApexRise(warm && (k++ % 2 == 0) ? 0.16 : 0.15);
     const planner::JumpPlan plan = warm ? p.SolveWarm() : p.Solve();
     iterations += plan.iterations;

@@ -109,7 +109,7 @@ void BM_ScenarioBalance(benchmark::State& st) {
   const sim::Scenario sc = sim::LoadScenario(WHEELLEG_SOURCE_DIR "/scenarios/balance.yaml", robot);
   double simulated = 0.0, wall = 0.0;
   bool ok = true;
-  for (auto _ : st) {
+  for ([[maybe_unused]] auto _ : st) {
     st.PauseTiming();
     sim::ScenarioRunOptions o;
     if (mpc) o.mpc = sim::SimulatedMpc(robot);
