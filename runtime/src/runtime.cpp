@@ -419,8 +419,12 @@ void Runtime::ComputeBalance(double now_s) noexcept {
   u_mpc_.setConstant(std::numeric_limits<double>::quiet_NaN());
   // MPC plan: fresh and usable -> blend towards it; otherwise blend back to the LQR (the last
   // plan's law is kept for the blend-out so the torque moves continuously).
+  // The MPC balances in kBalance only: stand-up moves the leg length at up to
+  // control.leg_length.max_rate_mps, which the MPC's fixed-L0 model does not describe (measured:
+  // rm_infantry stood up under the MPC oscillated at +-0.2 m/s and never settled); stand-up runs
+  // the LQR schedule, and the MPC blends in once balance is reached.
   bool fresh = false;
-  if (c.balance == robot::BalanceLaw::kMpc) {
+  if (c.balance == robot::BalanceLaw::kMpc && modes_.mode() == Mode::kBalance) {
     MpcPlan p;
     if (mpc_plans_.TakeLatest(&p)) {
       ++counters_.mpc_plans_taken;
