@@ -18,6 +18,7 @@
 #include <random>
 #include <vector>
 
+#include "bench_mpc_states.hpp"
 #include "bench_robot.hpp"
 #include "wheelleg/linsolve/ipopt_linear_solver.hpp"
 #include "wheelleg/linsolve/sparse_ldl.hpp"
@@ -30,26 +31,8 @@ using namespace wheelleg;
 
 const robot::RobotConfig& Config() { return wheelleg::bench::DmBalance(); }
 
-double MidLeg() {
-  return 0.5 * (Config().dynamics.leg_length_min_m + Config().dynamics.leg_length_max_m);
-}
-
-const std::vector<mpc::State>& Trajectory() {
-  static const std::vector<mpc::State> states = [] {
-    const dynamics::WheelLegModel model(Config().dynamics);
-    mpc::ClosedLoopOptions o;
-    o.controller = mpc::ControllerKind::kLqr;
-    o.duration_s = 2.0;
-    o.keep_log = true;
-    mpc::State x0 = mpc::State::Zero();
-    x0(0) = 0.3;
-    const mpc::ClosedLoopResult r = mpc::RunClosedLoop(model, Config().limits, Config().lqr, x0, o);
-    std::vector<mpc::State> out;
-    for (std::size_t i = 0; i < r.log.size(); i += 10) out.push_back(r.log[i].x);
-    return out;
-  }();
-  return states;
-}
+using wheelleg::bench::MidLeg;
+using wheelleg::bench::Trajectory;
 
 double ThreadCpuS() {
   timespec ts{};

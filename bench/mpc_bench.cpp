@@ -16,6 +16,7 @@
 #include <limits>
 #include <vector>
 
+#include "bench_mpc_states.hpp"
 #include "bench_robot.hpp"
 #include "wheelleg/mpc/closed_loop.hpp"
 #include "wheelleg/mpc/mpc_controller.hpp"
@@ -26,26 +27,8 @@ using namespace wheelleg;
 
 const robot::RobotConfig& Config() { return wheelleg::bench::DmBalance(); }
 
-double MidLeg() {
-  return 0.5 * (Config().dynamics.leg_length_min_m + Config().dynamics.leg_length_max_m);
-}
-
-const std::vector<mpc::State>& Trajectory() {
-  static const std::vector<mpc::State> states = [] {
-    const dynamics::WheelLegModel model(Config().dynamics);
-    mpc::ClosedLoopOptions o;
-    o.controller = mpc::ControllerKind::kLqr;
-    o.duration_s = 2.0;
-    o.keep_log = true;
-    mpc::State x0 = mpc::State::Zero();
-    x0(0) = 0.3;
-    const mpc::ClosedLoopResult r = mpc::RunClosedLoop(model, Config().limits, Config().lqr, x0, o);
-    std::vector<mpc::State> out;
-    for (std::size_t i = 0; i < r.log.size(); i += 10) out.push_back(r.log[i].x);
-    return out;
-  }();
-  return states;
-}
+using wheelleg::bench::MidLeg;
+using wheelleg::bench::Trajectory;
 
 void BM_MpcSolve(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0));
