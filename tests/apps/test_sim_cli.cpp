@@ -6,6 +6,7 @@
 #include <png.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -110,6 +111,36 @@ TEST(SimCli, StandUpRunWritesLogPlotsAndANonBlankFilmstrip) {
   ASSERT_EQ(times.size(), 3U);
   EXPECT_NEAR(times[1].get<double>(), 2.0, 0.002);  // every duration / frames = 2 s
   EXPECT_TRUE(j["notes"].dump().find("video off") != std::string::npos) << j["notes"];
+}
+
+// The MP4 (ffmpeg is one of scripts/wheelleg's packages): decoded by ffprobe, independent of the
+// encoder pipe: h264, 320 x 240, 25 frames per simulated second (balance runs 5 s from t = 0).
+// Without ffmpeg on PATH the run says so and writes no video.
+TEST(SimCli, VideoIsAnMp4OfTheWholeRunWhenFfmpegIsOnPath) {
+  const std::string out = TempDir("video");
+  const auto r = RunCli(
+      "sim --robot config/dm_balance.yaml --scenario balance --frames 0 --no-plots --json --out " +
+      out);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const fs::path video = fs::path(out) / "balance" / "video.mp4";
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0) {
+    EXPECT_FALSE(fs::exists(video));
+    EXPECT_NE(j["notes"].dump().find("ffmpeg not on PATH"), std::string::npos) << j["notes"];
+    return;
+  }
+  ASSERT_TRUE(fs::is_regular_file(video)) << j["notes"];
+  EXPECT_EQ(j["outputs"]["video"], video.string());
+  const fs::path probe = fs::path(out) / "probe.txt";
+  ASSERT_EQ(std::system(("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                         "stream=codec_name,width,height,nb_read_frames -of csv=p=0 \"" +
+                         video.string() + "\" > \"" + probe.string() + "\"")
+                            .c_str()),
+            0);
+  std::ifstream in(probe);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, "h264,320,240,125");
 }
 
 TEST(SimCli, ProgressLinesOnStderrWithoutJson) {
