@@ -2,6 +2,7 @@
 // hold"): stand-up, balance, speed and leg-length commands, pushes, faults, MPC fallback.
 
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
 #include <algorithm>
 #include <atomic>
@@ -597,6 +598,118 @@ TEST(RuntimeSil, FollowsAYawRateCommandInItsSense) {
       EXPECT_NEAR(turned, rate, 0.15);
       EXPECT_EQ(sil->mode(), Mode::kBalance);
     }
+  }
+}
+
+/// The base's roll from the plant's world pose (mjData, independent of the runtime's estimate):
+/// REP-103, > 0 left side up (the base's y axis rising).
+double TrueRollRad(const MujocoPlant& plant) {
+  const int base = mj_name2id(plant.model(), mjOBJ_BODY, "base");
+  const double* q = plant.data()->xquat + 4 * base;  // w, x, y, z
+  const Eigen::Quaterniond r(q[0], q[1], q[2], q[3]);
+  const Eigen::Vector3d y_axis = r * Eigen::Vector3d::UnitY();
+  return std::asin(std::clamp(y_axis.z(), -1.0, 1.0));
+}
+
+// Roll: the leg-force difference -+ (k_r roll + d_r droll) (docs/runtime.md section 9). A
+// steady lateral force (world +y, to the left) at the body's height rolls the body left side
+// down (roll < 0) and loads the left leg; the roll term then pushes harder on the left leg (lifts
+// the low side). With the term the steady roll must be smaller than with k_r = d_r = 0, and the
+// leg-length difference L_left - L_right smaller in magnitude (a flipped sign makes both larger).
+TEST(RuntimeSil, RollTermLiftsTheLowSideUnderASteadyLateralForce) {
+  for (const char* preset : kPresets) {
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    const double l0 = robot.control.stand_leg_length_m;
+    const double force_n = 0.15 * TotalMass(robot) * robot.dynamics.gravity_mps2;
+    double roll[2] = {0.0, 0.0}, dl[2] = {0.0, 0.0};
+    for (int with = 0; with < 2; ++with) {
+      robot::RobotConfig r = robot;
+      if (with == 0) {
+        r.control.roll_stiffness_n_per_rad = 0.0;
+        r.control.roll_damping_n_s_per_rad = 0.0;
+      }
+      auto sil = Balanced(r);
+      ASSERT_NE(sil, nullptr);
+      ASSERT_EQ(sil->rig.plant.SetExternalForce(Eigen::Vector3d(0.0, force_n, 0.0), l0 + 0.05),
+                SimStatus::kOk);
+      ASSERT_TRUE(sil->Run(1.5));
+      // Mean over the last 0.5 s (steady state).
+      double roll_sum = 0.0, dl_sum = 0.0;
+      int n = 0;
+      ASSERT_TRUE(sil->Run(0.5, [&] {
+        roll_sum += TrueRollRad(sil->rig.plant);
+        dl_sum += sil->truth.legs[0].leg_length_m - sil->truth.legs[1].leg_length_m;
+        ++n;
+        return false;
+      }));
+      roll[with] = roll_sum / n;
+      dl[with] = dl_sum / n;
+      EXPECT_EQ(sil->mode(), Mode::kBalance);
+    }
+    std::printf(
+        "%s: lateral force %.1f N at %.3f m: steady roll %.5f rad, L_l - L_r %.5f m without the "
+        "roll term; %.5f rad, %.5f m with it (k_r %.2f N/rad)\n",
+        preset, force_n, l0 + 0.05, roll[0], dl[0], roll[1], dl[1],
+        robot.control.roll_stiffness_n_per_rad);
+    EXPECT_LT(roll[0], 0.0);  // the force rolls the body left side down
+    EXPECT_LT(dl[0], 0.0);    // the loaded left leg shorter
+    EXPECT_LT(std::abs(roll[1]), std::abs(roll[0]));
+    EXPECT_LT(std::abs(dl[1]), std::abs(dl[0]));
+  }
+}
+
+// Simulated time, not a speed test (timings are benchmarks): 10 s of balance with the runtime
+// stepped once per CAN cycle. Its own accounting must show no missed cycle: the cycle counter
+// advanced by exactly 10 s / loop period, every logged record's cycle_dt_s (transport clock
+// between Steps) is one loop period, the cycle numbers are consecutive, the log dropped nothing,
+// and no bus cycle reported an error.
+TEST(RuntimeSil, TenSecondsOfBalanceRunEveryCycleWithNoneMissed) {
+  for (std::size_t k = 0; k < std::size(kPresets); ++k) {
+    const char* preset = kPresets[k];
+    SCOPED_TRACE(preset);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(preset);
+    const std::string path =
+        ::testing::TempDir() + "runtime_sil_ten_s_" + std::to_string(k) + ".wlog";
+    RuntimeSil sil(robot);
+    runtime::LogWriter log(path);
+    ASSERT_TRUE(sil.Start(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0}, &log));
+    ASSERT_TRUE(sil.StandUp());
+    const std::uint64_t c0 = sil.rt->counters().cycles;
+    const std::uint64_t steps0 = sil.cycles;
+    const auto wall0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(sil.Run(10.0));
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const double period = robot.loop_period_s();
+    const auto expected = static_cast<std::uint64_t>(std::lround(10.0 / period));
+    log.Close();
+    const runtime::RuntimeCounters c = sil.rt->counters();
+    // Information only (a benchmark, not asserted): the machine may be loaded.
+    std::printf("%s: 10 s simulated: %llu cycles of %.1f ms in %.2f s wall\n", preset,
+                static_cast<unsigned long long>(c.cycles - c0), 1e3 * period, wall_s);
+    EXPECT_EQ(sil.mode(), Mode::kBalance);
+    EXPECT_EQ(sil.cycles - steps0, expected);
+    EXPECT_EQ(c.cycles - c0, expected);
+    EXPECT_EQ(c.cycles, sil.cycles);
+    EXPECT_EQ(c.cycle_errors, 0u);
+    EXPECT_EQ(log.dropped(), 0u);
+    const runtime::LogParseResult r = runtime::ReadLogFile(path);
+    ASSERT_TRUE(r.ok) << r.error;
+    ASSERT_EQ(r.log.record_count, sil.cycles);
+    const int cycle = r.log.FieldIndex("cycle");
+    const int dt = r.log.FieldIndex("cycle_dt_s");
+    ASSERT_GE(cycle, 0);
+    ASSERT_GE(dt, 0);
+    const std::size_t w = r.log.fields.size();
+    std::size_t bad_dt = 0, bad_cycle = 0;
+    for (std::size_t i = 0; i < r.log.record_count; ++i) {
+      if (r.log.words[i * w + static_cast<std::size_t>(cycle)] != i) ++bad_cycle;
+      // The first Step has no previous one (nominal period by definition).
+      if (std::abs(r.log.Value(i, static_cast<std::size_t>(dt)) - period) > 1e-9) ++bad_dt;
+    }
+    EXPECT_EQ(bad_cycle, 0u);
+    EXPECT_EQ(bad_dt, 0u);
   }
 }
 
