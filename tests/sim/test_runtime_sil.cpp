@@ -656,6 +656,19 @@ TEST(RuntimeSil, RollTermLiftsTheLowSideUnderASteadyLateralForce) {
     EXPECT_LT(dl[0], 0.0);    // the loaded left leg shorter
     EXPECT_LT(std::abs(roll[1]), std::abs(roll[0]));
     EXPECT_LT(std::abs(dl[1]), std::abs(dl[0]));
+    // Hand calculation of the size: the wheel loads are fixed by statics (the lateral force's
+    // moment), so in steady state each leg's length PD absorbs the roll term's force change
+    // -+k_r roll: L_left - L_right changes by 2 k_r |roll| / k_L, k_L = (M/2 + mp/4) w_L^2.
+    // First order only (it ignores the smaller load transfer of the less rolled body and the
+    // tyres' compliance; the SIL gives 72 % / 93 % of it on dm / rm), hence the wide band: it
+    // checks the size, the two comparisons above the sign.
+    const double k_leg = (0.5 * robot.dynamics.body_mass_kg + 0.25 * robot.dynamics.leg_mass_kg) *
+                         std::pow(robot.control.leg_natural_frequency_radps, 2);
+    const double predicted_m =
+        2.0 * robot.control.roll_stiffness_n_per_rad * std::abs(roll[1]) / k_leg;
+    std::printf("%s: change of L_l - L_r %.3g m, hand calculation %.3g m\n", preset, dl[1] - dl[0],
+                predicted_m);
+    EXPECT_NEAR(dl[1] - dl[0], predicted_m, 0.5 * predicted_m);
   }
 }
 
