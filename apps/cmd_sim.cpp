@@ -139,12 +139,16 @@ class FrameRecorder {
       sim::Image s;
       s.width = static_cast<int>(strip_.size()) * (kFrameWidth + kGap) - kGap;
       s.height = kFrameHeight;
-      s.rgb.assign(static_cast<std::size_t>(3 * s.width * s.height), 255);
+      s.rgb.assign(
+          std::size_t{3} * static_cast<std::size_t>(s.width) * static_cast<std::size_t>(s.height),
+          255);
       for (std::size_t k = 0; k < strip_.size(); ++k) {
         for (int y = 0; y < kFrameHeight; ++y) {
-          const auto* src = &strip_[k].rgb[static_cast<std::size_t>(3 * y * kFrameWidth)];
-          auto* dst = &s.rgb[static_cast<std::size_t>(
-              3 * (y * s.width + static_cast<int>(k) * (kFrameWidth + kGap)))];
+          const auto* src = &strip_[k].rgb[std::size_t{3} * static_cast<std::size_t>(y) *
+                                           static_cast<std::size_t>(kFrameWidth)];
+          auto* dst = &s.rgb[std::size_t{3} *
+                             (static_cast<std::size_t>(y) * static_cast<std::size_t>(s.width) +
+                              k * static_cast<std::size_t>(kFrameWidth + kGap))];
           std::copy(src, src + 3 * kFrameWidth, dst);
         }
       }

@@ -354,7 +354,7 @@ long ConfigSection::Integer(std::string_view key, long min_value, long max_value
 
 std::vector<double> ConfigSection::Numbers(std::string_view key, std::size_t count,
                                            const Range& range) const {
-  const std::vector<double> placeholder(count != 0 ? count : 1, PlaceholderIn(range));
+  std::vector<double> placeholder(count != 0 ? count : 1, PlaceholderIn(range));
   YAML::Node n;
   if (!Lookup(key, &n)) return placeholder;
   if (!n.IsSequence()) {
@@ -385,7 +385,7 @@ std::vector<double> ConfigSection::Numbers(std::string_view key, std::size_t cou
 
 std::string ConfigSection::String(std::string_view key,
                                   const std::vector<std::string>& allowed) const {
-  const std::string placeholder = allowed.empty() ? std::string() : allowed.front();
+  std::string placeholder = allowed.empty() ? std::string() : allowed.front();
   YAML::Node n;
   if (!Lookup(key, &n)) return placeholder;
   if (!n.IsScalar()) {

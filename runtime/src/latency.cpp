@@ -63,7 +63,8 @@ double CompensatedLoopSpectralRadius(const MatrixXd& a, const MatrixXd& b, const
   const Eigen::VectorXcd eig = phi.eigenvalues();
   double rho = 0.0;
   for (Index i = 0; i < eig.size(); ++i) rho = std::max<double>(rho, std::abs(eig[i]));
-  return std::isfinite(rho) ? rho : kInf;
+  if (!std::isfinite(rho)) return kInf;
+  return rho;
 }
 
 CompensatedLoopMargin CompensatedLoopMarginOf(const MatrixXd& a, const MatrixXd& b,
@@ -83,7 +84,8 @@ CompensatedLoopMargin CompensatedLoopMarginOf(const MatrixXd& a, const MatrixXd&
   }
   const double step = period_s / 8.0;
   double stable = 0.0;
-  for (double t = step; t <= max_extra_delay_s + 1e-15; t += step) {
+  for (int n = 1; n * step <= max_extra_delay_s + 1e-15; ++n) {
+    const double t = n * step;
     if (rho(t) < 1.0) {
       stable = t;
       continue;

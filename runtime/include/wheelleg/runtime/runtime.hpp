@@ -103,7 +103,8 @@ struct RuntimeCounters {
   std::uint64_t cycle_errors = 0;      ///< bus Cycle() reports not kOk
 };
 
-class Runtime {
+// One instance per process, members grouped by role: its padding does not matter.
+class Runtime {  // NOLINT(clang-analyzer-optin.performance.Padding)
  public:
   /// Throws common::ConfigError naming the problem: a bus of robot.can missing from io.buses (or
   /// in another order), a motor of `legs:` not on its bus, no IMU, no operator source, a gain

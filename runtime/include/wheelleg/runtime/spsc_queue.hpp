@@ -75,8 +75,9 @@ class SpscQueue {
   alignas(kCacheLine) std::array<T, N> slots_{};
 };
 
+// The padding is the point: producer and consumer indices on separate cache lines.
 template <typename T>
-class Mailbox {
+class Mailbox {  // NOLINT(clang-analyzer-optin.performance.Padding)
   static_assert(std::is_trivially_copyable_v<T>, "Mailbox carries trivially copyable values");
 
  public:

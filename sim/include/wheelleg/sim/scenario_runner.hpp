@@ -138,7 +138,8 @@ struct PushOutcome {
   double settle_s = 0.0;   ///< settle time after it (NaN if not settled)
 };
 
-struct ScenarioResult {
+// One per run, fields grouped by meaning: its padding does not matter.
+struct ScenarioResult {  // NOLINT(clang-analyzer-optin.performance.Padding)
   std::string scenario;
   bool success = false;
   std::vector<CriterionResult> criteria;
