@@ -316,6 +316,10 @@ void BecomeUnprivileged() {
 }
 
 TEST(RealtimeOptionsDeathTest, RefusedWithoutPrivilegeAndReportedWithErrnoText) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ASan intercepts mlockall as a no-op returning 0: the refusal is not observable "
+                  "here (the Release run checks it)";
+#endif
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   // Not required: both refusals reported (EPERM: no CAP_SYS_NICE / RLIMIT_RTPRIO 0; mlockall
   // with RLIMIT_MEMLOCK 0 and no CAP_IPC_LOCK: EPERM), the loop still runs its cycles.

@@ -371,7 +371,10 @@ TEST(RuntimeSil, StepAllocatesNothing) {
   const robot::RobotConfig robot = robot::LoadRobotConfig(kPresets[1]);
   auto sil = Balanced(robot);
   ASSERT_NE(sil, nullptr);
-  ASSERT_TRUE(wheelleg::testing::MallocIsCounted());
+  if (!wheelleg::testing::MallocIsCounted()) {
+    GTEST_SKIP() << "malloc is not counted in this build (sanitizers own malloc); the Release "
+                    "run of this test counts it";
+  }
   sil->op.command.forward_speed_mps = 0.2;
   std::size_t allocations = 0;
   int steps = 0;
