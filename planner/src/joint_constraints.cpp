@@ -1,6 +1,7 @@
 #include "wheelleg/planner/joint_constraints.hpp"
 
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include "wheelleg/common/config_section.hpp"
@@ -41,14 +42,29 @@ std::array<double, kNy> ReducedValues(const double* z) {
   return y;
 }
 
-/// tau = J^T (F/2, Tp/2), w = J^-1 (dL0, dphi0) of one leg, generic in the scalar type.
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+/// The multiple of 2 pi that moves angle a nearest to the middle of [lo, hi] (the window
+/// FiveBar::Inverse puts its joint angles in; the same for ranges narrower than 2 pi).
+double WindowShift(double a, double lo, double hi) {
+  return std::round((0.5 * (lo + hi) - a) / kTwoPi) * kTwoPi;
+}
+
+/// tau = J^T (F/2, Tp/2), w = J^-1 (dL0, dphi0) and q = (phi1, phi4) (IK, in the window of the
+/// joint limits) of one leg, generic in the scalar type.
 template <typename S>
-bool Mapping(const kinematics::FiveBarParams& p, const S* y, S* tau, S* w) noexcept {
+bool Mapping(const kinematics::FiveBarParams& p, const S* y, S* tau, S* w, S* q) noexcept {
   S phi1, phi4, cx, cy;
   if (!kg::Inverse(p.geometry, p.assembly_mode, y[kYLegLength], y[kYPhi0], &phi1, &phi4, &cx,
                    &cy)) {
     return false;
   }
+  const auto& lim = p.limits;
+  // A constant shift by whole turns: the derivatives are those of the closed form.
+  phi1 = phi1 + WindowShift(kg::ValueOf(phi1), lim.phi1_min_rad, lim.phi1_max_rad);
+  phi4 = phi4 + WindowShift(kg::ValueOf(phi4), lim.phi4_min_rad, lim.phi4_max_rad);
+  q[0] = phi1;
+  q[1] = phi4;
   kg::Pose<S> pose;
   if (!kg::Forward(p.geometry, p.singular_sin_min, phi1, phi4, &pose)) return false;
   // The FK branch must reproduce the target (the wheel below B->D), as FiveBar::Inverse checks.
@@ -72,11 +88,14 @@ template <typename S>
 bool Rows(const kinematics::FiveBarParams& p, double slope, const S* y, S* g) noexcept {
   S tau[2];
   S w[2];
-  if (!Mapping(p, y, tau, w)) return false;
+  S q[2];
+  if (!Mapping(p, y, tau, w, q)) return false;
   g[0] = tau[0];
   g[1] = tau[1];
   g[2] = tau[0] + slope * w[0];
   g[3] = tau[1] + slope * w[1];
+  g[4] = q[0];
+  g[5] = q[1];
   return true;
 }
 
@@ -103,16 +122,22 @@ JointConstraints::JointConstraints(const kinematics::FiveBar& leg, const JointMo
 }
 
 void JointConstraints::Bounds(double* lower, double* upper) const {
-  for (int r = 0; r < kRows; ++r) {
+  for (int r = 0; r < kTorqueRows; ++r) {
     lower[r] = -limits_.torque_max_nm;
     upper[r] = limits_.torque_max_nm;
   }
+  const kinematics::JointLimits& l = params_.limits;
+  lower[kAngleRow1] = l.phi1_min_rad;
+  upper[kAngleRow1] = l.phi1_max_rad;
+  lower[kAngleRow4] = l.phi4_min_rad;
+  upper[kAngleRow4] = l.phi4_max_rad;
 }
 
 bool JointConstraints::JointTorqueAndSpeed(const double* z, double* torque_nm,
                                            double* speed_radps) const noexcept {
   const std::array<double, kNy> y = ReducedValues(z);
-  if (!Mapping(params_, y.data(), torque_nm, speed_radps)) return false;
+  double q[2];
+  if (!Mapping(params_, y.data(), torque_nm, speed_radps, q)) return false;
   return std::isfinite(torque_nm[0]) && std::isfinite(torque_nm[1]) &&
          std::isfinite(speed_radps[0]) && std::isfinite(speed_radps[1]);
 }
@@ -201,6 +226,10 @@ const char* JointConstraints::RowName(int row) {
       return "torque-speed line 1";
     case 3:
       return "torque-speed line 4";
+    case 4:
+      return "hip angle 1";
+    case 5:
+      return "hip angle 4";
     default:
       return "";
   }

@@ -194,11 +194,78 @@ TEST(JointConstraints, SymmetricVerticalLegMatchesTheHandCalculation) {
   }
 }
 
+// Rows 4-5 (the joint angles), hand calculation: the symmetric vertical leg of the test above
+// at phi1 = a has phi4 = pi - a (mirror symmetry about x = l5/2), so the rows must be exactly
+// (a, pi - a) at L0(a), theta = phi = 0.
+TEST(JointConstraints, AngleRowsOfTheSymmetricVerticalLegAreTheHandAngles) {
+  for (const char* path : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
+    const Preset p(path);
+    const auto& g = p.robot.five_bar.params.geometry;
+    for (double a : {1.6, 2.0, 2.4, 2.9, 3.3}) {
+      const double dx = 0.5 * g.l5_m - g.l1_m * std::cos(a);
+      const double l0 = g.l1_m * std::sin(a) + std::sqrt(g.l2_m * g.l2_m - dx * dx);
+      const Z z = Node(l0, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0, 20.0);
+      std::array<double, kRows> rows{};
+      ASSERT_TRUE(p.constraints.Evaluate(z.data(), rows.data(), nullptr));
+      EXPECT_NEAR(rows[JointConstraints::kAngleRow1], a, 1e-12) << path << " a = " << a;
+      EXPECT_NEAR(rows[JointConstraints::kAngleRow4], pi - a, 1e-12) << path << " a = " << a;
+    }
+  }
+}
+
+// Rows 4-5 against an independent inverse kinematics written out here: the wheel axle
+// C = M + L0 (cos phi0, sin phi0), M = (l5/2, 0); the knee B is an intersection of the circles
+// |B - A| = l1 and |C - B| = l2 (the chord construction: foot point at distance
+// (l1^2 - l2^2 + d^2) / (2 d) along A->C, offset h = sqrt(l1^2 - a^2) across it), D likewise with
+// E = (l5, 0), l4, l3. Knees out (docs/kinematics.md figure): B is on the side of A->C where
+// (C - A) x (B - A) > 0 and D where (C - E) x (D - E) < 0 (the knees bent away from each other).
+// The angle is atan2 of the knee, moved by whole turns into the joint window.
+TEST(JointConstraints, AngleRowsEqualAHandWrittenCircleIntersection) {
+  for (const char* path : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
+    const Preset p(path);
+    const auto& g = p.robot.five_bar.params.geometry;
+    const auto& lim = p.robot.five_bar.params.limits;
+    auto knee = [](double ox, double l_near, double l_far, double cx, double cy, double side) {
+      const double ux = cx - ox;
+      const double uy = cy;
+      const double d = std::hypot(ux, uy);
+      const double along = (l_near * l_near - l_far * l_far + d * d) / (2.0 * d);
+      const double h = std::sqrt(l_near * l_near - along * along);
+      // Unit vector along O->C and its normal n = (-uy, ux) / d ((u x n) = +1).
+      const double kx = ox + along * ux / d - side * h * uy / d;
+      const double ky = along * uy / d + side * h * ux / d;
+      return std::atan2(ky, kx - ox);
+    };
+    auto window = [](double a, double lo, double hi) {
+      while (a < 0.5 * (lo + hi) - pi) a += 2.0 * pi;
+      while (a > 0.5 * (lo + hi) + pi) a -= 2.0 * pi;
+      return a;
+    };
+    double worst = 0.0;
+    for (const Z& z : Poses(p, 40)) {
+      const double phi0 = z(I::kTheta) + pi / 2.0 + z(I::kPhi);
+      const double cx = 0.5 * g.l5_m + z(I::kLegLength) * std::cos(phi0);
+      const double cy = z(I::kLegLength) * std::sin(phi0);
+      const double phi1 =
+          window(knee(0.0, g.l1_m, g.l2_m, cx, cy, +1.0), lim.phi1_min_rad, lim.phi1_max_rad);
+      const double phi4 =
+          window(knee(g.l5_m, g.l4_m, g.l3_m, cx, cy, -1.0), lim.phi4_min_rad, lim.phi4_max_rad);
+      std::array<double, kRows> rows{};
+      ASSERT_TRUE(p.constraints.Evaluate(z.data(), rows.data(), nullptr));
+      worst = std::max({worst, std::abs(rows[JointConstraints::kAngleRow1] - phi1),
+                        std::abs(rows[JointConstraints::kAngleRow4] - phi4)});
+    }
+    std::printf("%s: angle rows vs hand circle intersection %.2e rad\n", path, worst);
+    EXPECT_LT(worst, 1e-12) << path;
+  }
+}
+
 TEST(JointConstraints, JacobianMatchesCentralDifferences) {
   for (const char* path : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
     const Preset p(path);
     double worst = 0.0;
     double worst_stretched = 0.0;
+    double worst_angle = 0.0;  // rows 4-5
     for (const Z& z : Poses(p, 30)) {
       std::array<double, kRows> g{};
       std::array<double, kRows * kNzp> jac{};
@@ -211,11 +278,14 @@ TEST(JointConstraints, JacobianMatchesCentralDifferences) {
           Eigen::Map<const Eigen::Matrix<double, kRows, kNzp, Eigen::RowMajor>>(jac.data());
       (Regular(p, z) ? worst : worst_stretched) =
           std::max(Regular(p, z) ? worst : worst_stretched, testing::MaxScaledError(exact, fd));
+      worst_angle =
+          std::max(worst_angle, testing::MaxScaledError(exact.bottomRows(2), fd.bottomRows(2)));
     }
     std::printf(
         "%s: Jacobian vs central differences, max scaled error %.2e (regular poses), %.2e "
-        "(thigh and shank within 0.2 rad of a line)\n",
-        path, worst, worst_stretched);
+        "(thigh and shank within 0.2 rad of a line); angle rows alone %.2e (all poses)\n",
+        path, worst, worst_stretched, worst_angle);
+    EXPECT_LT(worst_angle, 1e-5) << path;
     // Central differences step cbrt(eps) max(1, |x|) = 6e-6 m on L0, about 1e-4 of the DM leg's
     // length: their truncation error, not the exact derivative, sets this bound (measured when
     // written: <= 2.4e-6 at regular poses, <= 3.5e-4 near a stretched thigh).
@@ -227,7 +297,8 @@ TEST(JointConstraints, JacobianMatchesCentralDifferences) {
 TEST(JointConstraints, WeightedHessianMatchesCentralDifferencesOfTheJacobian) {
   for (const char* path : {"config/dm_balance.yaml", "config/rm_infantry.yaml"}) {
     const Preset p(path);
-    const Eigen::Vector4d w(0.7, -1.3, 0.4, 2.1);
+    Eigen::Matrix<double, kRows, 1> w;
+    w << 0.7, -1.3, 0.4, 2.1, 1.7, -0.9;
     double worst = 0.0;
     double worst_stretched = 0.0;
     double asym = 0.0;
@@ -275,7 +346,7 @@ TEST(JointConstraints, DependsOnExactlyTheLegStateAndItsInputs) {
   std::array<double, kRows> g{};
   std::array<double, kRows * kNzp> jac{};
   std::array<double, kNzp * kNzp> h{};
-  const std::array<double, kRows> w{1.0, 1.0, 1.0, 1.0};
+  const std::array<double, kRows> w{1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
   ASSERT_TRUE(p.constraints.Evaluate(z.data(), g.data(), jac.data()));
   ASSERT_TRUE(p.constraints.WeightedHessian(z.data(), w.data(), h.data()));
   for (int c = 0; c < kNzp; ++c) {
@@ -295,15 +366,22 @@ TEST(JointConstraints, BoundsAndRowNames) {
   std::array<double, kRows> lo{};
   std::array<double, kRows> hi{};
   p.constraints.Bounds(lo.data(), hi.data());
-  for (int r = 0; r < kRows; ++r) {
+  for (int r = 0; r < JointConstraints::kTorqueRows; ++r) {
     EXPECT_EQ(lo[r], -3.0);  // five_bar.joint_torque_max_nm of config/dm_balance.yaml
     EXPECT_EQ(hi[r], 3.0);
   }
+  // five_bar.phi1_limits_rad / phi4_limits_rad of config/dm_balance.yaml.
+  EXPECT_EQ(lo[JointConstraints::kAngleRow1], 1.40);
+  EXPECT_EQ(hi[JointConstraints::kAngleRow1], 3.70);
+  EXPECT_EQ(lo[JointConstraints::kAngleRow4], -0.558407346);
+  EXPECT_EQ(hi[JointConstraints::kAngleRow4], 1.741592654);
   EXPECT_STREQ(JointConstraints::RowName(0), "hip torque 1");
   EXPECT_STREQ(JointConstraints::RowName(1), "hip torque 4");
   EXPECT_STREQ(JointConstraints::RowName(2), "torque-speed line 1");
   EXPECT_STREQ(JointConstraints::RowName(3), "torque-speed line 4");
-  EXPECT_STREQ(JointConstraints::RowName(4), "");
+  EXPECT_STREQ(JointConstraints::RowName(4), "hip angle 1");
+  EXPECT_STREQ(JointConstraints::RowName(5), "hip angle 4");
+  EXPECT_STREQ(JointConstraints::RowName(6), "");
   EXPECT_STREQ(JointConstraints::RowName(-1), "");
   EXPECT_EQ(p.constraints.limits().no_load_speed_radps, 20.94);
 }
@@ -313,7 +391,7 @@ TEST(JointConstraints, UnreachableOrNonFinitePoseReturnsFalse) {
   std::array<double, kRows> g{};
   std::array<double, kRows * kNzp> jac{};
   std::array<double, kNzp * kNzp> h{};
-  const std::array<double, kRows> w{1.0, 1.0, 1.0, 1.0};
+  const std::array<double, kRows> w{1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
   for (const Z& z : {Node(0.5, 0.0, 0.0, 0, 0, 0, 0, 10),    // longer than the chains
                      Node(0.001, 0.0, 0.0, 0, 0, 0, 0, 10),  // inside the motor spacing
                      Node(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0, 0, 0, 0, 0, 10),
@@ -425,7 +503,7 @@ TEST(JointConstraints, EvaluationAllocatesNothing) {
   std::array<double, kRows> g{};
   std::array<double, kRows * kNzp> jac{};
   std::array<double, kNzp * kNzp> h{};
-  const std::array<double, kRows> w{1.0, -1.0, 0.5, 2.0};
+  const std::array<double, kRows> w{1.0, -1.0, 0.5, 2.0, 0.3, -0.7};
   testing::AllocationScope scope;
   const bool a = p.constraints.Evaluate(z.data(), g.data(), nullptr);
   const bool b = p.constraints.Evaluate(z.data(), g.data(), jac.data());

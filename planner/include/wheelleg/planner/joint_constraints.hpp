@@ -12,11 +12,17 @@
 /// Joint 1 is the rear hip motor A (phi1), joint 4 the front hip motor E (phi4); tau_i and w_i
 /// are in the joint sense (five-bar frame), so tau_i w_i > 0 is the motor delivering power.
 ///
-/// Rows (kRows = 4), each within [-torque_max_nm, torque_max_nm]:
+/// Rows (kRows = 6); rows 0-3 each within [-torque_max_nm, torque_max_nm]:
 ///   0 "hip torque 1"          tau1
 ///   1 "hip torque 4"          tau4
 ///   2 "torque-speed line 1"   tau1 + k w1
 ///   3 "torque-speed line 4"   tau4 + k w4,    k = torque_max_nm / no_load_speed_radps
+/// rows 4-5 the joint angles of the IK within the five-bar's joint limits (the robot file's
+/// five_bar.phi1_limits_rad / phi4_limits_rad, kinematics::JointLimits, five-bar frame):
+///   4 "hip angle 1"           phi1 in [phi1_min_rad, phi1_max_rad]
+///   5 "hip angle 4"           phi4 in [phi4_min_rad, phi4_max_rad]
+/// phi_i is moved by whole turns into the window of its limits (as FiveBar::Inverse does; a
+/// constant shift, so the derivatives are those of the closed form).
 /// Rows 2-3 are the DC-motor voltage envelope: with winding resistance R, torque and back-EMF
 /// constants Kt, Ke and a supply limit |V| <= Vmax, V = R tau / Kt + Ke w gives
 /// tau + (Kt Ke / R) w = (Kt / R) V in [-T_stall, T_stall], T_stall = Kt Vmax / R, and
@@ -31,8 +37,8 @@
 /// Derivatives are exact (forward-mode dual numbers of dynamics/dual.hpp through the one closed
 /// form of kinematics/five_bar_generic.hpp; nested duals for the Hessian). Near the knee
 /// singularity the five-bar's regularised J is used (five_bar.hpp): values and derivatives stay
-/// bounded, the derivatives are those of the regularised J. Joint limits are not checked here
-/// (they are the leg-length and leg-angle bounds' business); only reachability is.
+/// bounded, the derivatives are those of the regularised J. Reachability is checked by
+/// Evaluate (false), the joint limits by the bounds of rows 4-5.
 /// Evaluation is const, noexcept, allocation-free.
 
 #include <array>
@@ -55,7 +61,10 @@ struct JointMotorLimits {
 
 class JointConstraints {
  public:
-  static constexpr int kRows = 4;
+  static constexpr int kRows = 6;
+  static constexpr int kTorqueRows = 4;  ///< rows 0-3: torques and torque-speed lines
+  static constexpr int kAngleRow1 = 4;   ///< phi1 in [phi1_min_rad, phi1_max_rad]
+  static constexpr int kAngleRow4 = 5;   ///< phi4 in [phi4_min_rad, phi4_max_rad]
 
   /// Throws common::ConfigError (source "parameters") when torque_max_nm is not finite and
   /// positive or no_load_speed_radps is not positive.
@@ -63,7 +72,8 @@ class JointConstraints {
 
   [[nodiscard]] const JointMotorLimits& limits() const { return limits_; }
 
-  /// [-torque_max_nm, torque_max_nm] for every row (kRows each).
+  /// [-torque_max_nm, torque_max_nm] for rows 0-3, the five-bar's joint limits
+  /// (leg.params().limits: five_bar.phi1_limits_rad, phi4_limits_rad) for rows 4-5 (kRows each).
   void Bounds(double* lower, double* upper) const;
 
   /// z = [s (10); u (3)] in planar_model.hpp order. g: kRows; jac: kRows x kNzp row-major (may
@@ -81,8 +91,8 @@ class JointConstraints {
   /// Which of the kNzp entries of z any row depends on (theta, L0, phi, their rates, Tp, F).
   static std::array<bool, kNzp> DependsOn();
 
-  /// "hip torque 1", "hip torque 4", "torque-speed line 1", "torque-speed line 4"; "" if out of
-  /// range.
+  /// "hip torque 1", "hip torque 4", "torque-speed line 1", "torque-speed line 4",
+  /// "hip angle 1", "hip angle 4"; "" if out of range.
   static const char* RowName(int row);
 
  private:
