@@ -154,13 +154,15 @@ enum Family {
   kHipTorque,
   kLegForce,
   kDuration,
+  kJointAngle,
   kNumFamilies
 };
-const char* kFamilyNames[kNumFamilies] = {
-    "defects",      "contact",      "friction",          "clearance",
-    "apex",         "joint torque", "torque-speed line", "placement",
-    "wheel height", "leg angle",    "leg length",        "pitch",
-    "wheel torque", "hip torque",   "leg force",         "phase duration"};
+const char* kFamilyNames[kNumFamilies] = {"defects",           "contact",    "friction",
+                                          "clearance",         "apex",       "joint torque",
+                                          "torque-speed line", "placement",  "wheel height",
+                                          "leg angle",         "leg length", "pitch",
+                                          "wheel torque",      "hip torque", "leg force",
+                                          "phase duration",    "joint angle"};
 
 }  // namespace
 
@@ -342,6 +344,8 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
         Label(kJointTorque, j);
         Label(kSpeedLine, j);
         Label(kSpeedLine, j);
+        Label(kJointAngle, j);  // rows 4-5 of joint_constraints.hpp: phi1, phi4
+        Label(kJointAngle, j);
       }
     }
   }

@@ -8,6 +8,7 @@
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/lqr/riccati.hpp"
 #include "wheelleg/mpc/feedback_law.hpp"
+#include "wheelleg/runtime/joint_stop.hpp"
 
 namespace wheelleg::runtime {
 
@@ -558,14 +559,23 @@ void Runtime::ComputeControl(double now_s) noexcept {
   for (int s = 0; s < 2; ++s) {
     const double sign = s == 0 ? 1.0 : -1.0;
     const auto& leg = e.legs[s].state;
+    // The leg-length reference kept inside the joint limits at this leg's angle (joint_stop.hpp).
+    const double ref_m = LegLengthWithinJointLimits(five_bar_, e.legs[s].pose.phi0_rad,
+                                                    leg.leg_length_m, leg_ref_m_);
     const double f = jumping ? 0.5 * jump_cmd_.leg_force_n - sign * roll
-                             : gravity + leg_kp_ * (leg_ref_m_ - leg.leg_length_m) -
+                             : gravity + leg_kp_ * (ref_m - leg.leg_length_m) -
                                    leg_kd_ * leg.leg_length_rate_mps - sign * roll;
     const double tp = 0.5 * u_[1] + sign * split;
     Eigen::Vector2d joint = Eigen::Vector2d::Zero();
     if (!kinematics::HasResult(five_bar_.VirtualToJoint(e.legs[s].pose, f, tp, &joint)) ||
         !joint.allFinite()) {
       joint.setZero();
+    }
+    // Torque toward a joint's stop faded out in the last kJointStopBandRad (joint_stop.hpp).
+    if (LimitTorqueTowardStops(five_bar_.params().limits, kJointStopBandRad,
+                               e.legs[s].pose.phi1_rad, e.legs[s].pose.phi4_rad, &joint[0],
+                               &joint[1])) {
+      clamped = true;
     }
     // Clamp the hip pair together (keeps the direction of (F, Tp)).
     const double lim1 = robot_.motor(kSides[s], LegJoint::kJoint1).torque_limit_nm;

@@ -1,6 +1,6 @@
 wheelleg_add_test(test_runtime
   SOURCES test_spsc_queue.cpp test_mode_machine.cpp test_operator_command.cpp test_gamepad.cpp
-    test_cycle_log.cpp test_operator_to_mode.cpp
+    test_cycle_log.cpp test_operator_to_mode.cpp test_joint_stop.cpp
   DEPS wheelleg::runtime)
 
 # `wheelleg log csv|plot` run as a process.
