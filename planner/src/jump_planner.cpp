@@ -157,12 +157,14 @@ enum Family {
   kJointAngle,
   kNumFamilies
 };
-const char* kFamilyNames[kNumFamilies] = {"defects",           "contact",    "friction",
-                                          "clearance",         "apex",       "joint torque",
-                                          "torque-speed line", "placement",  "wheel height",
-                                          "leg angle",         "leg length", "pitch",
-                                          "wheel torque",      "hip torque", "leg force",
-                                          "phase duration",    "joint angle"};
+// clang-format off
+const char* kFamilyNames[kNumFamilies] = {
+    "defects",      "contact",      "friction",          "clearance",
+    "apex",         "joint torque", "torque-speed line", "placement",
+    "wheel height", "leg angle",    "leg length",        "pitch",
+    "wheel torque", "hip torque",   "leg force",         "phase duration",
+    "joint angle"};
+// clang-format on
 
 }  // namespace
 
