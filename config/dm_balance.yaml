@@ -17,7 +17,7 @@ five_bar:
   l4_m: 0.075                       # ED, front thigh
   l5_m: 0.08                        # AE, hip motor spacing
   assembly_mode: knees_out          # as all test vectors of wheel-leg-practice.md section 3.3
-  phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
+  phi1_limits_rad: [1.40, 3.70]     # derived bring-up range (docs/robots.md "Joint-angle limits")
   phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
   joint_torque_max_nm: 3.0          # DM-bot clamps each DM4310 hip at 3 N*m
   # DM-J4310-2EC at 24 V: no-load speed 200 rpm = 20.94 rad/s at the output (Damiao J4310-2EC

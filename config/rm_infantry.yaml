@@ -16,7 +16,7 @@ five_bar:
   l4_m: 0.15                        # ED, front thigh
   l5_m: 0.15                        # AE, hip motor spacing
   assembly_mode: knees_out
-  phi1_limits_rad: [1.40, 3.70]     # default; phi1 = 1.40 is near full extension
+  phi1_limits_rad: [1.40, 3.70]     # derived bring-up range (docs/robots.md "Joint-angle limits")
   phi4_limits_rad: [-0.558407346, 1.741592654]   # mirror of phi1: pi - 3.70, pi - 1.40
   joint_torque_max_nm: 20.0         # default per DM8009-class hip, with room below its peak
   # No-load speed of the hip motor's torque-speed line: 40 rad/s, the value shared/reference/
