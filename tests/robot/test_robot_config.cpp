@@ -121,6 +121,24 @@ TEST(RobotConfig, LegRangeOutsideTheFiveBarReachIsRejected) {
   EXPECT_NE(e.find("reach"), std::string::npos) << e;
 }
 
+// The joint-angle limits must contain the leg-length range (docs/robots.md "Joint-angle limits"):
+// with phi1 at most 3.20 rad the shortest vertical leg is L0(3.20) = 0.075 sin 3.2 +
+// sqrt(0.14^2 - (0.04 - 0.075 cos 3.2)^2) = 0.0757 m (hand formula, docs/kinematics.md 8), so
+// 0.065 m is out of reach; bad angle values are refused naming the key.
+TEST(RobotConfig, JointAngleLimitsThatMissTheLegRangeOrTheAngleConventionAreRejected) {
+  const std::string e =
+      ErrorWithEdit("phi1_limits_rad: [1.40, 3.70]", "phi1_limits_rad: [1.40, 3.20]");
+  EXPECT_EQ(e.rfind("bad.yaml: dynamics.leg_length_range_m = [0.065, 0.18]: ", 0), 0u) << e;
+  EXPECT_NE(e.find("0.065"), std::string::npos) << e;
+  const std::string high =
+      ErrorWithEdit("phi1_limits_rad: [1.40, 3.70]", "phi1_limits_rad: [1.40, 7.00]");
+  EXPECT_EQ(high.rfind("bad.yaml: five_bar.phi1_limits_rad", 0), 0u) << high;
+  const std::string span =
+      ErrorWithEdit("phi4_limits_rad: [-0.558407346, 1.741592654]", "phi4_limits_rad: [-3.0, 3.5]");
+  EXPECT_EQ(span.rfind("bad.yaml: five_bar.phi4_limits_rad", 0), 0u) << span;
+  EXPECT_NE(span.find("2*pi"), std::string::npos) << span;
+}
+
 TEST(RobotConfig, ParamsValidateRejectsBadValuesProgrammatically) {
   dynamics::WheelLegParams p = LoadRobotConfig("config/dm_balance.yaml").dynamics;
   p.leg_mass_kg = std::nan("");
