@@ -154,9 +154,9 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
   }
   // Hip motors (the rows of joint_constraints.hpp, re-evaluated by the report): within the
   // torque limit and inside the torque-speed line at every node.
-  // Poses the five-bar reports as not kOk (outside the joint-angle limits or near a singular
-  // knee): NOT constrained by the NLP yet (joint_constraints.hpp checks reachability only);
-  // counted and printed, the known gap of docs/planner.md.
+  // Poses the five-bar reports as not kOk (outside the joint-angle limits, which rows 4-5 of
+  // joint_constraints.hpp bound, or near a singular knee, which the limits and the leg-length
+  // range keep away: docs/robots.md "Joint-angle limits"): counted and printed.
   int not_ok = 0;
   for (int j = 0; j < nodes; ++j) {
     kinematics::JointVector q;
