@@ -23,9 +23,10 @@
 ///   [apex]       target apex: z_com(lift-off) + dz_com(lift-off)^2 / (2 g) = z_ref + apex_rise_m
 ///                (only for apex: target); every task: dz_com(touch-down) <= 0 (the apex lies
 ///                inside the flight)
-///   [joint torque] [torque-speed line]  every node, when the planner is given the robot's
-///                five-bar: the 4 rows of joint_constraints.hpp (ONE leg's two hip motors within
-///                +-torque_max and inside each motor's torque-speed line)
+///   [joint torque] [torque-speed line] [joint angle]  every node, when the planner is given the
+///                robot's five-bar: the 6 rows of joint_constraints.hpp (ONE leg's two hip motors
+///                within +-torque_max, inside each motor's torque-speed line, their joint angles
+///                within the five-bar's joint limits)
 /// Bounds (family): start node fixed (at rest or at start_speed_mps, upright, start leg length);
 /// final node upright, all rates 0 but dx = end_speed_mps, end leg length [final state]; stance
 /// nodes z = R + their ground, dz = 0 [contact] (touch-down without impact: an absorb phase, see
@@ -158,7 +159,7 @@ class JumpPlanner {
   /// range, a landing ground inconsistent with the obstacle, ...), naming the value.
   /// five_bar: the robot's leg; when given (and task.joint_limits), every node gets the hip
   /// motors' rows of joint_constraints.hpp (torque within +-torque_max, inside the torque-speed
-  /// line); null: no joint rows (only the lumped |Tp|, |F| bounds).
+  /// line, joint angles within the limits); null: no joint rows (only the lumped |Tp|, |F| bounds).
   JumpPlanner(const dynamics::WheelLegParams& params, const dynamics::WheelLegLimits& limits,
               const JumpTask& task, const kinematics::FiveBarParams* five_bar = nullptr,
               optim::LinearSolver linear_solver = optim::LinearSolver::kMumps);
