@@ -154,13 +154,33 @@ enum Family {
   kHipTorque,
   kLegForce,
   kDuration,
+  kBallistic,
   kNumFamilies
 };
-const char* kFamilyNames[kNumFamilies] = {
-    "defects",      "contact",      "friction",          "clearance",
-    "apex",         "joint torque", "torque-speed line", "placement",
-    "wheel height", "leg angle",    "leg length",        "pitch",
-    "wheel torque", "hip torque",   "leg force",         "phase duration"};
+const char* kFamilyNames[kNumFamilies] = {"defects",
+                                          "contact",
+                                          "friction",
+                                          "clearance",
+                                          "apex",
+                                          "joint torque",
+                                          "torque-speed line",
+                                          "placement",
+                                          "wheel height",
+                                          "leg angle",
+                                          "leg length",
+                                          "pitch",
+                                          "wheel torque",
+                                          "hip torque",
+                                          "leg force",
+                                          "phase duration",
+                                          "ballistic flight"};
+
+// Flight intervals: the trapezoid rows of x, z, dx, dz and dphi are replaced by the exact
+// ballistic rows of the flight invariants (PlanarModel::FlightInvariants: CoM x, z, dx, dz and
+// the angular momentum about the CoM), see the header. InvariantOf(r): the invariant that
+// replaces the defect row of state r, -1 for the rows kept (theta, L0, phi, dtheta, dL0).
+constexpr std::array<int, kNs> kInvariantOf = {0, 1, -1, -1, -1, 2, 3, -1, -1, 4};
+constexpr int kNinv = 5;
 
 }  // namespace
 
@@ -243,6 +263,11 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
   std::vector<std::array<double, kNzp * kNzp>> node_hess;
   std::vector<std::array<double, kNzp>> cross_store;  // Hessian rows (duration, node variable)
   std::vector<double> clearance_weight;               // sum of the clearance multipliers per node
+  // Flight invariants per flight node (SetPoint): value and Jacobian over the state (5 x 10).
+  std::vector<std::array<double, kNinv>> inv;
+  std::vector<std::array<double, kNinv * kNs>> inv_jac;
+  std::vector<std::array<double, kNinv>> inv_weights;  // Hessian weights per node
+  std::array<double, kPhases> dur_diag{};              // Hessian diagonal of the durations
   // Hip-motor rows (joint_constraints.hpp), every node, when the robot's five-bar is given.
   std::unique_ptr<JointConstraints> joints;
   std::array<bool, kNzp> joint_mask{};
@@ -302,6 +327,9 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
     node_hess.resize(num_nodes);
     cross_store.resize(num_nodes);
     clearance_weight.resize(num_nodes);
+    inv.resize(num_nodes);
+    inv_jac.resize(num_nodes);
+    inv_weights.resize(num_nodes);
     joint_g.resize(num_nodes);
     joint_jac.resize(num_nodes);
     joint_node_ok.assign(num_nodes, 1);
@@ -319,7 +347,13 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
     // Families and nodes of the rows (the order of Jacobian()).
     for (int p = 0; p < kPhases; ++p) {
       for (int k = 0; k < n[p]; ++k) {
-        for (int r = 0; r < kNs; ++r) Label(kDefects, start[p] + k);
+        for (int r = 0; r < kNs; ++r) {
+          if (p == 1 && kInvariantOf[r] >= 0) {
+            Label(kBallistic, start[p] + k + 1);
+          } else {
+            Label(kDefects, start[p] + k);
+          }
+        }
       }
     }
     for (int p = 0; p + 1 < kPhases; ++p) {
@@ -378,6 +412,10 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
       for (int k = 0; k < n[p]; ++k) {
         const int a = start[p] + k, b = a + 1;
         for (int r = 0; r < kNs; ++r, ++row) {
+          if (p == 1 && kInvariantOf[r] >= 0) {
+            EmitBallistic(x, k, kInvariantOf[r], row, emit);
+            continue;
+          }
           for (int col = 0; col < kNzp; ++col) {
             emit(row, kNzp * a + col,
                  v ? (r == col ? -1.0 : 0.0) - c * jac[a][r * kNzp + col] : 0.0);
@@ -442,6 +480,73 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
     }
   }
 
+  // Time of flight node k + 1 over the flight duration (tau) and in s (t).
+  [[nodiscard]] double Tau(int k) const { return static_cast<double>(k + 1) / n[1]; }
+  // Ballistic row i of flight interval k (node b = liftoff + k + 1; t its time after lift-off):
+  //   i = 0: x_c(b) - x_c(lo) - dx_c(lo) t        i = 2: dx_c(b) - dx_c(lo)
+  //   i = 1: z_c(b) - z_c(lo) - dz_c(lo) t + g t^2 / 2   i = 3: dz_c(b) - dz_c(lo) + g t
+  //   i = 4: h_c(b) - h_c(lo)
+  [[nodiscard]] double BallisticResidual(const double* x, int k, int i) const {
+    const int b = liftoff + k + 1;
+    const double t = x[Dur(1)] * Tau(k), g = params.gravity_mps2;
+    const auto& vb = inv[b];
+    const auto& vl = inv[liftoff];
+    switch (i) {
+      case 0:
+        return vb[0] - vl[0] - vl[2] * t;
+      case 1:
+        return vb[1] - vl[1] - vl[3] * t + 0.5 * g * t * t;
+      case 3:
+        return vb[3] - vl[3] + g * t;
+      default:
+        return vb[i] - vl[i];
+    }
+  }
+  template <typename Emit>
+  void EmitBallistic(const double* x, int k, int i, int row, Emit& emit) const {
+    const bool v = x != nullptr;
+    const int b = liftoff + k + 1;
+    const double tau = Tau(k), t = v ? x[Dur(1)] * tau : 0.0, g = params.gravity_mps2;
+    for (int col = 0; col < kNs; ++col) {
+      double d = 0.0;
+      if (v) {
+        d = -inv_jac[liftoff][i * kNs + col];
+        if (i == 0) d -= t * inv_jac[liftoff][2 * kNs + col];
+        if (i == 1) d -= t * inv_jac[liftoff][3 * kNs + col];
+      }
+      emit(row, kNzp * liftoff + col, d);
+    }
+    for (int col = 0; col < kNs; ++col)
+      emit(row, kNzp * b + col, v ? inv_jac[b][i * kNs + col] : 0.0);
+    if (i == 0 || i == 1 || i == 3) {
+      double d = 0.0;
+      if (v) {
+        d = i == 0   ? -inv[liftoff][2] * tau
+            : i == 1 ? -inv[liftoff][3] * tau + g * t * tau
+                     : g * tau;
+      }
+      emit(row, Dur(1), d);
+    }
+  }
+  // The ballistic rows' multipliers into the per-node invariant weights, the (duration, lift-off
+  // node) cross terms and the duration diagonal.
+  void BallisticHessian(const double* x, int k, const double* l) {
+    const int b = liftoff + k + 1;
+    const double tau = Tau(k), t = x[Dur(1)] * tau, g = params.gravity_mps2;
+    for (int i = 0; i < kNinv; ++i) inv_weights[b][i] += l[i];
+    auto& wl = inv_weights[liftoff];
+    wl[0] -= l[0];
+    wl[1] -= l[1];
+    wl[2] -= l[2] + t * l[0];
+    wl[3] -= l[3] + t * l[1];
+    wl[4] -= l[4];
+    for (int col = 0; col < kNs; ++col) {
+      cross_store[liftoff][col] -=
+          tau * (l[0] * inv_jac[liftoff][2 * kNs + col] + l[1] * inv_jac[liftoff][3 * kNs + col]);
+    }
+    dur_diag[1] += l[1] * g * tau * tau;
+  }
+
   // Lagrangian Hessian, lower triangle: per node the 13 x 13 block and its row against its
   // phase's duration, the input-rate coupling of neighbouring nodes, the duration diagonal.
   template <typename Emit>
@@ -451,12 +556,22 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
     if (v) {
       for (auto& c : cross_store) c.fill(0.0);
       for (auto& nw : node_weights) nw.fill(0.0);
+      for (auto& iw : inv_weights) iw.fill(0.0);
+      dur_diag.fill(0.0);
       int row = 0;
       for (int p = 0; p < kPhases; ++p) {
         const double c = 0.5 * H(x, p);
         for (int k = 0; k < n[p]; ++k) {
           const int a = start[p] + k, b = a + 1;
+          if (p == 1) {
+            std::array<double, kNinv> l{};
+            for (int r = 0; r < kNs; ++r) {
+              if (kInvariantOf[r] >= 0) l[kInvariantOf[r]] = lambda[row + r];
+            }
+            BallisticHessian(x, k, l.data());
+          }
           for (int r = 0; r < kNs; ++r, ++row) {
+            if (p == 1 && kInvariantOf[r] >= 0) continue;
             node_weights[a][r] += -c * lambda[row];
             node_weights[b][r] += -c * lambda[row];
             for (int col = 0; col < kNzp; ++col) {
@@ -493,6 +608,13 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
       const int joint_row0 = row;
       for (int j = 0; j < num_nodes; ++j) {
         model->WeightedHessian(Kind(j), x + kNzp * j, node_weights[j].data(), node_hess[j].data());
+        if (node_phase[j] == 1) {
+          std::array<double, kNs * kNs> hi{};
+          model->FlightInvariantsHessian(x + kNzp * j, inv_weights[j].data(), hi.data());
+          for (int a = 0; a < kNs; ++a) {
+            for (int b = 0; b < kNs; ++b) node_hess[j][a * kNzp + b] += hi[a * kNs + b];
+          }
+        }
         const int p = node_phase[j];
         const double h = H(x, p);
         for (int i = 0; i < kNi; ++i) {
@@ -539,7 +661,7 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
              v ? -sigma * 2.0 * task.rate_weight * w[i] : 0.0);
       }
     }
-    for (int p = 0; p < kPhases; ++p) emit(Dur(p), Dur(p), 0.0);
+    for (int p = 0; p < kPhases; ++p) emit(Dur(p), Dur(p), v ? dur_diag[p] : 0.0);
   }
 
   // SparseNlp.
@@ -680,6 +802,8 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
     joints_ok = true;
     for (int j = 0; j < num_nodes; ++j) {
       model->Derivatives(Kind(j), x + kNzp * j, out[j].data(), jac[j].data());
+      if (node_phase[j] == 1)
+        model->FlightInvariants(x + kNzp * j, inv[j].data(), inv_jac[j].data());
       joint_node_ok[j] = 1;
       if (joints && !joints->Evaluate(x + kNzp * j, joint_g[j].data(), joint_jac[j].data())) {
         joints_ok = false;
@@ -745,8 +869,11 @@ struct JumpPlanner::Problem final : public optim::SparseNlp {
       const double c = 0.5 * H(x, p);
       for (int k = 0; k < n[p]; ++k) {
         const int a = start[p] + k, b = a + 1;
-        for (int r = 0; r < kNs; ++r)
-          g[row++] = x[kNzp * b + r] - x[kNzp * a + r] - c * (out[a][r] + out[b][r]);
+        for (int r = 0; r < kNs; ++r) {
+          g[row++] = p == 1 && kInvariantOf[r] >= 0
+                         ? BallisticResidual(x, k, kInvariantOf[r])
+                         : x[kNzp * b + r] - x[kNzp * a + r] - c * (out[a][r] + out[b][r]);
+        }
       }
     }
     for (int p = 0; p + 1 < kPhases; ++p) {

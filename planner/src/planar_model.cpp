@@ -130,6 +130,45 @@ double ComFunction(const PlanarParams& p, const double* s, double* gradient, dou
 }
 }  // namespace
 
+void PlanarModel::FlightInvariants(const double* s, double* value, double* jacobian) const {
+  if (jacobian == nullptr) {
+    FlightInvariantsOf(p_, s, value);
+    return;
+  }
+  using D = dynamics::Dual<double, kNs>;
+  std::array<D, kNs> sd;
+  for (int i = 0; i < kNs; ++i) sd[i] = D(s[i], i);
+  std::array<D, 5> o;
+  FlightInvariantsOf(p_, sd.data(), o.data());
+  for (int r = 0; r < 5; ++r) {
+    value[r] = o[r].v;
+    for (int c = 0; c < kNs; ++c) jacobian[r * kNs + c] = o[r].d[c];
+  }
+}
+
+void PlanarModel::FlightInvariantsHessian(const double* s, const double* weights,
+                                          double* hessian) const {
+  using D1 = dynamics::Dual<double, kNs>;
+  using D2 = dynamics::Dual<D1, kNs>;
+  std::array<D2, kNs> sd;
+  for (int k = 0; k < kNs; ++k) {
+    D2 si;
+    si.v = D1(s[k], k);
+    si.d.fill(D1(0.0));
+    si.d[k] = D1(1.0);
+    sd[k] = si;
+  }
+  std::array<D2, 5> o;
+  FlightInvariantsOf(p_, sd.data(), o.data());
+  for (int i = 0; i < kNs * kNs; ++i) hessian[i] = 0.0;
+  for (int r = 0; r < 5; ++r) {
+    if (weights[r] == 0.0) continue;
+    for (int a = 0; a < kNs; ++a) {
+      for (int b = 0; b < kNs; ++b) hessian[a * kNs + b] += weights[r] * o[r].d[a].d[b];
+    }
+  }
+}
+
 double PlanarModel::ApexHeight(const double* s, double* gradient, double* hessian) const {
   const double g = p_.g;
   return ComFunction(p_, s, gradient, hessian,

@@ -55,6 +55,36 @@ void ObstacleBox(const JumpTask& t, double* x0, double* x1, double* z0, double* 
   }
 }
 
+/// The flight is ballistic at every node: the CoM (CenterOfMass, the model's CoM formula) on
+/// the parabola of the lift-off node, z_c(t) = z_c0 + v_z0 t - g t^2 / 2, x_c(t) = x_c0 + v_x0 t,
+/// its velocity the parabola's, and the angular momentum about the CoM that of the lift-off
+/// (FlightInvariants, its conservation tested in test_planar_model.cpp). Returns the worst CoM
+/// position / velocity deviation (m, m/s).
+double ExpectBallisticFlight(const JumpPlanner& planner, const JumpPlan& plan, double g) {
+  constexpr double kTol = 1e-6;
+  const int nodes = static_cast<int>(plan.time_s.size());
+  int lo = 0;
+  while (lo < nodes && plan.phase_index[lo] != 1) ++lo;
+  const Eigen::Vector4d c0 = planner.model().CenterOfMass(plan.states.col(lo));
+  std::array<double, 5> inv0{}, inv{};
+  planner.model().FlightInvariants(plan.states.col(lo).data(), inv0.data(), nullptr);
+  double worst = 0.0;
+  for (int j = lo; j < nodes && plan.phase_index[j] == 1; ++j) {
+    const double t = plan.time_s[j] - plan.time_s[lo];
+    const PlanarState s = plan.states.col(j);
+    const Eigen::Vector4d c = planner.model().CenterOfMass(s);
+    const Eigen::Vector4d parabola(c0(0) + c0(2) * t, c0(1) + c0(3) * t - 0.5 * g * t * t, c0(2),
+                                   c0(3) - g * t);
+    worst = std::max(worst, (c - parabola).cwiseAbs().maxCoeff());
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(c(i), parabola(i), kTol) << "CoM " << i << " node " << j;
+    planner.model().FlightInvariants(s.data(), inv.data(), nullptr);
+    EXPECT_NEAR(inv[4], inv0[4], kTol) << "angular momentum node " << j;
+  }
+  std::printf("  flight CoM off the parabola by %.2e (m, m/s)\n", worst);
+  return worst;
+}
+
 struct Case {
   const char* task;
   const char* robot;
@@ -152,6 +182,7 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
   if (task.obstacle != ObstacleKind::kNone) {
     EXPECT_GE(plan.clearance_m, task.clearance_margin_m - kTol);
   }
+  ExpectBallisticFlight(planner, plan, robot.dynamics.gravity_mps2);
   // Hip motors (the rows of joint_constraints.hpp, re-evaluated by the report): within the
   // torque limit and inside the torque-speed line at every node.
   // Poses the five-bar reports as not kOk (outside the joint-angle limits or near a singular
@@ -260,7 +291,7 @@ TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
 // the motion between them is not ballistic (bang-bang leg forces over 45 ms intervals). Only the
 // time limit made this test pass on the loaded machine. Needed: the flight's CoM held to the
 // ballistic parabola at every node (exact rows), then this test re-enabled (issue 11 note).
-TEST(JumpTaskGoldens, DISABLED_InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
+TEST(JumpTaskGoldens, InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
   const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
   const JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
   JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);

@@ -3,7 +3,10 @@
 // (the CoM falls at g whatever the inputs), and the standing weight on the ground.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 
 #include "finite_difference.hpp"
 #include "wheelleg/planner/planar_model.hpp"
@@ -105,6 +108,99 @@ TEST(PlanarModel, FlightCenterOfMassIsBallistic) {
       EXPECT_NEAR(a(3), -robot.dynamics.gravity_mps2, 1e-5) << i;
     }
   }
+}
+
+// In flight (T = 0, the wheel spin decoupled) the robot is a free system under gravity: along
+// RK4 of the flight dynamics with arbitrary time-varying hip torque and leg force, the CoM
+// follows the parabola of its initial state and the angular momentum about the CoM of
+// FlightInvariants stays constant (Noether; the model's equations and the momentum formula are
+// written independently, so a sign or inertia error in either shows). 0.3 s, 3000 steps.
+TEST(PlanarModel, FlightConservesTheCentroidalMomentum) {
+  SampleGenerator gen(14);
+  for (const auto& robot : Presets()) {
+    const PlanarModel model(robot.dynamics);
+    const double g = robot.dynamics.gravity_mps2;
+    double worst_h = 0.0, worst_c = 0.0, scale_h = 0.0;
+    int total_steps = 0;
+    for (int i = 0; i < 20; ++i) {
+      PlanarState s = RandomState(&gen, robot.dynamics);
+      s(PlanarIndex::kZDot) = gen.Uniform(-2, 2);
+      // Hip torque and leg force of the order of the robot's weight (both presets stay in a
+      // sensible pose range for most samples; the integration stops if the leg leaves it).
+      const double mg = model.params().total_mass_kg() * g;
+      const double a1 = gen.Uniform(-0.02, 0.02) * mg, a2 = gen.Uniform(-0.3, 0.3) * mg;
+      const double w1 = gen.Uniform(5, 20);
+      auto u_at = [&](double t) {
+        return PlanarInput(0.0, a1 * std::sin(w1 * t), a2 * std::cos(w1 * t));
+      };
+      std::array<double, 5> v0{}, v{};
+      model.FlightInvariants(s.data(), v0.data(), nullptr);
+      const double dt = 1e-4;
+      const double l_lo = 0.5 * robot.dynamics.leg_length_min_m;
+      const double l_hi = 1.5 * robot.dynamics.leg_length_max_m;
+      int steps = 0;
+      for (; steps < 3000; ++steps) {
+        if (s(PlanarIndex::kLegLength) < l_lo || s(PlanarIndex::kLegLength) > l_hi) break;
+        const double t = steps * dt;
+        PlanarState k1, k2, k3, k4;
+        model.Dynamics(Phase::kFlight, s, u_at(t), &k1);
+        model.Dynamics(Phase::kFlight, s + 0.5 * dt * k1, u_at(t + 0.5 * dt), &k2);
+        model.Dynamics(Phase::kFlight, s + 0.5 * dt * k2, u_at(t + 0.5 * dt), &k3);
+        model.Dynamics(Phase::kFlight, s + dt * k3, u_at(t + dt), &k4);
+        s += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      }
+      total_steps += steps;
+      const double t = steps * dt;
+      model.FlightInvariants(s.data(), v.data(), nullptr);
+      worst_c = std::max({worst_c, std::abs(v[0] - (v0[0] + v0[2] * t)),
+                          std::abs(v[1] - (v0[1] + v0[3] * t - 0.5 * g * t * t)),
+                          std::abs(v[2] - v0[2]), std::abs(v[3] - (v0[3] - g * t))});
+      worst_h = std::max(worst_h, std::abs(v[4] - v0[4]));
+      scale_h = std::max(scale_h, std::abs(v0[4]));
+    }
+    EXPECT_LT(worst_c, 1e-9);
+    EXPECT_LT(worst_h, 1e-9 * std::max(1.0, scale_h));
+    EXPECT_GT(scale_h, 1e-2);               // the samples do carry angular momentum
+    EXPECT_GT(total_steps, 20 * 3000 / 2);  // and most run the whole 0.3 s
+    std::printf("flight invariants: CoM %.1e, angular momentum %.1e (of %.2f kg m^2/s)\n", worst_c,
+                worst_h, scale_h);
+  }
+}
+
+// The flight invariants' Jacobian and weighted Hessian against central differences.
+TEST(PlanarModel, FlightInvariantDerivativesMatchCentralDifferences) {
+  SampleGenerator gen(15);
+  const auto robot = Presets()[1];
+  const PlanarModel model(robot.dynamics);
+  double worst_j = 0.0, worst_h = 0.0;
+  for (int i = 0; i < 100; ++i) {
+    Eigen::VectorXd s = RandomState(&gen, robot.dynamics);
+    s(PlanarIndex::kZDot) = gen.Uniform(-1, 1);
+    Eigen::VectorXd w(5);
+    for (int r = 0; r < 5; ++r) w(r) = gen.Uniform(-1, 1);
+    auto f = [&](const Eigen::VectorXd& v) {
+      Eigen::VectorXd out(5);
+      model.FlightInvariants(v.data(), out.data(), nullptr);
+      return out;
+    };
+    Eigen::Matrix<double, 5, kNs, Eigen::RowMajor> jac;
+    Eigen::VectorXd out(5);
+    model.FlightInvariants(s.data(), out.data(), jac.data());
+    worst_j =
+        std::max(worst_j, testing::MaxScaledError(jac, testing::CentralDifferenceJacobian(f, s)));
+    auto grad = [&](const Eigen::VectorXd& v) {
+      Eigen::Matrix<double, 5, kNs, Eigen::RowMajor> j;
+      Eigen::VectorXd o(5);
+      model.FlightInvariants(v.data(), o.data(), j.data());
+      return Eigen::VectorXd(j.transpose() * w);
+    };
+    Eigen::Matrix<double, kNs, kNs, Eigen::RowMajor> h;
+    model.FlightInvariantsHessian(s.data(), w.data(), h.data());
+    worst_h = std::max(worst_h,
+                       testing::MaxScaledError(h, testing::CentralDifferenceOfGradient(grad, s)));
+  }
+  EXPECT_LT(worst_j, 1e-6);
+  EXPECT_LT(worst_h, 1e-5);
 }
 
 // Jacobian and weighted Hessian of [sdot; Fn; Ft] and the apex height's gradient and Hessian,

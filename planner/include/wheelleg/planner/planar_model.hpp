@@ -96,12 +96,26 @@ class PlanarModel {
   /// dz_com(s): the CoM's vertical speed (m/s), its gradient and Hessian over s (as ApexHeight).
   double ComVerticalSpeed(const double* s, double* gradient, double* hessian) const;
 
+  /// The flight's invariants at s: [x_com, z_com, dx_com, dz_com, h_com] (m, m, m/s, m/s,
+  /// kg*m^2/s). h_com is the angular momentum about the CoM of the modelled bodies (positive
+  /// counter-clockwise seen with x forward and z up, i.e. nose up; the leg turns at -dtheta, the
+  /// body at +dphi), the wheel's spin excluded: in flight the wheel spin is decoupled and constant
+  /// (T = 0), so with no external force but gravity the CoM is ballistic and h_com is conserved
+  /// (test PlanarModel.FlightConservesTheCentroidalMomentum). Value (5) and its Jacobian over s
+  /// (5 x 10, row-major, may be null).
+  void FlightInvariants(const double* s, double* value, double* jacobian) const;
+  /// sum_r weights_r d2 invariant_r / ds2 (10 x 10, row-major).
+  void FlightInvariantsHessian(const double* s, const double* weights, double* hessian) const;
+
   /// The closed form, generic in the scalar type S (double or dual numbers). out: sdot (10)
   /// followed by [Fn, Ft] (2).
   template <typename S>
   static void Evaluate(const PlanarParams& p, Phase phase, const S* s, const S* u, S* out);
   template <typename S>
   static void CenterOfMassOf(const PlanarParams& p, const S* s, S* out);
+  /// out: the 5 flight invariants of FlightInvariants.
+  template <typename S>
+  static void FlightInvariantsOf(const PlanarParams& p, const S* s, S* out);
 
  private:
   PlanarParams p_;
@@ -152,6 +166,29 @@ void PlanarModel::CenterOfMassOf(const PlanarParams& p, const S* s, S* out) {
   out[1] = z + (p.mp * c + p.M) * L * cth / m + (p.M * p.l / m) * cph;
   out[2] = dx + (p.mp * c + p.M) * (dL * sth + L * cth * dth) / m - (p.M * p.l / m) * cph * dph;
   out[3] = dz + (p.mp * c + p.M) * (dL * cth - L * sth * dth) / m - (p.M * p.l / m) * sph * dph;
+}
+
+template <typename S>
+void PlanarModel::FlightInvariantsOf(const PlanarParams& p, const S* s, S* out) {
+  using std::cos;
+  using std::sin;
+  CenterOfMassOf(p, s, out);
+  const S &th = s[2], &L = s[3], &ph = s[4];
+  const S &dth = s[7], &dL = s[8], &dph = s[9];
+  const S sth = sin(th), cth = cos(th), sph = sin(ph), cph = cos(ph);
+  const double c = p.ratio, m = p.total_mass_kg();
+  // Positions and velocities relative to the axle (h_com does not depend on x, z, dx, dz).
+  const S rpx = c * L * sth, rpz = c * L * cth;
+  const S upx = c * (dL * sth + L * cth * dth), upz = c * (dL * cth - L * sth * dth);
+  const S rbx = L * sth - p.l * sph, rbz = L * cth + p.l * cph;
+  const S ubx = dL * sth + L * cth * dth - p.l * cph * dph;
+  const S ubz = dL * cth - L * sth * dth - p.l * sph * dph;
+  const S rcx = (p.mp * rpx + p.M * rbx) / m, rcz = (p.mp * rpz + p.M * rbz) / m;
+  const S ucx = (p.mp * upx + p.M * ubx) / m, ucz = (p.mp * upz + p.M * ubz) / m;
+  const S ip = p.rod_inertia ? p.mp * (L * L + p.w * p.w) / 12.0 : S(p.ip_given);
+  // sum m_i (r_i - r_c) x (u_i - u_c) = sum m_i r_i x u_i - m r_c x u_c, a x b = a_x b_z - a_z b_x.
+  out[4] = p.mp * (rpx * upz - rpz * upx) + p.M * (rbx * ubz - rbz * ubx) -
+           m * (rcx * ucz - rcz * ucx) - ip * dth + p.IM * dph;
 }
 
 template <typename S>
