@@ -282,15 +282,27 @@ TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
   }
 }
 
+// The 1.0 m step has no plan, whatever the machine's speed: without a wall-clock limit and with
+// 600 iterations, the solve ends not accepted. Before the flight was held ballistic at every
+// node it ended "optimal" after 503 iterations (max defect 7.8e-9), the flight climbing 1.2 m
+// between trapezoid nodes with bang-bang leg forces.
+TEST(JumpTaskGoldens, OneMetreStepHasNoPlan) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
+  task.time_limit_s = 3600.0;
+  task.max_iterations = 600;
+  JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+  const JumpPlan plan = planner.Solve();
+  std::printf("1.0 m step without a time limit: %s after %d iterations, %.2f s, max defect %.2g\n",
+              optim::ToString(plan.status), plan.iterations, plan.solve_time_s, plan.max_defect);
+  EXPECT_FALSE(plan.accepted) << optim::ToString(plan.status);
+  EXPECT_FALSE(optim::Succeeded(plan.status)) << optim::ToString(plan.status);
+}
+
 // An infeasible task (rm_infantry onto a 1.0 m step) ends within its time limit (10 s, plus 2 s
 // for the set-up and the report) with a failure and a binding report whose worst entry is the
-// plan's largest residual.
-// DISABLED, a planner defect found at the merge: on an idle machine the solve does not run into
-// its time limit but ends "optimal" (503 iterations, 7 s, max defect 7.8e-9): the flight phase
-// climbs 1.2 m with dz up to 6 m/s mid-flight, i.e. the trapezoid nodes satisfy the defects while
-// the motion between them is not ballistic (bang-bang leg forces over 45 ms intervals). Only the
-// time limit made this test pass on the loaded machine. Needed: the flight's CoM held to the
-// ballistic parabola at every node (exact rows), then this test re-enabled (issue 11 note).
+// plan's largest residual (on an idle machine it ended "optimal" in 7 s before the flight was
+// held ballistic at every node; OneMetreStepHasNoPlan tests that independently of the load).
 TEST(JumpTaskGoldens, InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
   const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
   const JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
