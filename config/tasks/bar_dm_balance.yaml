@@ -7,8 +7,8 @@ end: {leg_length_m: 0.10, speed_mps: 0.5}
 obstacle: {kind: bar, x_m: 0.4, height_m: 0.05, depth_m: 0.03, clearance_margin_m: 0.01}
 phases:
   push: {intervals: 20, duration_s: [0.05, 1.2]}
-  flight: {intervals: 20, duration_s: [0.03, 1.0]}
-  landing: {intervals: 20, duration_s: [0.03, 1.0]}
+  flight: {intervals: 40, duration_s: [0.03, 1.0]}   # the leg swing over the bar: RK4 tolerance (docs/planner.md)
+  landing: {intervals: 40, duration_s: [0.03, 1.0]}   # RK4 tolerance (docs/planner.md)
 friction_coefficient: 0.6
 max_normal_force_mg: 4.0
 leg_force_max_n: 80.0               # both legs, lumped; the hip motors bound it through the joint rows

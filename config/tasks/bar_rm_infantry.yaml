@@ -7,7 +7,7 @@ end: {leg_length_m: 0.20, speed_mps: 1.0}
 obstacle: {kind: bar, x_m: 0.8, height_m: 0.12, depth_m: 0.05, clearance_margin_m: 0.02}
 phases:
   push: {intervals: 20, duration_s: [0.1, 1.2]}
-  flight: {intervals: 20, duration_s: [0.03, 1.0]}
+  flight: {intervals: 40, duration_s: [0.03, 1.0]}   # the leg swing over the bar: RK4 tolerance (docs/planner.md)
   landing: {intervals: 20, duration_s: [0.05, 1.0]}
 friction_coefficient: 0.6
 max_normal_force_mg: 4.0

@@ -8,7 +8,7 @@ obstacle: {kind: ledge, x_m: 0.3, clearance_margin_m: 0.0}
 phases:
   push: {intervals: 20, duration_s: [0.05, 1.2]}
   flight: {intervals: 20, duration_s: [0.03, 1.0]}
-  landing: {intervals: 20, duration_s: [0.03, 1.0]}
+  landing: {intervals: 60, duration_s: [0.03, 1.0]}   # the absorb transient: RK4 tolerance (docs/planner.md)
 friction_coefficient: 0.6
 max_normal_force_mg: 5.0
 leg_force_max_n: 80.0               # both legs, lumped; the hip motors bound it through the joint rows

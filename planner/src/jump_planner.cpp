@@ -1107,21 +1107,23 @@ void JumpPlanner::SetApexRise(double apex_rise_m) {
 // and far from the knee singularities a cold guess can cross). Both stages' iterations and time
 // are counted; the time limit holds for the whole.
 JumpPlan JumpPlanner::Solve() {
-  if (task_.apex == ApexMode::kMaximise) {
-    // Continuation: a jump to a modest target first (apex.rise_m, default 0.1 m), then the apex
-    // row free and the apex maximised, warm.
-    problem_->maximise_start = true;
-    JumpPlan first = Run(false);
-    problem_->maximise_start = false;
-    if (!optim::Succeeded(first.status)) return first;
-    const double limit = task_.time_limit_s;
-    task_.time_limit_s = std::max(0.1, limit - first.solve_time_s);
-    JumpPlan second = Run(true);
-    task_.time_limit_s = limit;
-    second.iterations += first.iterations;
-    second.solve_time_s += first.solve_time_s;
-    return Polished(std::move(second));
-  }
+  if (task_.apex != ApexMode::kMaximise) return SolveHomotopy();
+  // Highest jump (docs/planner.md): the homotopy above at a fixed apex target first (apex
+  // start_rise_m), then the apex row free and the apex maximised, warm from it.
+  const double limit = task_.time_limit_s;
+  problem_->maximise_start = true;
+  JumpPlan first = SolveHomotopy();
+  problem_->maximise_start = false;
+  if (!first.accepted) return first;
+  task_.time_limit_s = std::max(0.1, limit - first.solve_time_s);
+  JumpPlan second = Run(true);
+  task_.time_limit_s = limit;
+  second.iterations += first.iterations;
+  second.solve_time_s += first.solve_time_s;
+  return Polished(std::move(second));
+}
+
+JumpPlan JumpPlanner::SolveHomotopy() {
   if (!problem_->joints) return Polished(Run(false));
   problem_->joint_bounds_on = false;
   const double limit = task_.time_limit_s;
@@ -1312,12 +1314,13 @@ JumpPlan JumpPlanner::Run(bool warm) {
   return plan;
 }
 
-PlanarState JumpPlanner::Rk4Errors(const JumpPlan& plan) const {
+PlanarState JumpPlanner::Rk4Errors(const JumpPlan& plan, int phase_index) const {
   PlanarState worst = PlanarState::Zero();
   const int nodes = static_cast<int>(plan.time_s.size());
   constexpr int kSub = 20;
   for (int j = 0; j + 1 < nodes; ++j) {
     if (plan.phase_index[j] != plan.phase_index[j + 1]) continue;
+    if (phase_index >= 0 && plan.phase_index[j] != phase_index) continue;
     const Phase ph = plan.phase[j];
     const double h = plan.time_s[j + 1] - plan.time_s[j], ds = h / kSub;
     const PlanarInput ua = plan.inputs.col(j), ub = plan.inputs.col(j + 1);

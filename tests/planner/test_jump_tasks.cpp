@@ -91,15 +91,11 @@ struct Case {
 };
 
 constexpr Case kCases[] = {
-    {"vertical_jump", "rm_infantry"},
-    {"vertical_jump", "dm_balance"},
-    // highest_jump_*: NOT solved yet with the hip-motor rows (see HighestJump below).
-    {"step_up", "rm_infantry"},
-    {"step_up", "dm_balance"},
-    {"bar", "rm_infantry"},
-    {"bar", "dm_balance"},
-    {"ledge", "rm_infantry"},
-    {"ledge", "dm_balance"},
+    {"vertical_jump", "rm_infantry"}, {"vertical_jump", "dm_balance"},
+    {"highest_jump", "rm_infantry"},  {"highest_jump", "dm_balance"},
+    {"step_up", "rm_infantry"},       {"step_up", "dm_balance"},
+    {"bar", "rm_infantry"},           {"bar", "dm_balance"},
+    {"ledge", "rm_infantry"},         {"ledge", "dm_balance"},
 };
 
 class JumpTasks : public ::testing::TestWithParam<Case> {};
@@ -128,6 +124,12 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
       plan.clearance_m, loads.peak_joint_torque_nm, loads.peak_joint_speed_radps,
       plan.landing_impulse_ns, plan.peak_landing_force_mg, rk4.head<kNq>().maxCoeff(),
       rk4.tail<kNs - kNq>().maxCoeff());
+  for (int ph = 0; ph < 3 && !plan.time_s.empty(); ++ph) {
+    const PlanarState e = planner.Rk4Errors(plan, ph);
+    std::printf("  RK4 phase %d (%d intervals, %.3f s): pos %.1e rate %.1e\n", ph,
+                task.intervals[ph], plan.durations_s[ph], e.head<kNq>().maxCoeff(),
+                e.tail<kNs - kNq>().maxCoeff());
+  }
   ASSERT_TRUE(plan.accepted) << optim::ToString(plan.status);
   EXPECT_LE(plan.max_defect, 1e-6);
   EXPECT_LE(plan.max_violation, 1e-6);
@@ -228,12 +230,14 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
   }
   EXPECT_NEAR(impulse, plan.landing_impulse_ns, 0.03 * plan.landing_impulse_ns + 1e-3);
   // RK4 re-integration of the plan's own model (20 sub-steps per interval, the trapezoid's linear
-  // input). Stated tolerance (measured when written, worst task: ledge dm_balance 2.9e-2 m on the
-  // positions, 0.68 rad/s on the rates; the vertical jumps 1.8e-3 m and 1e-10): positions within
-  // 4e-2 m (rad), rates within 1 m/s (rad/s). It is the trapezoid's O(h^3) local error at 20
-  // intervals per phase, not a model mismatch (the same model integrates both).
-  for (int i = 0; i < kNq; ++i) EXPECT_LE(rk4(i), 4e-2) << "state " << i;
-  for (int i = kNq; i < kNs; ++i) EXPECT_LE(rk4(i), 1.0) << "state " << i;
+  // input) from every node to the next. Stated tolerance: positions within 5e-3 m (rad), rates
+  // within 0.1 m/s (rad/s). Measured with the ballistic flight rows (docs/planner.md): worst
+  // 2.3e-3 / 3.8e-2 (step_up and bar dm_balance); the tasks whose fast phases needed it have more
+  // intervals there (bar: flight 40, bar dm_balance landing 40, ledge dm_balance landing 60; at
+  // 20 they gave up to 2.9e-2 / 0.68). The error is the trapezoid's local error on the leg-angle
+  // rate in the landing transient and the leg swing (the same model integrates both).
+  for (int i = 0; i < kNq; ++i) EXPECT_LE(rk4(i), 5e-3) << "state " << i;
+  for (int i = kNq; i < kNs; ++i) EXPECT_LE(rk4(i), 0.1) << "state " << i;
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTaskFiles, JumpTasks, ::testing::ValuesIn(kCases),
@@ -262,11 +266,12 @@ TEST(JumpTaskGoldens, VerticalJumpApexIsTheBallisticApexOfTheLiftOffState) {
 }
 
 // Highest jump: the maximum is at least the vertical-jump task's feasible 0.15 m (rm_infantry)
-// and 0.05 m (dm_balance), and is reported against jump-planning.md section 7's table.
-// DISABLED: UNFINISHED. With the hip-motor rows the maximisation drives the legs to the stretched
-// pose and Ipopt ends in restoration_failed / max_iterations (rm_infantry: apex 0.35 m with a
-// torque-speed violation; dm_balance: max_iterations). Enable when it is solved.
-TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
+// and 0.05 m (dm_balance), and is reported against jump-planning.md section 7's table. Its
+// rm-class row (13.4 kg, 20 N*m, 40 rad/s: 19.0 cm as computed in 7.2, 29.8 cm after the 7.3
+// correction, an ideal model: massless legs, stroke 0.12-0.34 m) bounds it from above: the plan
+// must not exceed the corrected 29.8 cm (the ideal model's massless legs, unlimited power below
+// the speed line and the longer stroke all favour it). dm_balance has no row in that table.
+TEST(JumpTaskGoldens, HighestJumpIsAtLeastAFeasibleJump) {
   for (const Case& c : {Case{"0.15", "rm_infantry"}, Case{"0.05", "dm_balance"}}) {
     const robot::RobotConfig robot =
         robot::LoadRobotConfig(std::string("config/") + c.robot + ".yaml");
@@ -277,6 +282,9 @@ TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
     const JumpPlan plan = planner.Solve();
     ASSERT_TRUE(plan.accepted) << c.robot << " " << optim::ToString(plan.status);
     EXPECT_GE(plan.apex_rise_m, std::stod(c.task) - 1e-6) << c.robot;
+    if (std::string(c.robot) == "rm_infantry") {
+      EXPECT_LE(plan.apex_rise_m, 0.298) << c.robot;
+    }
     std::printf("highest jump %s: CoM rise %.3f m (%s)\n", c.robot, plan.apex_rise_m,
                 optim::ToString(plan.status));
   }

@@ -178,8 +178,9 @@ class JumpPlanner {
 
   /// RK4 re-integration of the plan's own model: from every node, 20 RK4 sub-steps with the
   /// inputs interpolated linearly (the trapezoid's input interpolant) to the next node of the
-  /// phase; the largest |difference| per state entry over all intervals.
-  [[nodiscard]] PlanarState Rk4Errors(const JumpPlan& plan) const;
+  /// phase; the largest |difference| per state entry over all intervals (phase_index 0, 1, 2:
+  /// over that phase's intervals only; -1: all).
+  [[nodiscard]] PlanarState Rk4Errors(const JumpPlan& plan, int phase_index = -1) const;
 
   [[nodiscard]] const PlanarModel& model() const { return model_; }
   [[nodiscard]] const JumpTask& task() const { return task_; }
@@ -196,6 +197,7 @@ class JumpPlanner {
   std::vector<double> x_, zl_, zu_, lambda_;
   bool have_solution_ = false;
   JumpPlan Run(bool warm);
+  JumpPlan SolveHomotopy();
   JumpPlan Polished(JumpPlan plan);
 };
 
