@@ -12,9 +12,18 @@
 /// T_landing (s). Interval length of phase p: h_p = T_p / N_p. World frame: x = 0 at the start
 /// node, z = 0 the push phase's ground plane unless push_ground_m says otherwise.
 /// Constraint rows (in this order; family in the binding report in brackets):
-///   [defects]    s_{k+1} - s_k - h_p/2 (f_k + f_{k+1}) = 0 (10 per interval), the continuity of
-///                the states at the two phase boundaries (2 x 10) and dx(touch-down) =
+///   [defects]    s_{k+1} - s_k - h_p/2 (f_k + f_{k+1}) = 0 (10 per interval; in flight only the
+///                rows of theta, L0, phi, dtheta, dL0, see [ballistic flight]), the continuity
+///                of the states at the two phase boundaries (2 x 10) and dx(touch-down) =
 ///                dx(lift-off) (the free wheel keeps its spin in flight, T = 0)
+///   [ballistic flight] in place of the flight's trapezoid rows of x, z, dx, dz and dphi, at
+///                every flight node k = 1..N_f, t_k = T_flight k / N_f, with c = CoM and h_c the
+///                angular momentum about it (PlanarModel::FlightInvariants), lo the lift-off node:
+///                  x_c(k) = x_c(lo) + dx_c(lo) t_k,  z_c(k) = z_c(lo) + dz_c(lo) t_k - g t_k^2/2
+///                  dx_c(k) = dx_c(lo),  dz_c(k) = dz_c(lo) - g t_k,  h_c(k) = h_c(lo)
+///                (exact; T_flight a decision variable). Replaced, not added: 12 free variables
+///                per flight interval (10 states, Tp, F) against 10 rows, as before; the trapezoid
+///                alone let the nodes leave the parabola (a 1.0 m step "solved").
 ///   [contact]    every stance node: min_normal_force_n <= Fn <= max_normal_force_mg m g
 ///   [friction]   every stance node: mu Fn - Ft >= 0 and mu Fn + Ft >= 0
 ///   [clearance]  every flight node and obstacle corner c: |axle - c|^2 >= (R + margin)^2
