@@ -1066,6 +1066,7 @@ JumpPlanner::JumpPlanner(const dynamics::WheelLegParams& params,
   o.tolerance = task.tolerance;
   o.acceptable_tolerance = 1e-6;
   o.acceptable_iterations = 15;
+  o.warm_start_push = 1e-8;
   o.constraint_violation_tolerance = 0.1 * task.max_defect;
   o.acceptable_constraint_violation_tolerance = 0.1 * task.max_defect;
   o.adaptive_mu = true;
@@ -1169,7 +1170,7 @@ JumpPlan JumpPlanner::Run(bool warm) {
   }
   optim::SolveControl control;
   control.warm_start = warm;
-  control.mu_init = warm ? 1e-5 : 0.1;
+  control.mu_init = warm ? 1e-6 : 0.1;
   const auto t0 = std::chrono::steady_clock::now();
   control.deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(task_.time_limit_s));
