@@ -1086,6 +1086,7 @@ JumpPlanner::JumpPlanner(const dynamics::WheelLegParams& params,
 JumpPlanner::~JumpPlanner() = default;
 
 std::vector<Eigen::Vector2d> JumpPlanner::Corners() const { return CornersOf(task_); }
+optim::SparseNlp& JumpPlanner::nlp() { return *problem_; }
 
 void JumpPlanner::UpdateTask(const JumpTask& task) {
   Require(task.intervals == task_.intervals && task.obstacle == task_.obstacle &&

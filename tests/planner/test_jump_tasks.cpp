@@ -13,9 +13,11 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/kinematics/leg_state.hpp"
+#include "wheelleg/optim/sparse_nlp.hpp"
 #include "wheelleg/planner/joint_constraints.hpp"
 #include "wheelleg/planner/joint_loads.hpp"
 #include "wheelleg/planner/jump_planner.hpp"
@@ -334,6 +336,103 @@ TEST(JumpTaskGoldens, InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
   EXPECT_DOUBLE_EQ(worst, std::max(plan.max_defect, plan.max_violation));
   std::printf("infeasible: %s after %d iterations, %.2f s\n", optim::ToString(plan.status),
               plan.iterations, plan.solve_time_s);
+}
+
+// The NLP's exact derivatives (Jacobian and Lagrangian Hessian, with the ballistic flight rows,
+// their lift-off and flight-duration terms, the clearance and joint rows) against central
+// differences of its own constraint values and gradients, at a solved step-up plan (with a bend
+// so that no inequality is exactly at its kink), on the columns of a push node, the lift-off
+// node, a mid-flight node, the touch-down node and the three durations.
+TEST(JumpTaskGoldens, NlpDerivativesMatchCentralDifferences) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  JumpTask task = JumpTask::FromFile("config/tasks/step_up_rm_infantry.yaml");
+  task.time_limit_s = 3600.0;
+  JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+  const JumpPlan plan = planner.Solve();
+  ASSERT_TRUE(plan.accepted);
+  optim::SparseNlp& nlp = planner.nlp();
+  const optim::NlpDimensions d = nlp.dimensions();
+  const int nodes = static_cast<int>(plan.time_s.size());
+  ASSERT_EQ(d.num_variables, kNzp * nodes + 3);
+  std::vector<double> x(d.num_variables);
+  for (int j = 0; j < nodes; ++j) {
+    for (int i = 0; i < kNs; ++i) x[kNzp * j + i] = plan.states(i, j);
+    for (int i = 0; i < kNi; ++i) x[kNzp * j + kNs + i] = plan.inputs(i, j);
+  }
+  for (int p = 0; p < 3; ++p) x[kNzp * nodes + p] = plan.durations_s[p];
+  std::vector<double> lambda(d.num_constraints);
+  for (int r = 0; r < d.num_constraints; ++r) lambda[r] = std::sin(0.7 * r + 0.3);
+  const double sigma = 0.8;
+  std::vector<int> jr(d.jacobian_nonzeros), jc(d.jacobian_nonzeros), hr(d.hessian_nonzeros),
+      hc(d.hessian_nonzeros);
+  nlp.JacobianStructure(jr.data(), jc.data());
+  nlp.HessianStructure(hr.data(), hc.data());
+  auto constraints = [&](const std::vector<double>& v) {
+    std::vector<double> g(d.num_constraints);
+    nlp.SetPoint(v.data());
+    EXPECT_TRUE(nlp.Constraints(v.data(), g.data()));
+    return g;
+  };
+  auto lagrangian_gradient = [&](const std::vector<double>& v) {
+    std::vector<double> g(d.num_variables), jv(d.jacobian_nonzeros);
+    nlp.SetPoint(v.data());
+    EXPECT_TRUE(nlp.ObjectiveGradient(v.data(), g.data()));
+    EXPECT_TRUE(nlp.JacobianValues(v.data(), jv.data()));
+    for (double& e : g) e *= sigma;
+    for (int k = 0; k < d.jacobian_nonzeros; ++k) g[jc[k]] += lambda[jr[k]] * jv[k];
+    return g;
+  };
+  // Dense columns of the analytic Jacobian and Hessian (symmetrised from the lower triangle).
+  std::vector<double> jv(d.jacobian_nonzeros), hv(d.hessian_nonzeros);
+  nlp.SetPoint(x.data());
+  ASSERT_TRUE(nlp.JacobianValues(x.data(), jv.data()));
+  ASSERT_TRUE(nlp.HessianValues(x.data(), sigma, lambda.data(), hv.data()));
+  int liftoff = 0;
+  while (plan.phase_index[liftoff] != 1) ++liftoff;
+  int touchdown = liftoff;
+  while (plan.phase_index[touchdown + 1] == 1) ++touchdown;
+  std::vector<int> columns;
+  for (int j : {5, liftoff, (liftoff + touchdown) / 2, touchdown}) {
+    for (int i = 0; i < kNzp; ++i) columns.push_back(kNzp * j + i);
+  }
+  for (int p = 0; p < 3; ++p) columns.push_back(kNzp * nodes + p);
+  double worst_j = 0.0, worst_h = 0.0;
+  int ballistic_entries = 0;
+  for (int c : columns) {
+    std::vector<double> ja(d.num_constraints, 0.0), ha(d.num_variables, 0.0);
+    for (int k = 0; k < d.jacobian_nonzeros; ++k) {
+      if (jc[k] == c) ja[jr[k]] += jv[k];
+    }
+    for (int k = 0; k < d.hessian_nonzeros; ++k) {
+      if (hc[k] == c) ha[hr[k]] += hv[k];
+      if (hr[k] == c && hc[k] != c) ha[hc[k]] += hv[k];
+    }
+    const double h = 1e-6 * std::max(1.0, std::abs(x[c]));
+    std::vector<double> xp = x, xm = x;
+    xp[c] += h;
+    xm[c] -= h;
+    const std::vector<double> gp = constraints(xp), gm = constraints(xm);
+    for (int r = 0; r < d.num_constraints; ++r) {
+      const double fd = (gp[r] - gm[r]) / (2.0 * h);
+      worst_j = std::max(worst_j, std::abs(fd - ja[r]) / std::max(1.0, std::abs(fd)));
+      // The flight's ballistic rows: rows kNs * n_push .. kNs * (n_push + n_flight), states
+      // x, z, dx, dz, dphi of each interval (n_push = liftoff - 1 intervals before them).
+      const int interval = r / kNs, state = r % kNs;
+      const bool ballistic = r < kNs * (touchdown - 1) && interval >= liftoff - 1 &&
+                             (state == 0 || state == 1 || state == 5 || state == 6 || state == 9);
+      if (ballistic && ja[r] != 0.0) ++ballistic_entries;
+    }
+    const std::vector<double> lp = lagrangian_gradient(xp), lm = lagrangian_gradient(xm);
+    for (int r = 0; r < d.num_variables; ++r) {
+      const double fd = (lp[r] - lm[r]) / (2.0 * h);
+      worst_h = std::max(worst_h, std::abs(fd - ha[r]) / std::max(1.0, std::abs(fd)));
+    }
+  }
+  std::printf("NLP derivatives: worst scaled error Jacobian %.1e, Hessian %.1e (%zu columns)\n",
+              worst_j, worst_h, columns.size());
+  EXPECT_GT(ballistic_entries, 0);
+  EXPECT_LT(worst_j, 1e-5);
+  EXPECT_LT(worst_h, 1e-4);
 }
 
 std::string TaskError(const std::string& yaml) {

@@ -196,6 +196,9 @@ class JumpPlanner {
   /// The obstacle corners (x, z) the clearance rows keep the axle away from.
   [[nodiscard]] std::vector<Eigen::Vector2d> Corners() const;
   struct Problem;  // the SparseNlp (planner/src)
+  /// The NLP itself (variable and row layout as documented at the top of this file), e.g. to
+  /// check its exact derivatives against finite differences. Evaluating it changes no solution.
+  [[nodiscard]] optim::SparseNlp& nlp();
 
  private:
   PlanarModel model_;
