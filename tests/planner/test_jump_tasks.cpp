@@ -297,6 +297,11 @@ TEST(JumpTaskGoldens, HighestJumpIsAtLeastAFeasibleJump) {
 // node it ended "optimal" after 503 iterations (max defect 7.8e-9), the flight climbing 1.2 m
 // between trapezoid nodes with bang-bang leg forces.
 TEST(JumpTaskGoldens, OneMetreStepHasNoPlan) {
+#if defined(__SANITIZE_ADDRESS__)
+  // 600 iterations take about 170 s under ASan on the CI's 2 cores; the test checks the solve's
+  // outcome (Release), the same code paths run under ASan in the time-limited test below.
+  GTEST_SKIP() << "an outcome check of a 600-iteration solve: Release only";
+#endif
   const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
   JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
   task.time_limit_s = 3600.0;
