@@ -13,9 +13,11 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/kinematics/leg_state.hpp"
+#include "wheelleg/optim/sparse_nlp.hpp"
 #include "wheelleg/planner/joint_constraints.hpp"
 #include "wheelleg/planner/joint_loads.hpp"
 #include "wheelleg/planner/jump_planner.hpp"
@@ -55,21 +57,47 @@ void ObstacleBox(const JumpTask& t, double* x0, double* x1, double* z0, double* 
   }
 }
 
+/// The flight is ballistic at every node: the CoM (CenterOfMass, the model's CoM formula) on
+/// the parabola of the lift-off node, z_c(t) = z_c0 + v_z0 t - g t^2 / 2, x_c(t) = x_c0 + v_x0 t,
+/// its velocity the parabola's, and the angular momentum about the CoM that of the lift-off
+/// (FlightInvariants, its conservation tested in test_planar_model.cpp). Returns the worst CoM
+/// position / velocity deviation (m, m/s).
+double ExpectBallisticFlight(const JumpPlanner& planner, const JumpPlan& plan, double g) {
+  constexpr double kTol = 1e-6;
+  const int nodes = static_cast<int>(plan.time_s.size());
+  int lo = 0;
+  while (lo < nodes && plan.phase_index[lo] != 1) ++lo;
+  const Eigen::Vector4d c0 = planner.model().CenterOfMass(plan.states.col(lo));
+  std::array<double, 5> inv0{}, inv{};
+  planner.model().FlightInvariants(plan.states.col(lo).data(), inv0.data(), nullptr);
+  double worst = 0.0;
+  for (int j = lo; j < nodes && plan.phase_index[j] == 1; ++j) {
+    const double t = plan.time_s[j] - plan.time_s[lo];
+    const PlanarState s = plan.states.col(j);
+    const Eigen::Vector4d c = planner.model().CenterOfMass(s);
+    const Eigen::Vector4d parabola(c0(0) + c0(2) * t, c0(1) + c0(3) * t - 0.5 * g * t * t, c0(2),
+                                   c0(3) - g * t);
+    worst = std::max(worst, (c - parabola).cwiseAbs().maxCoeff());
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(c(i), parabola(i), kTol) << "CoM " << i << " node " << j;
+    planner.model().FlightInvariants(s.data(), inv.data(), nullptr);
+    EXPECT_NEAR(inv[4], inv0[4], kTol) << "angular momentum node " << j;
+  }
+  std::printf("  flight CoM off the parabola by %.2e (m, m/s)\n", worst);
+  return worst;
+}
+
 struct Case {
   const char* task;
   const char* robot;
 };
 
 constexpr Case kCases[] = {
-    {"vertical_jump", "rm_infantry"},
-    {"vertical_jump", "dm_balance"},
-    // highest_jump_*: NOT solved yet with the hip-motor rows (see HighestJump below).
-    {"step_up", "rm_infantry"},
-    {"step_up", "dm_balance"},
-    {"bar", "rm_infantry"},
-    {"bar", "dm_balance"},
-    {"ledge", "rm_infantry"},
-    {"ledge", "dm_balance"},
+    {"vertical_jump", "rm_infantry"}, {"vertical_jump", "dm_balance"},
+    {"highest_jump", "rm_infantry"},  {"highest_jump", "dm_balance"},
+    {"step_up", "rm_infantry"},       {"step_up", "dm_balance"},
+    {"bar", "rm_infantry"},           {"bar", "dm_balance"},
+    {"ledge", "rm_infantry"},         {"ledge", "dm_balance"},
 };
 
 class JumpTasks : public ::testing::TestWithParam<Case> {};
@@ -98,6 +126,12 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
       plan.clearance_m, loads.peak_joint_torque_nm, loads.peak_joint_speed_radps,
       plan.landing_impulse_ns, plan.peak_landing_force_mg, rk4.head<kNq>().maxCoeff(),
       rk4.tail<kNs - kNq>().maxCoeff());
+  for (int ph = 0; ph < 3 && !plan.time_s.empty(); ++ph) {
+    const PlanarState e = planner.Rk4Errors(plan, ph);
+    std::printf("  RK4 phase %d (%d intervals, %.3f s): pos %.1e rate %.1e\n", ph,
+                task.intervals[ph], plan.durations_s[ph], e.head<kNq>().maxCoeff(),
+                e.tail<kNs - kNq>().maxCoeff());
+  }
   ASSERT_TRUE(plan.accepted) << optim::ToString(plan.status);
   EXPECT_LE(plan.max_defect, 1e-6);
   EXPECT_LE(plan.max_violation, 1e-6);
@@ -152,6 +186,7 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
   if (task.obstacle != ObstacleKind::kNone) {
     EXPECT_GE(plan.clearance_m, task.clearance_margin_m - kTol);
   }
+  ExpectBallisticFlight(planner, plan, robot.dynamics.gravity_mps2);
   // Hip motors (the rows of joint_constraints.hpp, re-evaluated by the report): within the
   // torque limit and inside the torque-speed line at every node.
   // Poses the five-bar reports as not kOk (outside the joint-angle limits, which rows 4-5 of
@@ -197,12 +232,14 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
   }
   EXPECT_NEAR(impulse, plan.landing_impulse_ns, 0.03 * plan.landing_impulse_ns + 1e-3);
   // RK4 re-integration of the plan's own model (20 sub-steps per interval, the trapezoid's linear
-  // input). Stated tolerance (measured when written, worst task: ledge dm_balance 2.9e-2 m on the
-  // positions, 0.68 rad/s on the rates; the vertical jumps 1.8e-3 m and 1e-10): positions within
-  // 4e-2 m (rad), rates within 1 m/s (rad/s). It is the trapezoid's O(h^3) local error at 20
-  // intervals per phase, not a model mismatch (the same model integrates both).
-  for (int i = 0; i < kNq; ++i) EXPECT_LE(rk4(i), 4e-2) << "state " << i;
-  for (int i = kNq; i < kNs; ++i) EXPECT_LE(rk4(i), 1.0) << "state " << i;
+  // input) from every node to the next. Stated tolerance: positions within 5e-3 m (rad), rates
+  // within 0.1 m/s (rad/s). Measured with the ballistic flight rows (docs/planner.md): worst
+  // 2.3e-3 / 3.8e-2 (step_up and bar dm_balance); the tasks whose fast phases needed it have more
+  // intervals there (bar: flight 40, bar dm_balance landing 40, ledge dm_balance landing 60; at
+  // 20 they gave up to 2.9e-2 / 0.68). The error is the trapezoid's local error on the leg-angle
+  // rate in the landing transient and the leg swing (the same model integrates both).
+  for (int i = 0; i < kNq; ++i) EXPECT_LE(rk4(i), 5e-3) << "state " << i;
+  for (int i = kNq; i < kNs; ++i) EXPECT_LE(rk4(i), 0.1) << "state " << i;
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTaskFiles, JumpTasks, ::testing::ValuesIn(kCases),
@@ -231,11 +268,12 @@ TEST(JumpTaskGoldens, VerticalJumpApexIsTheBallisticApexOfTheLiftOffState) {
 }
 
 // Highest jump: the maximum is at least the vertical-jump task's feasible 0.15 m (rm_infantry)
-// and 0.05 m (dm_balance), and is reported against jump-planning.md section 7's table.
-// DISABLED: UNFINISHED. With the hip-motor rows the maximisation drives the legs to the stretched
-// pose and Ipopt ends in restoration_failed / max_iterations (rm_infantry: apex 0.35 m with a
-// torque-speed violation; dm_balance: max_iterations). Enable when it is solved.
-TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
+// and 0.05 m (dm_balance), and is reported against jump-planning.md section 7's table. Its
+// rm-class row (13.4 kg, 20 N*m, 40 rad/s: 19.0 cm as computed in 7.2, 29.8 cm after the 7.3
+// correction, an ideal model: massless legs, stroke 0.12-0.34 m) bounds it from above: the plan
+// must not exceed the corrected 29.8 cm (the ideal model's massless legs, unlimited power below
+// the speed line and the longer stroke all favour it). dm_balance has no row in that table.
+TEST(JumpTaskGoldens, HighestJumpIsAtLeastAFeasibleJump) {
   for (const Case& c : {Case{"0.15", "rm_infantry"}, Case{"0.05", "dm_balance"}}) {
     const robot::RobotConfig robot =
         robot::LoadRobotConfig(std::string("config/") + c.robot + ".yaml");
@@ -246,21 +284,41 @@ TEST(JumpTaskGoldens, DISABLED_HighestJumpIsAtLeastAFeasibleJump) {
     const JumpPlan plan = planner.Solve();
     ASSERT_TRUE(plan.accepted) << c.robot << " " << optim::ToString(plan.status);
     EXPECT_GE(plan.apex_rise_m, std::stod(c.task) - 1e-6) << c.robot;
+    if (std::string(c.robot) == "rm_infantry") {
+      EXPECT_LE(plan.apex_rise_m, 0.298) << c.robot;
+    }
     std::printf("highest jump %s: CoM rise %.3f m (%s)\n", c.robot, plan.apex_rise_m,
                 optim::ToString(plan.status));
   }
 }
 
+// The 1.0 m step has no plan, whatever the machine's speed: without a wall-clock limit and with
+// 600 iterations, the solve ends not accepted. Before the flight was held ballistic at every
+// node it ended "optimal" after 503 iterations (max defect 7.8e-9), the flight climbing 1.2 m
+// between trapezoid nodes with bang-bang leg forces.
+TEST(JumpTaskGoldens, OneMetreStepHasNoPlan) {
+#if defined(__SANITIZE_ADDRESS__)
+  // 600 iterations take about 170 s under ASan on the CI's 2 cores; the test checks the solve's
+  // outcome (Release), the same code paths run under ASan in the time-limited test below.
+  GTEST_SKIP() << "an outcome check of a 600-iteration solve: Release only";
+#endif
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
+  task.time_limit_s = 3600.0;
+  task.max_iterations = 600;
+  JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+  const JumpPlan plan = planner.Solve();
+  std::printf("1.0 m step without a time limit: %s after %d iterations, %.2f s, max defect %.2g\n",
+              optim::ToString(plan.status), plan.iterations, plan.solve_time_s, plan.max_defect);
+  EXPECT_FALSE(plan.accepted) << optim::ToString(plan.status);
+  EXPECT_FALSE(optim::Succeeded(plan.status)) << optim::ToString(plan.status);
+}
+
 // An infeasible task (rm_infantry onto a 1.0 m step) ends within its time limit (10 s, plus 2 s
 // for the set-up and the report) with a failure and a binding report whose worst entry is the
-// plan's largest residual.
-// DISABLED, a planner defect found at the merge: on an idle machine the solve does not run into
-// its time limit but ends "optimal" (503 iterations, 7 s, max defect 7.8e-9): the flight phase
-// climbs 1.2 m with dz up to 6 m/s mid-flight, i.e. the trapezoid nodes satisfy the defects while
-// the motion between them is not ballistic (bang-bang leg forces over 45 ms intervals). Only the
-// time limit made this test pass on the loaded machine. Needed: the flight's CoM held to the
-// ballistic parabola at every node (exact rows), then this test re-enabled (issue 11 note).
-TEST(JumpTaskGoldens, DISABLED_InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
+// plan's largest residual (on an idle machine it ended "optimal" in 7 s before the flight was
+// held ballistic at every node; OneMetreStepHasNoPlan tests that independently of the load).
+TEST(JumpTaskGoldens, InfeasibleTaskEndsInTimeWithTheBindingConstraints) {
   const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
   const JumpTask task = JumpTask::FromFile("config/tasks/step_up_infeasible_rm_infantry.yaml");
   JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
@@ -283,6 +341,103 @@ TEST(JumpTaskGoldens, DISABLED_InfeasibleTaskEndsInTimeWithTheBindingConstraints
   EXPECT_DOUBLE_EQ(worst, std::max(plan.max_defect, plan.max_violation));
   std::printf("infeasible: %s after %d iterations, %.2f s\n", optim::ToString(plan.status),
               plan.iterations, plan.solve_time_s);
+}
+
+// The NLP's exact derivatives (Jacobian and Lagrangian Hessian, with the ballistic flight rows,
+// their lift-off and flight-duration terms, the clearance and joint rows) against central
+// differences of its own constraint values and gradients, at a solved step-up plan (with a bend
+// so that no inequality is exactly at its kink), on the columns of a push node, the lift-off
+// node, a mid-flight node, the touch-down node and the three durations.
+TEST(JumpTaskGoldens, NlpDerivativesMatchCentralDifferences) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  JumpTask task = JumpTask::FromFile("config/tasks/step_up_rm_infantry.yaml");
+  task.time_limit_s = 3600.0;
+  JumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+  const JumpPlan plan = planner.Solve();
+  ASSERT_TRUE(plan.accepted);
+  optim::SparseNlp& nlp = planner.nlp();
+  const optim::NlpDimensions d = nlp.dimensions();
+  const int nodes = static_cast<int>(plan.time_s.size());
+  ASSERT_EQ(d.num_variables, kNzp * nodes + 3);
+  std::vector<double> x(d.num_variables);
+  for (int j = 0; j < nodes; ++j) {
+    for (int i = 0; i < kNs; ++i) x[kNzp * j + i] = plan.states(i, j);
+    for (int i = 0; i < kNi; ++i) x[kNzp * j + kNs + i] = plan.inputs(i, j);
+  }
+  for (int p = 0; p < 3; ++p) x[kNzp * nodes + p] = plan.durations_s[p];
+  std::vector<double> lambda(d.num_constraints);
+  for (int r = 0; r < d.num_constraints; ++r) lambda[r] = std::sin(0.7 * r + 0.3);
+  const double sigma = 0.8;
+  std::vector<int> jr(d.jacobian_nonzeros), jc(d.jacobian_nonzeros), hr(d.hessian_nonzeros),
+      hc(d.hessian_nonzeros);
+  nlp.JacobianStructure(jr.data(), jc.data());
+  nlp.HessianStructure(hr.data(), hc.data());
+  auto constraints = [&](const std::vector<double>& v) {
+    std::vector<double> g(d.num_constraints);
+    nlp.SetPoint(v.data());
+    EXPECT_TRUE(nlp.Constraints(v.data(), g.data()));
+    return g;
+  };
+  auto lagrangian_gradient = [&](const std::vector<double>& v) {
+    std::vector<double> g(d.num_variables), jv(d.jacobian_nonzeros);
+    nlp.SetPoint(v.data());
+    EXPECT_TRUE(nlp.ObjectiveGradient(v.data(), g.data()));
+    EXPECT_TRUE(nlp.JacobianValues(v.data(), jv.data()));
+    for (double& e : g) e *= sigma;
+    for (int k = 0; k < d.jacobian_nonzeros; ++k) g[jc[k]] += lambda[jr[k]] * jv[k];
+    return g;
+  };
+  // Dense columns of the analytic Jacobian and Hessian (symmetrised from the lower triangle).
+  std::vector<double> jv(d.jacobian_nonzeros), hv(d.hessian_nonzeros);
+  nlp.SetPoint(x.data());
+  ASSERT_TRUE(nlp.JacobianValues(x.data(), jv.data()));
+  ASSERT_TRUE(nlp.HessianValues(x.data(), sigma, lambda.data(), hv.data()));
+  int liftoff = 0;
+  while (plan.phase_index[liftoff] != 1) ++liftoff;
+  int touchdown = liftoff;
+  while (plan.phase_index[touchdown + 1] == 1) ++touchdown;
+  std::vector<int> columns;
+  for (int j : {5, liftoff, (liftoff + touchdown) / 2, touchdown}) {
+    for (int i = 0; i < kNzp; ++i) columns.push_back(kNzp * j + i);
+  }
+  for (int p = 0; p < 3; ++p) columns.push_back(kNzp * nodes + p);
+  double worst_j = 0.0, worst_h = 0.0;
+  int ballistic_entries = 0;
+  for (int c : columns) {
+    std::vector<double> ja(d.num_constraints, 0.0), ha(d.num_variables, 0.0);
+    for (int k = 0; k < d.jacobian_nonzeros; ++k) {
+      if (jc[k] == c) ja[jr[k]] += jv[k];
+    }
+    for (int k = 0; k < d.hessian_nonzeros; ++k) {
+      if (hc[k] == c) ha[hr[k]] += hv[k];
+      if (hr[k] == c && hc[k] != c) ha[hc[k]] += hv[k];
+    }
+    const double h = 1e-6 * std::max(1.0, std::abs(x[c]));
+    std::vector<double> xp = x, xm = x;
+    xp[c] += h;
+    xm[c] -= h;
+    const std::vector<double> gp = constraints(xp), gm = constraints(xm);
+    for (int r = 0; r < d.num_constraints; ++r) {
+      const double fd = (gp[r] - gm[r]) / (2.0 * h);
+      worst_j = std::max(worst_j, std::abs(fd - ja[r]) / std::max(1.0, std::abs(fd)));
+      // The flight's ballistic rows: rows kNs * n_push .. kNs * (n_push + n_flight), states
+      // x, z, dx, dz, dphi of each interval (n_push = liftoff - 1 intervals before them).
+      const int interval = r / kNs, state = r % kNs;
+      const bool ballistic = r < kNs * (touchdown - 1) && interval >= liftoff - 1 &&
+                             (state == 0 || state == 1 || state == 5 || state == 6 || state == 9);
+      if (ballistic && ja[r] != 0.0) ++ballistic_entries;
+    }
+    const std::vector<double> lp = lagrangian_gradient(xp), lm = lagrangian_gradient(xm);
+    for (int r = 0; r < d.num_variables; ++r) {
+      const double fd = (lp[r] - lm[r]) / (2.0 * h);
+      worst_h = std::max(worst_h, std::abs(fd - ha[r]) / std::max(1.0, std::abs(fd)));
+    }
+  }
+  std::printf("NLP derivatives: worst scaled error Jacobian %.1e, Hessian %.1e (%zu columns)\n",
+              worst_j, worst_h, columns.size());
+  EXPECT_GT(ballistic_entries, 0);
+  EXPECT_LT(worst_j, 1e-5);
+  EXPECT_LT(worst_h, 1e-4);
 }
 
 std::string TaskError(const std::string& yaml) {
