@@ -126,6 +126,10 @@ std::string_view ToString(ModeReason reason) noexcept {
       return "stand-up timed out";
     case R::kRecoverTimeout:
       return "recover timed out";
+    case R::kRecoverNotPossible:
+      return "self-righting not possible: the hip motors cannot lever this robot up";
+    case R::kRecoverNoProgress:
+      return "self-righting made no progress within its phase time";
     case R::kEstop:
       return "E-stop";
     case R::kMotorError:
@@ -311,6 +315,9 @@ ModeStepResult ModeMachine::Step(const ModeInputs& in) noexcept {
     result.transitioned = true;
   } else if (mode_ == Mode::kRecover && in.recover_done) {
     Enter(Mode::kStandUp, R::kRecoverComplete, in.now_s);
+    result.transitioned = true;
+  } else if (mode_ == Mode::kRecover && in.recover_failure != R::kNone) {
+    Enter(Mode::kFallen, in.recover_failure, in.now_s);
     result.transitioned = true;
   } else if (mode_ == Mode::kRecover && in_mode_s > config_.recover_timeout_s) {
     Enter(Mode::kFallen, R::kRecoverTimeout, in.now_s);

@@ -123,7 +123,8 @@ Runtime::Runtime(const robot::RobotConfig& robot, const RuntimeIo& io)
                estimation::SupportForceEstimator(SupportConfigOf(robot))},
       contact_{estimation::ContactDetector(ContactConfigOf(robot)),
                estimation::ContactDetector(ContactConfigOf(robot))},
-      modes_(ModeConfigOf(robot.control)) {
+      modes_(ModeConfigOf(robot.control)),
+      recover_(robot) {
   const std::string where = robot.file + ": runtime: ";
   if (io.imu == nullptr) throw ConfigError(where + "no IMU given");
   if (io.operator_source == nullptr) throw ConfigError(where + "no operator source given");
@@ -376,7 +377,8 @@ void Runtime::UpdateReferences(double now_s) noexcept {
   if (driving && Finite(command_.leg_length_m) && command_.leg_length_m > 0.0) {
     target = command_.leg_length_m;
   }
-  if (mode == Mode::kRecover) target = c.leg_length_range_m[0];
+  // Recover: the self-righting's tip length (its kCatch phase balances there).
+  if (mode == Mode::kRecover) target = recover_.plan().tip_leg_length_m;
   leg_target_m_ = Clamp(target, c.leg_length_range_m[0], c.leg_length_range_m[1]);
   leg_ref_m_ = Slew(leg_ref_m_, leg_target_m_, c.leg_max_rate_mps * dt_s_);
 }
@@ -418,10 +420,10 @@ void Runtime::StepModes(double now_s) noexcept {
     stand_settled_s_ = 0.0;
   }
   in.stand_up_done = stand_settled_s_ >= c.stand_up_settle_s;
-  // Recover: done once the body is upright enough to stand up again (wheels down, legs short).
-  in.recover_done =
-      modes_.mode() == Mode::kRecover && e.valid && std::abs(e.x[WheelLegIndex::kPhi]) < 0.3 &&
-      std::abs(e.legs[0].state.theta_rad) < 0.5 && std::abs(e.legs[1].state.theta_rad) < 0.5;
+  // Recover: the self-righting's own completion and failure (recover.hpp).
+  const bool recovering = modes_.mode() == Mode::kRecover;
+  in.recover_done = recovering && recover_.done();
+  in.recover_failure = recovering ? recover_.failure() : ModeReason::kNone;
   in.planner_available = jump_.loaded();  // a plan loaded before the loop (LoadJumpPlan)
   in.jump_done = modes_.mode() == Mode::kJump && jump_.done();
   const Mode before = modes_.mode();
@@ -429,6 +431,8 @@ void Runtime::StepModes(double now_s) noexcept {
   const Mode after = modes_.mode();
   if (after != before && after == Mode::kJump) jump_.Start(now_s, JumpMeasurementNow());
   if (after != before && before == Mode::kJump) jump_.Cancel();  // landed, fallen or stopped
+  if (after != before && after == Mode::kRecover) recover_.Start(RecoverInputNow(now_s));
+  if (after != before && before == Mode::kRecover) recover_.Cancel();
   if (after != before && (after == Mode::kStandUp || after == Mode::kRecover)) {
     // Start the references from where the robot is: no jump in the leg or position command.
     // (from the measured length, even below the operating range: it slews there.)
@@ -527,13 +531,8 @@ void Runtime::ComputeControl(double now_s) noexcept {
   const Mode mode = modes_.mode();
   // kJump: the plan's feed-forward + gains (runtime_jump.cpp); the balance law once it is done.
   const bool jumping = mode == Mode::kJump && ComputeJump(now_s);
-  if (!jumping && mode == Mode::kRecover) {
-    // Legs retracted, wheels free, body upright is left to the balance law once stand-up starts.
-    u_.setZero();
-    source_ = BalanceSource::kNone;
-  } else if (!jumping) {
-    ComputeBalance(now_s);
-  }
+  // (kRecover reaches here only in its kCatch phase: the balance law.)
+  if (!jumping) ComputeBalance(now_s);
   const auto& l = e.legs[0].state;
   const auto& r = e.legs[1].state;
   const double l_mid = 0.5 * (l.leg_length_m + r.leg_length_m);
@@ -601,6 +600,48 @@ void Runtime::ComputeDamping(bool zero) noexcept {
   source_ = BalanceSource::kNone;
 }
 
+RecoverInput Runtime::RecoverInputNow(double now_s) const noexcept {
+  RecoverInput in;
+  in.now_s = now_s;
+  const drivers::ImuSample& imu = imu_snapshot_;
+  in.roll_rad = imu.attitude_rad[0];
+  in.pitch_rad = imu.attitude_rad[1];
+  in.gyro_x_radps = imu.angular_rate_radps[0];
+  in.gyro_y_radps = imu.angular_rate_radps[1];
+  in.imu_ok = imu.status == drivers::ImuStatus::kOk && Finite(in.roll_rad) &&
+              Finite(in.pitch_rad) && Finite(in.gyro_x_radps) && Finite(in.gyro_y_radps);
+  in.joints_ok = true;
+  for (int s = 0; s < 2; ++s) {
+    const drivers::MotorState& m1 = State(s, LegJoint::kJoint1);
+    const drivers::MotorState& m4 = State(s, LegJoint::kJoint4);
+    in.q[s] = {m1.position_rad, m4.position_rad};
+    in.dq[s] = {m1.velocity_radps, m4.velocity_radps};
+    in.joints_ok = in.joints_ok && m1.freshness == drivers::Freshness::kFresh &&
+                   m4.freshness == drivers::Freshness::kFresh && in.q[s].allFinite() &&
+                   in.dq[s].allFinite();
+  }
+  const RuntimeEstimate& e = estimate_;
+  in.estimate_valid = e.valid;
+  in.phi_rad = e.x[WheelLegIndex::kPhi];
+  in.theta_rad = {e.legs[0].state.theta_rad, e.legs[1].state.theta_rad};
+  return in;
+}
+
+void Runtime::ComputeRecover(double now_s) noexcept {
+  const RecoverOutput out = recover_.Step(RecoverInputNow(now_s));
+  if (out.use_balance && estimate_.valid) {
+    ComputeControl(now_s);
+    return;
+  }
+  // Joint damping everywhere; the hips then take the self-righting's torques.
+  ComputeDamping(false);
+  if (out.damping || out.use_balance) return;  // (kCatch without a valid estimate: damping)
+  for (int s = 0; s < 2; ++s) {
+    commands_[s][0] = out.hip_torque_nm[s][0];
+    commands_[s][1] = out.hip_torque_nm[s][1];
+  }
+}
+
 void Runtime::ApplyEnablePolicy(OutputPolicy policy) noexcept {
   if (shut_down_) policy = OutputPolicy::kDisabled;  // DisableAll() latched: never re-enable
   const bool disabled = policy == OutputPolicy::kDisabled;
@@ -642,7 +683,9 @@ const CycleRecord& Runtime::Step(std::int64_t now_ns, std::int64_t cycle_deadlin
   ApplyEnablePolicy(policy);
   switch (policy) {
     case OutputPolicy::kControl:
-      if (estimate_.valid) {
+      if (modes_.mode() == Mode::kRecover) {
+        ComputeRecover(now_s);
+      } else if (estimate_.valid) {
         ComputeControl(now_s);
       } else {
         ComputeDamping(true);

@@ -318,7 +318,133 @@ InitialPose MujocoPlant::NamedInitialPose(NamedPose pose) const {
   return p;
 }
 
-SimStatus MujocoPlant::Reset(NamedPose pose) { return Reset(NamedInitialPose(pose)); }
+SimStatus MujocoPlant::Reset(NamedPose pose) {
+  if (IsLying(pose)) return ResetLying(pose);
+  return Reset(NamedInitialPose(pose));
+}
+
+double MujocoPlant::LowestContactHeight() const {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  double lowest = 1e300;
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->geom_contype[g] == 0 || g == floor_geom_) continue;
+    const Eigen::Vector3d c = V3(d->geom_xpos + 3 * g);
+    const mjtNum* r = d->geom_xmat + 9 * g;  // row-major: column k is the geom's axis k in world
+    const mjtNum* sz = m->geom_size + 3 * g;
+    double z = c.z();
+    switch (m->geom_type[g]) {
+      case mjGEOM_BOX:
+        z -= std::abs(r[6]) * sz[0] + std::abs(r[7]) * sz[1] + std::abs(r[8]) * sz[2];
+        break;
+      case mjGEOM_CYLINDER: {
+        const double az = std::abs(r[8]);  // world z component of the cylinder's axis
+        z -= sz[0] * std::sqrt(std::max(0.0, 1.0 - az * az)) + sz[1] * az;
+        break;
+      }
+      default:  // sphere, capsule: the radius below the centre (capsules: not used for contact)
+        z -= sz[0];
+        break;
+    }
+    lowest = std::min(lowest, z);
+  }
+  return lowest;
+}
+
+SimStatus MujocoPlant::ResetLying(NamedPose pose) {
+  // The legs of the sitting pose, body level, then turned and dropped.
+  const SimStatus st = Reset(NamedInitialPose(NamedPose::kSitting));
+  if (st != SimStatus::kOk) return st;
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  const int root_adr = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "root")];
+  const Eigen::Quaterniond q_level(d->qpos[root_adr + 3], d->qpos[root_adr + 4],
+                                   d->qpos[root_adr + 5], d->qpos[root_adr + 6]);
+  const double half_pi = std::numbers::pi / 2.0;
+  // Nose-up pitch phi is a rotation of -phi about world y; roll > 0 (REP-103) right side down is a
+  // rotation about +x.
+  Eigen::Quaterniond turn = Eigen::Quaterniond::Identity();
+  if (pose == NamedPose::kLyingFront) turn = Eigen::AngleAxisd(half_pi, Eigen::Vector3d::UnitY());
+  if (pose == NamedPose::kLyingBack) turn = Eigen::AngleAxisd(-half_pi, Eigen::Vector3d::UnitY());
+  if (pose == NamedPose::kLyingSide) turn = Eigen::AngleAxisd(half_pi, Eigen::Vector3d::UnitX());
+  const Eigen::Quaterniond q = (turn * q_level).normalized();
+  d->qpos[root_adr + 3] = q.w();
+  d->qpos[root_adr + 4] = q.x();
+  d->qpos[root_adr + 5] = q.y();
+  d->qpos[root_adr + 6] = q.z();
+  mj_kinematics(m, d);
+  d->qpos[root_adr + 2] += kLyingDropClearance_m - LowestContactHeight();
+  for (int i = 0; i < m->nu; ++i) d->ctrl[i] = 0.0;
+  mj_forward(m, d);
+  // The hips hold the sitting legs (a stiff joint PD, as motors in position mode; within the
+  // actuator limits), the wheels are damped.
+  std::array<std::array<double, 2>, 2> hold{};
+  for (int s = 0; s < 2; ++s) {
+    hold[s] = {d->qpos[ids_[s].hip_rear_qpos], d->qpos[ids_[s].hip_front_qpos]};
+  }
+  const double hip_limit = torque_limits_[0].hip_rear_nm;
+  const double kp = hip_limit / 0.3, kd = hip_limit / 30.0;  // limit at 0.3 rad or 30 rad/s
+  const auto steps = static_cast<int>(std::lround(kLyingSettle_s / m->opt.timestep));
+  for (int k = 0; k < steps; ++k) {
+    for (int s = 0; s < 2; ++s) {
+      const SideIds& ids = ids_[s];
+      const int dof_r = m->jnt_dofadr[ids.hip_rear_joint], dof_f = m->jnt_dofadr[ids.hip_front_joint];
+      d->ctrl[ids.act_hip_rear] = std::clamp(
+          kp * (hold[s][0] - d->qpos[ids.hip_rear_qpos]) - kd * d->qvel[dof_r], -hip_limit, hip_limit);
+      d->ctrl[ids.act_hip_front] = std::clamp(
+          kp * (hold[s][1] - d->qpos[ids.hip_front_qpos]) - kd * d->qvel[dof_f], -hip_limit, hip_limit);
+    }
+    for (int s = 0; s < 2; ++s) {  // wheels: damping (a spinning free wheel never stops)
+      const double w = d->qvel[m->jnt_dofadr[m->actuator_trnid[2 * ids_[s].act_wheel]]];
+      const double lim = torque_limits_[s].wheel_nm;
+      d->ctrl[ids_[s].act_wheel] = std::clamp(-lim * w / 2.0, -lim, lim);
+    }
+    mj_step(m, d);
+    if (CheckWarnings() != SimStatus::kOk) {
+      const std::string what = std::string("Reset: settling the lying pose: ") + status_message();
+      std::snprintf(status_message_.data(), status_message_.size(), "%s", what.c_str());
+      return status_;
+    }
+  }
+  double fastest = 0.0;
+  for (int i = 0; i < m->nv; ++i) fastest = std::max(fastest, std::abs(d->qvel[i]));
+  if (fastest > 0.05) {
+    std::snprintf(status_message_.data(), status_message_.size(),
+                  "Reset: the lying pose did not come to rest in %.1f s (largest speed %.3f)",
+                  kLyingSettle_s, fastest);
+    return SimStatus::kInvalidInput;
+  }
+  d->time = 0.0;
+  for (int i = 0; i < m->nu; ++i) d->ctrl[i] = 0.0;
+  mj_forward(m, d);
+  for (int i = 0; i < mjNWARNING; ++i) warning_seen_[i] = d->warning[i].number;
+  callback_warnings_seen_ = t_warning_count;
+  last_time_s_ = d->time;
+  max_loop_error_m_ = 0.0;
+  for (double e : LoopClosureError()) max_loop_error_m_ = std::max(max_loop_error_m_, e);
+  return SimStatus::kOk;
+}
+
+SimStatus MujocoPlant::PlaceUpright() {
+  GroundTruth gt;
+  GetGroundTruth(&gt);
+  const double time = data_->time;
+  const SimStatus latched = status_;
+  const std::array<char, 256> message = status_message_;
+  const double loop_max = max_loop_error_m_;
+  InitialPose p = NamedInitialPose(NamedPose::kSitting);
+  p.x_m = gt.state[2];
+  const SimStatus st = Reset(p);
+  if (st != SimStatus::kOk) return st;
+  mjData* d = data_.get();
+  d->time = time;
+  mj_forward(model_.get(), d);
+  last_time_s_ = time;
+  max_loop_error_m_ = std::max(max_loop_error_m_, loop_max);
+  status_ = latched;
+  status_message_ = message;
+  return SimStatus::kOk;
+}
 
 void MujocoPlant::FailStatus(SimStatus status, const char* message) noexcept {
   if (status_ == SimStatus::kOk) {

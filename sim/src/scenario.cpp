@@ -233,11 +233,29 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
   sc.description = root.StringOr("description", "");
   sc.duration_s = root.Number("duration_s", Range::Positive(kMaxDuration_s));
   if (const auto start = root.OptionalSection("start")) {
-    const std::string pose = start->StringOr("pose", "standing", {"standing", "sitting"});
-    sc.start.pose = pose == "sitting" ? NamedPose::kSitting : NamedPose::kStanding;
+    const std::string pose = start->StringOr(
+        "pose", "standing", {"standing", "sitting", "lying_front", "lying_back", "lying_side"});
+    sc.start.pose = pose == "sitting"       ? NamedPose::kSitting
+                    : pose == "lying_front" ? NamedPose::kLyingFront
+                    : pose == "lying_back"  ? NamedPose::kLyingBack
+                    : pose == "lying_side"  ? NamedPose::kLyingSide
+                                            : NamedPose::kStanding;
+    if (IsLying(sc.start.pose)) {
+      // A lying pose is where the robot comes to rest (MujocoPlant::Reset): no offsets.
+      for (const char* key : {"pitch_rad", "theta_rad"}) {
+        if (start->Has(key)) {
+          start->Fail(key, "(with pose " + pose + ")",
+                      "no pitch_rad / theta_rad offset with a lying pose (it settles by itself)");
+        }
+      }
+    }
     sc.start.pitch_rad = start->NumberOr("pitch_rad", 0.0, Range::Closed(-0.5, 0.5));
     sc.start.theta_rad = start->NumberOr("theta_rad", 0.0, Range::Closed(-0.5, 0.5));
     start->Finish();
+  }
+  if (root.Has("set_upright_at_s")) {
+    // A person setting the robot upright (MujocoPlant::PlaceUpright), e.g. after a side fall.
+    sc.set_upright_at_s = root.Number("set_upright_at_s", Range::Closed(0.0, sc.duration_s));
   }
   ReadCommands(root, robot, &sc);
   ReadPushes(root, robot, &sc);

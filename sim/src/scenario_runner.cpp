@@ -114,7 +114,9 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   InitialPose pose = plant.NamedInitialPose(sc.start.pose);
   pose.phi_rad += sc.start.pitch_rad;
   pose.theta_rad += sc.start.theta_rad;
-  if (plant.Reset(pose) != SimStatus::kOk) {
+  const SimStatus placed =
+      IsLying(sc.start.pose) ? plant.Reset(sc.start.pose) : plant.Reset(pose);  // lying: settled
+  if (placed != SimStatus::kOk) {
     throw common::ConfigError(sc.file + ": start: pose not reachable on " + robot.file + ": " +
                               plant.status_message());
   }
@@ -208,8 +210,15 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   GroundTruth gt;
   const Clock::time_point t0 = Clock::now();
 
+  bool set_upright_pending = sc.set_upright_at_s.has_value();
   for (std::uint64_t k = bridge.step(); k < steps; ++k) {
     const double t_s = static_cast<double>(k) * dt_s;
+    if (set_upright_pending && *sc.set_upright_at_s <= t_s + 0.5 * dt_s) {
+      set_upright_pending = false;
+      if (plant.PlaceUpright() != SimStatus::kOk) {
+        throw common::ConfigError(sc.file + ": set_upright_at_s: " + plant.status_message());
+      }
+    }
     while (next_push < sc.pushes.size() && sc.pushes[next_push].at_s <= t_s + 0.5 * dt_s) {
       const ScenarioPush& p = sc.pushes[next_push++];
       plant.GetGroundTruth(&gt);

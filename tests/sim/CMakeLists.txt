@@ -2,7 +2,7 @@
 # labelled no_sanitizer: LeakSanitizer reports 240 bytes leaked inside Mesa's dlopened EGL/DRI
 # driver (not our code, not symbolizable after dlclose), see docs/sim.md.
 wheelleg_add_test(test_sim
-  SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp
+  SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp test_sim_lying.cpp
   DEPS wheelleg::sim wheelleg::lqr
   LABELS "sim")
 # The SIL bridge (MotorBus over emulated CAN + SimImu on the plant).

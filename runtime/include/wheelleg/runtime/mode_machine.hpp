@@ -10,7 +10,8 @@
 ///              exists (ModeInputs::planner_available false) every jump request is refused with
 ///              "planner not available".
 ///   kFallen    torques zero for fallen_zero_torque_s, then joint damping.
-///   kRecover   the self-righting routine runs; completes into kStandUp.
+///   kRecover   the self-righting routine runs (recover.hpp); completes into kStandUp, gives up
+///              (recover_failure) or times out into kFallen.
 ///   kSafeStop  latched after a safety fault: torques zero, then damping (or disabled when the
 ///              motor data is not trustworthy). Left only by an idle request once the fault is
 ///              gone.
@@ -49,6 +50,8 @@ enum class ModeReason : std::uint8_t {
   kFallRoll,
   kStandUpTimeout,
   kRecoverTimeout,
+  kRecoverNotPossible,
+  kRecoverNoProgress,
   // Safety faults (transitions into kSafeStop, and the detail of kFaultActive refusals).
   kEstop,
   kMotorError,
@@ -115,6 +118,8 @@ struct ModeInputs {
   bool stand_up_done = false;
   bool jump_done = false;
   bool recover_done = false;
+  /// kRecoverNotPossible / kRecoverNoProgress: the self-righting gave up (-> kFallen).
+  ModeReason recover_failure = ModeReason::kNone;
   bool planner_available = false;
 };
 

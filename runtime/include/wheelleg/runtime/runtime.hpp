@@ -51,6 +51,7 @@
 #include "wheelleg/runtime/mode_machine.hpp"
 #include "wheelleg/runtime/mpc_link.hpp"
 #include "wheelleg/runtime/operator_command.hpp"
+#include "wheelleg/runtime/recover.hpp"
 #include "wheelleg/runtime/spsc_queue.hpp"
 
 namespace wheelleg::runtime {
@@ -141,6 +142,9 @@ class Runtime {  // NOLINT(clang-analyzer-optin.performance.Padding)
   /// The lumped jump command of the last Step in kJump.
   [[nodiscard]] const JumpCommand& jump_command() const noexcept { return jump_cmd_; }
 
+  /// Recover mode's self-righting (recover.hpp, docs/runtime.md section 18): pose, phase, status.
+  [[nodiscard]] const RecoverController& recover() const noexcept { return recover_; }
+
   Mailbox<MpcRequest>& mpc_requests() noexcept { return mpc_requests_; }  ///< loop -> MPC thread
   Mailbox<MpcPlan>& mpc_plans() noexcept { return mpc_plans_; }           ///< MPC thread -> loop
 
@@ -185,6 +189,9 @@ class Runtime {  // NOLINT(clang-analyzer-optin.performance.Padding)
   void ComputeControl(double now_s) noexcept;
   void ComputeBalance(double now_s) noexcept;
   void ComputeDamping(bool zero) noexcept;
+  /// kRecover: the RecoverController's joint torques, damping, or the balance law (kCatch).
+  void ComputeRecover(double now_s) noexcept;
+  [[nodiscard]] RecoverInput RecoverInputNow(double now_s) const noexcept;
   /// kJump: the executor's command into u_ (and jump_cmd_); true while it commands (false once
   /// done: the balance law runs this cycle, references reset to where the robot landed).
   bool ComputeJump(double now_s) noexcept;
@@ -265,6 +272,8 @@ class Runtime {  // NOLINT(clang-analyzer-optin.performance.Padding)
   double yaw_gain_ = 0.0, roll_kp_ = 0.0, roll_kd_ = 0.0, damping_ = 0.0;
   RuntimeCounters counters_;
   CycleRecord record_;
+  // Recover mode.
+  RecoverController recover_;
   // Jump mode.
   JumpExecutor jump_;
   JumpCommand jump_cmd_;

@@ -143,7 +143,23 @@ struct InitialPose {
 enum class NamedPose {
   kSitting,   ///< shortest leg length of the robot file, leg vertical, body level
   kStanding,  ///< mid-range leg length, leg vertical, body level
+  // Fallen poses (the recover mode's start, docs/sim.md "Fallen poses"): the sitting legs, the
+  // body turned by the angle below about the world axis, dropped from kLyingDropClearance_m above
+  // the floor with zero torque (hips and wheels free) and settled for kLyingSettle_s; the clock is
+  // then reset to 0. Where it comes to rest is MuJoCo's, not a requested angle.
+  kLyingFront,  ///< nose down: pitched pi/2 nose-down, comes to rest on the body's front face
+  kLyingBack,   ///< nose up: pitched pi/2 nose-up, on the body's rear face
+  kLyingSide,   ///< rolled pi/2 (right side down), on the right tyre and the body's side
 };
+
+/// True for kLyingFront, kLyingBack, kLyingSide.
+[[nodiscard]] constexpr bool IsLying(NamedPose pose) {
+  return pose == NamedPose::kLyingFront || pose == NamedPose::kLyingBack ||
+         pose == NamedPose::kLyingSide;
+}
+/// Fallen poses: drop height of the lowest contact point and the settling time with zero torque.
+inline constexpr double kLyingDropClearance_m = 0.002;
+inline constexpr double kLyingSettle_s = 2.0;
 
 class MujocoPlant {
  public:
@@ -169,8 +185,17 @@ class MujocoPlant {
   /// wheel touching the ground (+ clearance), the axle midpoint at x. kInvalidInput (message in
   /// status_message(), the plant unchanged) if the pose is not reachable or not finite.
   SimStatus Reset(const InitialPose& pose);
+  /// A named pose. The lying poses (IsLying) are settled by simulation (kLyingSettle_s of
+  /// simulated time, zero torque) and fail with kInvalidInput ("did not come to rest") if any
+  /// speed is still above 0.05 (rad|m)/s at the end.
   SimStatus Reset(NamedPose pose);
+  /// The InitialPose of kSitting / kStanding; for a lying pose the sitting legs (its body
+  /// orientation is not an InitialPose: use Reset(NamedPose)).
   [[nodiscard]] InitialPose NamedInitialPose(NamedPose pose) const;
+  /// A person setting the robot upright: the sitting pose (legs at the shortest length, vertical,
+  /// body level, wheels touching) at the current axle x, every speed zero, the simulation time
+  /// and the error latch kept. Configuration-time call between two steps (not after Step1).
+  SimStatus PlaceUpright();
 
   /// First half of a step (mj_step1). Then read, control, SetJointTorques, Step2.
   SimStatus Step1() noexcept;
@@ -240,6 +265,9 @@ class MujocoPlant {
   MujocoPlant(mjModel* model, robot::RobotConfig robot, std::string xml,
               const std::string& source_name);
   void FailStatus(SimStatus status, const char* message) noexcept;
+  SimStatus ResetLying(NamedPose pose);
+  /// Lowest point of the contact geoms (contype != 0) above the floor [m] (after kinematics).
+  [[nodiscard]] double LowestContactHeight() const;
   SimStatus CheckWarnings() noexcept;
 
   std::unique_ptr<mjModel, ModelDeleter> model_;

@@ -28,6 +28,8 @@ namespace wheelleg::sim {
 
 /// How the robot is placed at t = 0 (MujocoPlant::Reset).
 struct ScenarioStart {
+  /// `pose:` standing | sitting | lying_front | lying_back | lying_side (the lying poses settle
+  /// by simulation and take no pitch_rad / theta_rad offset).
   NamedPose pose = NamedPose::kStanding;
   double pitch_rad = 0.0;  ///< body pitch phi, > 0 nose up (added to the named pose)
   double theta_rad = 0.0;  ///< leg angle (dynamics convention)
@@ -112,6 +114,8 @@ struct Scenario {
   std::string description;
   double duration_s = 0.0;
   ScenarioStart start;
+  /// `set_upright_at_s`: a person sets the robot upright at this time (MujocoPlant::PlaceUpright).
+  std::optional<double> set_upright_at_s;
   std::vector<ScenarioCommand> commands;  ///< sorted by at_s (stable: file order on ties)
   std::vector<ScenarioPush> pushes;       ///< sorted by at_s
   std::vector<ScenarioBump> bumps;
