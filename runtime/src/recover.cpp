@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <cstdio>
 
 namespace wheelleg::runtime {
 namespace {
@@ -208,13 +207,6 @@ kinematics::JointVector RecoverController::JointPd(int s, const RecoverInput& in
 
 RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
   RecoverOutput out;
-  static int dbg = 0;  // DEBUG
-  if (++dbg % 10 == 0) {
-    kinematics::FiveBarPose fk;
-    (void)five_bar_.Forward(in.q[0], &fk);
-    const Tilt tt = TiltFromImu(in.roll_rad, in.pitch_rad);
-    std::fprintf(stderr, "DBG t %.3f ph %d phis %+.3f lat %+.3f L0 %.3f phi0 %.3f th %+.3f thref %+.3f lref %.3f est %d phi %+.3f\n", in.now_s, (int)phase_, tt.phi_s_rad, tt.lateral_rad, fk.leg_length_m, fk.phi0_rad, fk.phi0_rad - kPi/2 - tt.phi_s_rad, theta_ref_[0], l_ref_[0], in.estimate_valid, in.phi_rad);
-  }
   const double dt = Clamp(in.now_s - last_now_s_, 0.0, 0.05);
   last_now_s_ = in.now_s;
   const double in_phase = in.now_s - phase_since_s_;
@@ -259,6 +251,7 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
       if (phase_ == RecoverPhase::kSwing) {
         if (swung) {
           Enter(RecoverPhase::kCatch, in.now_s);
+          phi_s_start_ = t.phi_s_rad;
           out.use_balance = true;
         } else if (in.now_s - phase_since_s_ > kSwingTime_s) {
           Fail(ModeReason::kRecoverNoProgress, in.now_s);
@@ -268,18 +261,26 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
     }
     case RecoverPhase::kCatch:
       out.use_balance = true;
-      if (in.estimate_valid && std::abs(in.phi_rad) < 0.3 && std::abs(in.theta_rad[0]) < 0.5 &&
-          std::abs(in.theta_rad[1]) < 0.5) {
-        Enter(RecoverPhase::kDone, in.now_s);
-      } else if (in_phase > kCatchTime_s) {
+      if (!in.imu_ok || std::abs(t.phi_s_rad) > std::abs(phi_s_start_) + kCatchLossRad) {
+        // Going back over instead of up: stop (damping) rather than flail.
         Fail(ModeReason::kRecoverNoProgress, in.now_s);
         out.use_balance = false;
+        out.damping = true;
+      } else if (in.estimate_valid && std::abs(in.phi_rad) < 0.2 && std::abs(in.theta_rad[0]) < 0.3 &&
+          std::abs(in.theta_rad[1]) < 0.3 && std::abs(in.phi_rate_radps) < 1.0 &&
+          std::abs(in.theta_rate_radps) < 1.0) {
+        if (upright_since_s_ < 0.0) upright_since_s_ = in.now_s;
+        if (in.now_s - upright_since_s_ >= kCaughtHold_s) Enter(RecoverPhase::kDone, in.now_s);
+      } else if (upright_since_s_ = -1.0; in_phase > kCatchTime_s) {
+        Fail(ModeReason::kRecoverNoProgress, in.now_s);
+        out.use_balance = false;
+        out.damping = true;
       }
       break;
     case RecoverPhase::kWaitUpright: {
       const bool upright = sensors && std::abs(t.phi_s_rad) < 0.3 &&
-                           std::abs(t.lateral_rad) < 0.3 && std::abs(in.gyro_x_radps) < 0.5 &&
-                           std::abs(in.gyro_y_radps) < 0.5;
+                           std::abs(t.lateral_rad) < 0.3 && std::abs(in.gyro_x_radps) < 1.0 &&
+                           std::abs(in.gyro_y_radps) < 1.0;
       if (!upright) {
         upright_since_s_ = -1.0;
       } else if (upright_since_s_ < 0.0) {
@@ -287,13 +288,13 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
       } else if (in.now_s - upright_since_s_ >= kUprightHold_s) {
         Enter(RecoverPhase::kDone, in.now_s);
       }
-      out.damping = true;
+      out.zero_torque = true;
       break;
     }
     case RecoverPhase::kDone:
       // Until the mode machine hands over (this cycle): the law that got here.
       out.use_balance = pose_ == FallenPose::kFront || pose_ == FallenPose::kBack;
-      out.damping = !out.use_balance;
+      out.zero_torque = !out.use_balance;
       break;
     case RecoverPhase::kInactive:
     case RecoverPhase::kFailed:

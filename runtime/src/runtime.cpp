@@ -624,6 +624,8 @@ RecoverInput Runtime::RecoverInputNow(double now_s) const noexcept {
   in.estimate_valid = e.valid;
   in.phi_rad = e.x[WheelLegIndex::kPhi];
   in.theta_rad = {e.legs[0].state.theta_rad, e.legs[1].state.theta_rad};
+  in.phi_rate_radps = e.x[WheelLegIndex::kPhiDot];
+  in.theta_rate_radps = e.x[WheelLegIndex::kThetaDot];
   return in;
 }
 
@@ -633,8 +635,9 @@ void Runtime::ComputeRecover(double now_s) noexcept {
     ComputeControl(now_s);
     return;
   }
-  // Joint damping everywhere; the hips then take the self-righting's torques.
-  ComputeDamping(false);
+  // Joint damping everywhere (zero while waiting); the hips then take the self-righting's torques.
+  ComputeDamping(out.zero_torque);
+  if (out.zero_torque) return;
   if (out.damping || out.use_balance) return;  // (kCatch without a valid estimate: damping)
   for (int s = 0; s < 2; ++s) {
     commands_[s][0] = out.hip_torque_nm[s][0];

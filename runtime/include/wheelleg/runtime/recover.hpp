@@ -60,12 +60,14 @@ std::string_view ToString(FallenPose pose) noexcept;
 std::string_view ToString(RecoverPhase phase) noexcept;
 
 inline constexpr double kSideTiltRad = 0.4;
-inline constexpr double kTippedRad = 0.15;
+inline constexpr double kTippedRad = 0.08;
 inline constexpr double kTipTime_s = 2.0;
 inline constexpr double kSwingRateRadps = 1.0;
 inline constexpr double kSwingTime_s = 3.0;
 inline constexpr double kCatchTime_s = 2.0;
-inline constexpr double kUprightHold_s = 0.3;
+inline constexpr double kCatchLossRad = 0.3;
+inline constexpr double kUprightHold_s = 0.1;
+inline constexpr double kCaughtHold_s = 0.2;
 
 /// The attitude quantities of the classification (see the file comment).
 struct Tilt {
@@ -101,12 +103,15 @@ struct RecoverInput {
   bool estimate_valid = false;
   double phi_rad = 0.0;
   std::array<double, 2> theta_rad{};
+  double phi_rate_radps = 0.0;
+  double theta_rate_radps = 0.0;  ///< of the mean leg
 };
 
 struct RecoverOutput {
   std::array<kinematics::JointVector, 2> hip_torque_nm{};  ///< (T1, T2) per side
   bool use_balance = false;  ///< kCatch: the runtime's balance law commands instead
-  bool damping = false;      ///< kWaitUpright, kFailed: the runtime's joint damping instead
+  bool damping = false;      ///< kFailed: the runtime's joint damping instead
+  bool zero_torque = false;  ///< kWaitUpright: every torque zero
 };
 
 class RecoverController {
