@@ -199,7 +199,8 @@ kinematics::JointVector RecoverController::JointPd(int s, const RecoverInput& in
   q_hold_[s] = q;
   kinematics::JointVector t;
   for (int j = 0; j < 2; ++j) {
-    const double v = plan_.kp_nm_per_rad * (q[j] - in.q[s][j]) - plan_.kd_nm_s_per_rad * in.dq[s][j];
+    const double v =
+        plan_.kp_nm_per_rad * (q[j] - in.q[s][j]) - plan_.kd_nm_s_per_rad * in.dq[s][j];
     t[j] = Clamp(std::isfinite(v) ? v : 0.0, -hip_limit_nm_[s], hip_limit_nm_[s]);
   }
   return t;
@@ -266,9 +267,9 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
         Fail(ModeReason::kRecoverNoProgress, in.now_s);
         out.use_balance = false;
         out.damping = true;
-      } else if (in.estimate_valid && std::abs(in.phi_rad) < 0.2 && std::abs(in.theta_rad[0]) < 0.3 &&
-          std::abs(in.theta_rad[1]) < 0.3 && std::abs(in.phi_rate_radps) < 1.0 &&
-          std::abs(in.theta_rate_radps) < 1.0) {
+      } else if (in.estimate_valid && std::abs(in.phi_rad) < 0.2 &&
+                 std::abs(in.theta_rad[0]) < 0.3 && std::abs(in.theta_rad[1]) < 0.3 &&
+                 std::abs(in.phi_rate_radps) < 1.0 && std::abs(in.theta_rate_radps) < 1.0) {
         if (upright_since_s_ < 0.0) upright_since_s_ = in.now_s;
         if (in.now_s - upright_since_s_ >= kCaughtHold_s) Enter(RecoverPhase::kDone, in.now_s);
       } else if (upright_since_s_ = -1.0; in_phase > kCatchTime_s) {

@@ -388,11 +388,14 @@ SimStatus MujocoPlant::ResetLying(NamedPose pose) {
   for (int k = 0; k < steps; ++k) {
     for (int s = 0; s < 2; ++s) {
       const SideIds& ids = ids_[s];
-      const int dof_r = m->jnt_dofadr[ids.hip_rear_joint], dof_f = m->jnt_dofadr[ids.hip_front_joint];
-      d->ctrl[ids.act_hip_rear] = std::clamp(
-          kp * (hold[s][0] - d->qpos[ids.hip_rear_qpos]) - kd * d->qvel[dof_r], -hip_limit, hip_limit);
-      d->ctrl[ids.act_hip_front] = std::clamp(
-          kp * (hold[s][1] - d->qpos[ids.hip_front_qpos]) - kd * d->qvel[dof_f], -hip_limit, hip_limit);
+      const int dof_r = m->jnt_dofadr[ids.hip_rear_joint],
+                dof_f = m->jnt_dofadr[ids.hip_front_joint];
+      d->ctrl[ids.act_hip_rear] =
+          std::clamp(kp * (hold[s][0] - d->qpos[ids.hip_rear_qpos]) - kd * d->qvel[dof_r],
+                     -hip_limit, hip_limit);
+      d->ctrl[ids.act_hip_front] =
+          std::clamp(kp * (hold[s][1] - d->qpos[ids.hip_front_qpos]) - kd * d->qvel[dof_f],
+                     -hip_limit, hip_limit);
     }
     for (int s = 0; s < 2; ++s) {  // wheels: damping (a spinning free wheel never stops)
       const double w = d->qvel[m->jnt_dofadr[m->actuator_trnid[2 * ids_[s].act_wheel]]];

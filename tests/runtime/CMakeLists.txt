@@ -15,7 +15,7 @@ wheelleg_add_test(test_runtime_threads SOURCES test_realtime_loop.cpp test_mpc_w
 
 # The runtime's control cycle: delay margins of the loop as built, control: config, construction.
 wheelleg_add_test(test_runtime_core
-  SOURCES test_runtime_latency.cpp test_runtime_config.cpp
+  SOURCES test_runtime_latency.cpp test_runtime_config.cpp test_recover.cpp
   DEPS wheelleg::runtime)
 
 # The jump executor (runtime/jump_executor.hpp) on synthetic support-force sequences.

@@ -30,6 +30,11 @@ wheelleg_add_test(test_runtime_sil
   SOURCES test_runtime_sil.cpp
   DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
   LABELS "sim")
+# The recover mode from the plant's lying poses (docs/runtime.md section 18).
+wheelleg_add_test(test_recover_sil
+  SOURCES test_recover_sil.cpp
+  DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
+  LABELS "sim")
 # Every shipped scenario x {lqr, mpc} x both presets with the onboard runtime (docs/sim.md).
 wheelleg_add_test(test_scenario_sil
   SOURCES test_scenario_sil.cpp

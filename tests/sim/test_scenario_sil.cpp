@@ -60,5 +60,15 @@ INSTANTIATE_TEST_SUITE_P(AllScenarios, ScenarioSil,
                                             ::testing::ValuesIn(DefaultScenarioNames())),
                          Name);
 
+// The recover scenarios (scenarios/recover_*.yaml, docs/runtime.md section 18), LQR: those that
+// meet their criteria. rm_infantry front / back do not self-right (recover stops with "no
+// progress", tests/sim/test_recover_sil.cpp asserts that outcome).
+INSTANTIATE_TEST_SUITE_P(Recover, ScenarioSil,
+                         ::testing::Values(Param{"dm_balance", "lqr", "recover_front"},
+                                           Param{"dm_balance", "lqr", "recover_back"},
+                                           Param{"dm_balance", "lqr", "recover_side"},
+                                           Param{"rm_infantry", "lqr", "recover_side"}),
+                         Name);
+
 }  // namespace
 }  // namespace wheelleg::sim

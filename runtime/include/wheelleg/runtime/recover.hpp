@@ -80,13 +80,13 @@ struct Tilt {
 
 /// Derived at construction from the robot file (docs/runtime.md section 18 has the numbers).
 struct RecoverPlan {
-  double tip_leg_length_m = 0.0;   ///< L_tip: the operating length with the widest hip swing
-  double swing_reach_rad = 0.0;    ///< |phi0 - pi/2| reachable at L_tip within the joint limits
-  double hold_tp_nm = 0.0;         ///< per leg: half the robot's weight at L_tip (upper bound)
-  double hold_joint_nm = 0.0;      ///< the larger hip torque of J^T (0, hold_tp) at the tip pose
-  double joint_limit_nm = 0.0;     ///< the smaller hip motor torque_limit_nm
-  bool feasible = false;           ///< hold_joint_nm <= joint_limit_nm and the pose reachable
-  double kp_nm_per_rad = 0.0;      ///< joint PD
+  double tip_leg_length_m = 0.0;  ///< L_tip: the operating length with the widest hip swing
+  double swing_reach_rad = 0.0;   ///< |phi0 - pi/2| reachable at L_tip within the joint limits
+  double hold_tp_nm = 0.0;        ///< per leg: half the robot's weight at L_tip (upper bound)
+  double hold_joint_nm = 0.0;     ///< the larger hip torque of J^T (0, hold_tp) at the tip pose
+  double joint_limit_nm = 0.0;    ///< the smaller hip motor torque_limit_nm
+  bool feasible = false;          ///< hold_joint_nm <= joint_limit_nm and the pose reachable
+  double kp_nm_per_rad = 0.0;     ///< joint PD
   double kd_nm_s_per_rad = 0.0;
 };
 
@@ -96,7 +96,7 @@ struct RecoverInput {
   bool imu_ok = false;  ///< fresh and finite
   double roll_rad = 0.0, pitch_rad = 0.0;
   double gyro_x_radps = 0.0, gyro_y_radps = 0.0;
-  bool joints_ok = false;  ///< every hip motor fresh and finite
+  bool joints_ok = false;                       ///< every hip motor fresh and finite
   std::array<kinematics::JointVector, 2> q{};   ///< (phi1, phi4) per side [rad], joint sense
   std::array<kinematics::JointVector, 2> dq{};  ///< rates [rad/s]
   // For kCatch's completion (from the runtime's estimate; valid false: not done).

@@ -1,0 +1,182 @@
+// The recover mode's pose classification, feasibility arithmetic and phase guards
+// (runtime/recover.hpp) on synthetic inputs, and its transitions in the mode machine.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "wheelleg/robot/robot_config.hpp"
+#include "wheelleg/runtime/mode_machine.hpp"
+#include "wheelleg/runtime/recover.hpp"
+
+namespace wheelleg::runtime {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Hand values: u = (-sin p, sin r cos p, cos r cos p). Nose down 90 deg (REP-103 pitch +pi/2):
+// u = (-1, 0, 0): phi_s = atan2(-1, 0) = -pi/2, front. Right side down (roll +1.2): lateral
+// 1.2 > 0.4, side. Upside down (roll pi): u_z = -1, inverted. Nose up 0.8 rad (pitch -0.8):
+// phi_s = +0.8 > 0.6, back. 0.5 rad nose down: upright (within the fall pitch 0.6).
+TEST(RecoverPose, ClassificationFromTheImuAttitude) {
+  EXPECT_NEAR(TiltFromImu(0.0, kPi / 2).phi_s_rad, -kPi / 2, 1e-12);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(0.0, kPi / 2), 0.6), FallenPose::kFront);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(0.0, -0.8), 0.6), FallenPose::kBack);
+  EXPECT_NEAR(TiltFromImu(1.2, 0.0).lateral_rad, 1.2, 1e-12);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(1.2, 0.0), 0.6), FallenPose::kSide);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(kPi, 0.0), 0.6), FallenPose::kInverted);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(0.0, 0.5), 0.6), FallenPose::kUpright);
+  // Just inside / outside the side threshold (0.4 rad) with the body otherwise level.
+  EXPECT_EQ(ClassifyPose(TiltFromImu(0.39, 0.0), 0.6), FallenPose::kUpright);
+  EXPECT_EQ(ClassifyPose(TiltFromImu(0.41, 0.0), 0.6), FallenPose::kSide);
+}
+
+// Feasibility, hand arithmetic on dm_balance: total mass 1.44 + 0.045 + 0.6 = 2.085 kg, half of
+// it at the tip length L_tip with the leg horizontal: Tp = 1.0425 x 9.8 x L_tip per leg.
+TEST(RecoverPlan, HoldTorqueIsHalfTheWeightAtTheTipLengthAndWithinTheMotors) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  const RecoverController rc(robot);
+  const RecoverPlan& p = rc.plan();
+  EXPECT_GE(p.tip_leg_length_m, robot.control.leg_length_range_m[0]);
+  EXPECT_LE(p.tip_leg_length_m, robot.control.leg_length_range_m[1]);
+  EXPECT_NEAR(p.hold_tp_nm, 1.0425 * 9.8 * p.tip_leg_length_m, 1e-9);
+  EXPECT_GT(p.swing_reach_rad, 0.5);
+  EXPECT_TRUE(p.feasible);
+  EXPECT_LE(p.hold_joint_nm, p.joint_limit_nm);
+}
+
+RecoverInput Lying(double pitch_rad, double roll_rad, double now_s) {
+  RecoverInput in;
+  in.now_s = now_s;
+  in.imu_ok = true;
+  in.pitch_rad = pitch_rad;
+  in.roll_rad = roll_rad;
+  in.joints_ok = true;
+  // A reachable pose of the dm leg: phi1 = 2.55, phi4 = pi - 2.55 (symmetric, vertical leg).
+  for (auto& q : in.q) q = {2.55, kPi - 2.55};
+  return in;
+}
+
+// Hip motors too weak to hold the legs out: every front / back recover fails at once with
+// kRecoverNotPossible (no torque commanded); a side pose still waits.
+TEST(RecoverPlan, TooWeakHipsRefuseFrontAndBackAtOnce) {
+  robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  for (auto& m : robot.can.motors) m.torque_limit_nm = 0.05;
+  RecoverController rc(robot);
+  EXPECT_FALSE(rc.plan().feasible);
+  rc.Start(Lying(kPi / 2, 0.0, 0.0));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
+  EXPECT_EQ(rc.failure(), ModeReason::kRecoverNotPossible);
+  const RecoverOutput out = rc.Step(Lying(kPi / 2, 0.0, 0.002));
+  EXPECT_TRUE(out.damping);
+  rc.Start(Lying(0.0, 1.3, 0.0));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kWaitUpright);
+}
+
+// Lying on the end face and nothing moves: the tip phase gives up after kTipTime_s.
+TEST(RecoverPhases, TipWithoutProgressFailsAfterItsTime) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  RecoverController rc(robot);
+  rc.Start(Lying(kPi / 2, 0.0, 0.0));
+  ASSERT_EQ(rc.phase(), RecoverPhase::kTip);
+  double t = 0.0;
+  while (t < kTipTime_s - 0.01) {
+    t += 0.002;
+    const RecoverOutput out = rc.Step(Lying(kPi / 2, 0.0, t));
+    for (const auto& side : out.hip_torque_nm) {
+      EXPECT_LE(side.cwiseAbs().maxCoeff(), 3.0 + 1e-12);  // the DM4310 limit of the file
+    }
+  }
+  EXPECT_EQ(rc.phase(), RecoverPhase::kTip);
+  (void)rc.Step(Lying(kPi / 2, 0.0, kTipTime_s + 0.01));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
+  EXPECT_EQ(rc.failure(), ModeReason::kRecoverNoProgress);
+}
+
+// Side: zero torque while lying; upright within 0.3 rad with rates < 1 rad/s for kUprightHold_s
+// -> done; a disturbance in between restarts the hold.
+TEST(RecoverPhases, SideWaitsWithZeroTorqueUntilUprightForTheHoldTime) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  RecoverController rc(robot);
+  rc.Start(Lying(0.0, 1.4, 0.0));
+  ASSERT_EQ(rc.pose(), FallenPose::kSide);
+  EXPECT_TRUE(rc.Step(Lying(0.0, 1.4, 0.5)).zero_torque);
+  (void)rc.Step(Lying(0.0, 0.05, 1.0));
+  (void)rc.Step(Lying(0.0, 0.05, 1.05));
+  (void)rc.Step(Lying(0.0, 0.6, 1.08));  // tipped again: the hold restarts
+  (void)rc.Step(Lying(0.0, 0.05, 1.1));
+  (void)rc.Step(Lying(0.0, 0.05, 1.19));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kWaitUpright);
+  (void)rc.Step(Lying(0.0, 0.05, 1.1 + kUprightHold_s));
+  EXPECT_TRUE(rc.done());
+}
+
+ModeInputs Live(double t) {
+  ModeInputs in;
+  in.now_s = t;
+  in.deadman_held = true;
+  in.phi_rad = -1.5;  // lying: a fall condition
+  return in;
+}
+
+// The mode machine: a recover failure ends in fallen with its reason; done -> stand_up; a
+// recover request while balancing is refused ("not fallen"); the E-stop during recover -> safe
+// stop.
+TEST(RecoverModes, TransitionsAndRefusals) {
+  {
+    ModeMachine mm{ModeConfig{}};
+    ModeInputs in = Live(0.0);
+    in.request = ModeRequest::kRecover;
+    (void)mm.Step(in);
+    ASSERT_EQ(mm.mode(), Mode::kRecover);
+    in = Live(0.1);
+    in.recover_failure = ModeReason::kRecoverNoProgress;
+    (void)mm.Step(in);
+    EXPECT_EQ(mm.mode(), Mode::kFallen);
+    EXPECT_EQ(mm.last_transition().reason, ModeReason::kRecoverNoProgress);
+  }
+  {
+    ModeMachine mm{ModeConfig{}};
+    ModeInputs in = Live(0.0);
+    in.request = ModeRequest::kRecover;
+    (void)mm.Step(in);
+    in = Live(0.1);
+    in.estop = true;
+    (void)mm.Step(in);
+    EXPECT_EQ(mm.mode(), Mode::kSafeStop);
+    EXPECT_EQ(mm.safe_stop_reason(), ModeReason::kEstop);
+  }
+  {
+    ModeMachine mm{ModeConfig{}};
+    ModeInputs in = Live(0.0);
+    in.request = ModeRequest::kRecover;
+    (void)mm.Step(in);
+    in = Live(0.1);
+    in.recover_done = true;
+    (void)mm.Step(in);
+    EXPECT_EQ(mm.mode(), Mode::kStandUp);
+    EXPECT_EQ(mm.last_transition().reason, ModeReason::kRecoverComplete);
+  }
+  {
+    ModeMachine mm{ModeConfig{}};
+    ModeInputs in = Live(0.0);
+    in.phi_rad = 0.0;
+    in.request = ModeRequest::kStandUp;
+    (void)mm.Step(in);
+    in = Live(0.1);
+    in.phi_rad = 0.0;
+    in.stand_up_done = true;
+    (void)mm.Step(in);
+    ASSERT_EQ(mm.mode(), Mode::kBalance);
+    in = Live(0.2);
+    in.phi_rad = 0.0;
+    in.request = ModeRequest::kRecover;
+    const ModeStepResult r = mm.Step(in);
+    EXPECT_TRUE(r.refused);
+    EXPECT_EQ(mm.last_refusal().reason, ModeReason::kNotFallen);
+    EXPECT_EQ(mm.mode(), Mode::kBalance);
+  }
+}
+
+}  // namespace
+}  // namespace wheelleg::runtime
