@@ -169,7 +169,13 @@ void RecoverController::Start(const RecoverInput& in) noexcept {
   }
   switch (pose_) {
     case FallenPose::kUpright:
-      Enter(RecoverPhase::kDone, in.now_s);
+      // Body upright: done if the legs are under it too, else the balance law catches it.
+      if (in.estimate_valid && std::abs(in.phi_rad) < 0.3 && std::abs(in.theta_rad[0]) < 0.5 &&
+          std::abs(in.theta_rad[1]) < 0.5) {
+        Enter(RecoverPhase::kDone, in.now_s);
+      } else {
+        Enter(RecoverPhase::kCatch, in.now_s);
+      }
       return;
     case FallenPose::kSide:
     case FallenPose::kInverted:
@@ -294,7 +300,7 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
     }
     case RecoverPhase::kDone:
       // Until the mode machine hands over (this cycle): the law that got here.
-      out.use_balance = pose_ == FallenPose::kFront || pose_ == FallenPose::kBack;
+      out.use_balance = pose_ != FallenPose::kSide && pose_ != FallenPose::kInverted;
       out.zero_torque = !out.use_balance;
       break;
     case RecoverPhase::kInactive:

@@ -9,7 +9,8 @@
 ///      kSide     |lat| > kSideTiltRad (0.4 rad, rm_controllers' overturn roll)
 ///      kInverted u_z < -0.5 (more than 120 deg from upright) and not on a side
 ///      kFront    phi_s < -fall_pitch (nose down),  kBack  phi_s > fall_pitch (nose up)
-///      kUpright  otherwise (recover done at once; stand-up follows)
+///      kUpright  otherwise: done at once if the legs are under the body (|phi| < 0.3, both
+///                |theta| < 0.5), else kCatch (e.g. a fall on the leg angle with the body level)
 /// 2. Front / back: three phases, each with a guard and a time limit, hip joints in joint-space PD
 ///    (targets by five-bar IK, clamped inside the joint limits, every torque clamped to its motor's
 ///    torque_limit_nm), wheels damped:
