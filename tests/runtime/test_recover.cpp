@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "wheelleg/robot/robot_config.hpp"
@@ -31,18 +32,30 @@ TEST(RecoverPose, ClassificationFromTheImuAttitude) {
   EXPECT_EQ(ClassifyPose(TiltFromImu(0.41, 0.0), 0.6), FallenPose::kSide);
 }
 
-// Feasibility, hand arithmetic on dm_balance: total mass 1.44 + 0.045 + 0.6 = 2.085 kg, half of
-// it at the tip length L_tip with the leg horizontal: Tp = 1.0425 x 9.8 x L_tip per leg.
+// Feasibility, hand arithmetic: half the total mass (dm 1.44 + 0.045 + 0.6 = 2.085 kg; rm 10.6 +
+// 1.2 + 1.6 = 13.4 kg) at the tip length L_tip with the leg horizontal: Tp = m/2 g L_tip per leg.
 TEST(RecoverPlan, HoldTorqueIsHalfTheWeightAtTheTipLengthAndWithinTheMotors) {
-  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
-  const RecoverController rc(robot);
-  const RecoverPlan& p = rc.plan();
-  EXPECT_GE(p.tip_leg_length_m, robot.control.leg_length_range_m[0]);
-  EXPECT_LE(p.tip_leg_length_m, robot.control.leg_length_range_m[1]);
-  EXPECT_NEAR(p.hold_tp_nm, 1.0425 * 9.8 * p.tip_leg_length_m, 1e-9);
-  EXPECT_GT(p.swing_reach_rad, 0.5);
-  EXPECT_TRUE(p.feasible);
-  EXPECT_LE(p.hold_joint_nm, p.joint_limit_nm);
+  struct Case {
+    const char* file;
+    double half_mass_kg, g;
+  };
+  for (const Case& c : {Case{"config/dm_balance.yaml", 1.0425, 9.8},
+                        Case{"config/rm_infantry.yaml", 6.7, 9.81}}) {
+    SCOPED_TRACE(c.file);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(c.file);
+    const RecoverController rc(robot);
+    const RecoverPlan& p = rc.plan();
+    std::printf("%s: L_tip %.3f m, swing reach %.2f rad, hold Tp %.2f N*m per leg, largest hip "
+                "torque %.2f N*m of %.2f, kp %.2f N*m/rad, kd %.3f N*m*s/rad\n",
+                c.file, p.tip_leg_length_m, p.swing_reach_rad, p.hold_tp_nm, p.hold_joint_nm,
+                p.joint_limit_nm, p.kp_nm_per_rad, p.kd_nm_s_per_rad);
+    EXPECT_GE(p.tip_leg_length_m, robot.control.leg_length_range_m[0]);
+    EXPECT_LE(p.tip_leg_length_m, robot.control.leg_length_range_m[1]);
+    EXPECT_NEAR(p.hold_tp_nm, c.half_mass_kg * c.g * p.tip_leg_length_m, 1e-9);
+    EXPECT_GT(p.swing_reach_rad, 0.5);
+    EXPECT_TRUE(p.feasible);
+    EXPECT_LE(p.hold_joint_nm, p.joint_limit_nm);
+  }
 }
 
 RecoverInput Lying(double pitch_rad, double roll_rad, double now_s) {
