@@ -100,7 +100,9 @@ RecoverController::RecoverController(const robot::RobotConfig& robot)
   p.joint_limit_nm = std::min(hip_limit_nm_[0], hip_limit_nm_[1]);
   // L_tip: the operating length with the widest hip swing (1 mm grid).
   const double lo = robot.control.leg_length_range_m[0], hi = robot.control.leg_length_range_m[1];
-  for (double l = lo; l <= hi + 1e-12; l += 0.001) {
+  const auto steps = static_cast<int>(std::floor((hi - lo) / 0.001 + 1e-9));
+  for (int i = 0; i <= steps; ++i) {
+    const double l = lo + 0.001 * i;
     const double r = SwingReach(five_bar_, l);
     if (r > p.swing_reach_rad + 1e-9) {
       p.swing_reach_rad = r;
@@ -266,24 +268,25 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
       }
       break;
     }
-    case RecoverPhase::kCatch:
+    case RecoverPhase::kCatch: {
       out.use_balance = true;
-      if (!in.imu_ok || std::abs(t.phi_s_rad) > std::abs(phi_s_start_) + kCatchLossRad) {
-        // Going back over instead of up: stop (damping) rather than flail.
+      // Going back over instead of up: stop (damping) rather than flail.
+      const bool lost =
+          !in.imu_ok || std::abs(t.phi_s_rad) > std::abs(phi_s_start_) + kCatchLossRad;
+      const bool caught = in.estimate_valid && std::abs(in.phi_rad) < 0.2 &&
+                          std::abs(in.theta_rad[0]) < 0.3 && std::abs(in.theta_rad[1]) < 0.3 &&
+                          std::abs(in.phi_rate_radps) < 1.0 && std::abs(in.theta_rate_radps) < 1.0;
+      if (!caught) upright_since_s_ = -1.0;
+      if (lost || (!caught && in_phase > kCatchTime_s)) {
         Fail(ModeReason::kRecoverNoProgress, in.now_s);
         out.use_balance = false;
         out.damping = true;
-      } else if (in.estimate_valid && std::abs(in.phi_rad) < 0.2 &&
-                 std::abs(in.theta_rad[0]) < 0.3 && std::abs(in.theta_rad[1]) < 0.3 &&
-                 std::abs(in.phi_rate_radps) < 1.0 && std::abs(in.theta_rate_radps) < 1.0) {
+      } else if (caught) {
         if (upright_since_s_ < 0.0) upright_since_s_ = in.now_s;
         if (in.now_s - upright_since_s_ >= kCaughtHold_s) Enter(RecoverPhase::kDone, in.now_s);
-      } else if (upright_since_s_ = -1.0; in_phase > kCatchTime_s) {
-        Fail(ModeReason::kRecoverNoProgress, in.now_s);
-        out.use_balance = false;
-        out.damping = true;
       }
       break;
+    }
     case RecoverPhase::kWaitUpright: {
       const bool upright = sensors && std::abs(t.phi_s_rad) < 0.3 &&
                            std::abs(t.lateral_rad) < 0.3 && std::abs(in.gyro_x_radps) < 1.0 &&

@@ -39,16 +39,17 @@ TEST(RecoverPlan, HoldTorqueIsHalfTheWeightAtTheTipLengthAndWithinTheMotors) {
     const char* file;
     double half_mass_kg, g;
   };
-  for (const Case& c : {Case{"config/dm_balance.yaml", 1.0425, 9.8},
-                        Case{"config/rm_infantry.yaml", 6.7, 9.81}}) {
+  for (const Case& c :
+       {Case{"config/dm_balance.yaml", 1.0425, 9.8}, Case{"config/rm_infantry.yaml", 6.7, 9.81}}) {
     SCOPED_TRACE(c.file);
     const robot::RobotConfig robot = robot::LoadRobotConfig(c.file);
     const RecoverController rc(robot);
     const RecoverPlan& p = rc.plan();
-    std::printf("%s: L_tip %.3f m, swing reach %.2f rad, hold Tp %.2f N*m per leg, largest hip "
-                "torque %.2f N*m of %.2f, kp %.2f N*m/rad, kd %.3f N*m*s/rad\n",
-                c.file, p.tip_leg_length_m, p.swing_reach_rad, p.hold_tp_nm, p.hold_joint_nm,
-                p.joint_limit_nm, p.kp_nm_per_rad, p.kd_nm_s_per_rad);
+    std::printf(
+        "%s: L_tip %.3f m, swing reach %.2f rad, hold Tp %.2f N*m per leg, largest hip "
+        "torque %.2f N*m of %.2f, kp %.2f N*m/rad, kd %.3f N*m*s/rad\n",
+        c.file, p.tip_leg_length_m, p.swing_reach_rad, p.hold_tp_nm, p.hold_joint_nm,
+        p.joint_limit_nm, p.kp_nm_per_rad, p.kd_nm_s_per_rad);
     EXPECT_GE(p.tip_leg_length_m, robot.control.leg_length_range_m[0]);
     EXPECT_LE(p.tip_leg_length_m, robot.control.leg_length_range_m[1]);
     EXPECT_NEAR(p.hold_tp_nm, c.half_mass_kg * c.g * p.tip_leg_length_m, 1e-9);

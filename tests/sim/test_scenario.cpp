@@ -117,6 +117,13 @@ TEST(Scenario, BadFilesAreErrorsNamingFileAndKey) {
        "success.speed_to_s"},
       {"duration_s: 2\nplanner: {jump: {at_s: 1}}\nsuccess: {}\n", "planner"},
       {"duration_s: 2\nstart: {pose: lying}\nsuccess: {}\n", "start.pose"},
+      // Lying poses settle by themselves: no offsets; the person's time within the run.
+      {"duration_s: 2\nstart: {pose: lying_front, pitch_rad: 0.1}\nsuccess: {}\n",
+       "start.pitch_rad"},
+      {"duration_s: 2\nstart: {pose: lying_back, theta_rad: 0.1}\nsuccess: {}\n",
+       "start.theta_rad"},
+      {"duration_s: 2\nset_upright_at_s: 3\nsuccess: {}\n", "set_upright_at_s"},
+      {"duration_s: 2\nset_upright_at_s: -1\nsuccess: {}\n", "set_upright_at_s"},
       {"duration_s: 2\nsuccess: {}\nsuccess: {}\n", "success"},  // duplicate key
   };
   for (const auto& c : cases) {
@@ -126,6 +133,9 @@ TEST(Scenario, BadFilesAreErrorsNamingFileAndKey) {
     EXPECT_NE(e.find(c.expected), std::string::npos) << e;
   }
   EXPECT_EQ(ParseError(kMinimal), "");
+  EXPECT_EQ(ParseError("duration_s: 2\nstart: {pose: lying_side}\nset_upright_at_s: 1.5\n"
+                       "success: {}\n"),
+            "");
   // planner: (the jump of issue 11) needs its task file.
   EXPECT_NE(ParseError("duration_s: 2\nplanner: {}\nsuccess: {}\n").find("planner.task"),
             std::string::npos);
