@@ -2,7 +2,7 @@
 # labelled no_sanitizer: LeakSanitizer reports 240 bytes leaked inside Mesa's dlopened EGL/DRI
 # driver (not our code, not symbolizable after dlclose), see docs/sim.md.
 wheelleg_add_test(test_sim
-  SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp
+  SOURCES test_sim_model.cpp test_sim_plant.cpp test_sim_agreement.cpp test_sim_lying.cpp
   DEPS wheelleg::sim wheelleg::lqr
   LABELS "sim")
 # The SIL bridge (MotorBus over emulated CAN + SimImu on the plant).
@@ -28,6 +28,11 @@ wheelleg_add_test(test_scenario
 # The onboard runtime closed around the plant over emulated CAN (issue 9).
 wheelleg_add_test(test_runtime_sil
   SOURCES test_runtime_sil.cpp
+  DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
+  LABELS "sim")
+# The recover mode from the plant's lying poses (docs/runtime.md section 18).
+wheelleg_add_test(test_recover_sil
+  SOURCES test_recover_sil.cpp
   DEPS wheelleg::sim wheelleg::runtime wheelleg::drivers
   LABELS "sim")
 # Every shipped scenario x {lqr, mpc} x both presets with the onboard runtime (docs/sim.md).
