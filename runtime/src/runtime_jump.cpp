@@ -71,12 +71,19 @@ JumpMeasurement Runtime::JumpMeasurementNow() const noexcept {
 bool Runtime::ComputeJump(double now_s) noexcept {
   jump_cmd_ = jump_.Step(now_s, JumpMeasurementNow());
   if (jump_cmd_.phase == JumpPhase::kDone || jump_cmd_.phase == JumpPhase::kIdle) {
-    // Balance takes over from where the robot landed: position held there, at rest, the leg
-    // reference from the measured length (it slews to the target).
+    // Balance takes over from where the robot landed at the plan's final speed (at rest after a
+    // vertical jump, rolling on after a step-up): the position reference from there, the speed
+    // reference slewing from the plan's end speed to the operator's command, the leg reference
+    // from the measured length (it slews to the target).
     const RuntimeEstimate& e = estimate_;
+    const planner::JumpTracking& plan = jump_.tracking();
+    const double end_speed_mps =
+        jump_.loaded() && plan.states.cols() > 0
+            ? plan.states(planner::PlanarIndex::kXDot, plan.states.cols() - 1)
+            : 0.0;
     reference_.position_m = e.x_predicted[WheelLegIndex::kX];
-    reference_.speed_mps = 0.0;
-    speed_ref_mps_ = 0.0;
+    reference_.speed_mps = end_speed_mps;
+    speed_ref_mps_ = end_speed_mps;
     leg_ref_m_ = std::clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
                             robot_.dynamics.leg_length_max_m);
     return false;

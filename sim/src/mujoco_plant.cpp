@@ -648,7 +648,11 @@ double MujocoPlant::FloorNormalForce() const noexcept {
   double total = 0.0;
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& c = d->contact[i];
-    if (c.geom1 != floor_geom_ && c.geom2 != floor_geom_) continue;
+    // The ground: the floor plane and the terrain geoms on the world body (scenario bumps/steps).
+    if (c.geom1 != floor_geom_ && c.geom2 != floor_geom_ && m->geom_bodyid[c.geom1] != 0 &&
+        m->geom_bodyid[c.geom2] != 0) {
+      continue;
+    }
     mjtNum f[6];
     mj_contactForce(m, d, i, f);
     total += f[0];

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <sstream>
 
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/common/range.hpp"
+#include "wheelleg/planner/jump_planner.hpp"
 
 namespace wheelleg::sim {
 namespace {
@@ -66,11 +68,20 @@ double EventTime(const ConfigSection& s, double duration_s) {
 void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Scenario* sc) {
   const auto section = root.OptionalSection("commands");
   if (!section) return;
+  const ScenarioPlanner* plan = sc->planner ? &*sc->planner : nullptr;
   for (const std::string& key : section->Keys()) {
     const ConfigSection c = section->Section(key);
     ScenarioCommand cmd;
     cmd.name = key;
-    cmd.at_s = EventTime(c, sc->duration_s);
+    if (c.Has("at_x_m") == c.Has("at_s")) {
+      c.Fail("at_s", c.Has("at_s") ? "(with at_x_m)" : "(missing)",
+             "give exactly one of at_s (time) or at_x_m (axle position)");
+    }
+    if (c.Has("at_x_m")) {
+      cmd.at_x_m = c.Number("at_x_m", Range::Closed(-50.0, 50.0));
+    } else {
+      cmd.at_s = EventTime(c, sc->duration_s);
+    }
     if (c.Has("request")) {
       const std::string r = c.String("request", kRequests);
       cmd.request = ParseRequest(r);
@@ -82,13 +93,40 @@ void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Sc
       cmd.yaw_rate_radps = c.Number("yaw_rate_radps", Range::Closed(-10.0, 10.0));
     }
     cmd.leg_length_m = LegLength(c, robot);
+    // The plan's start / end values (one owner: the task file), e.g. the approach speed.
+    for (const char* k : {"plan_speed", "plan_leg_length"}) {
+      if (!c.Has(k)) continue;
+      const bool speed = std::string(k) == "plan_speed";
+      if (plan == nullptr) c.Fail(k, c.String(k), "needs a planner: section");
+      if (speed ? (cmd.forward_speed_mps.has_value()) : (cmd.leg_length_m.has_value())) {
+        c.Fail(k, c.String(k), speed ? "give forward_speed_mps or plan_speed, not both"
+                                     : "give leg_length_m/_frac or plan_leg_length, not both");
+      }
+      const bool start = c.String(k, {"start", "end"}) == "start";
+      if (speed) {
+        cmd.forward_speed_mps = start ? plan->start_speed_mps : plan->end_speed_mps;
+      } else {
+        const double l = start ? plan->start_leg_length_task_m : plan->end_leg_length_task_m;
+        const auto& range = robot.control.leg_length_range_m;
+        if (l < range[0] || l > range[1]) {
+          c.Fail(k, c.String(k),
+                 "the task's leg length " + common::FormatNumber(l) +
+                     " m is outside the runtime's operating range control.leg_length_range_m [" +
+                     common::FormatNumber(range[0]) + ", " + common::FormatNumber(range[1]) + "]");
+        }
+        cmd.leg_length_m = l;
+      }
+    }
     if (c.Has("deadman")) cmd.deadman = c.Bool("deadman");
     cmd.estop = c.BoolOr("estop", false);
     c.Finish();
     sc->commands.push_back(cmd);
   }
-  std::stable_sort(sc->commands.begin(), sc->commands.end(),
-                   [](const auto& a, const auto& b) { return a.at_s < b.at_s; });
+  // Time commands by at_s, then the position-triggered ones by at_x_m (stable: file order).
+  std::stable_sort(sc->commands.begin(), sc->commands.end(), [](const auto& a, const auto& b) {
+    if (a.at_x_m.has_value() != b.at_x_m.has_value()) return !a.at_x_m.has_value();
+    return a.at_x_m ? *a.at_x_m < *b.at_x_m : a.at_s < b.at_s;
+  });
 }
 
 void ReadPushes(const ConfigSection& root, const robot::RobotConfig& robot, Scenario* sc) {
@@ -179,6 +217,12 @@ void ReadCriteria(const ConfigSection& root, Scenario* sc) {
   if (s.Has("balanced_after_landing_s")) {
     c.balanced_after_landing_s = s.Number("balanced_after_landing_s", Range::Closed(0.0, d));
   }
+  if (s.Has("max_landing_x_error_m")) {
+    c.max_landing_x_error_m = s.Number("max_landing_x_error_m", Range::Positive(5.0));
+  }
+  if (s.Has("max_landed_height_error_m")) {
+    c.max_landed_height_error_m = s.Number("max_landed_height_error_m", Range::Positive(1.0));
+  }
   if (c.fall_expected && c.final_mode && *c.final_mode != runtime::Mode::kFallen) {
     s.Fail("final_mode", std::string(runtime::ToString(*c.final_mode)),
            "must be fallen (or absent) when fall_expected is true");
@@ -197,9 +241,49 @@ double Scenario::LastEventTime() const {
 
 namespace {
 
+/// The task's obstacle in the world, x = 0 of the task at the position-triggered jump command
+/// (scenario.hpp ScenarioPlanner): the one place that turns task geometry into terrain.
+void PlaceTaskTerrain(const ConfigSection& root, const planner::JumpTask& task, Scenario* sc) {
+  ScenarioPlanner& p = *sc->planner;
+  for (const auto& cmd : sc->commands) {
+    if (cmd.request == runtime::ModeRequest::kJump && cmd.at_x_m) {
+      p.origin_x_m = *cmd.at_x_m;
+      break;
+    }
+  }
+  if (task.obstacle == planner::ObstacleKind::kNone) return;
+  if (task.push_ground_m != 0.0) {
+    root.Fail("planner", p.task_file, "the simulator's floor is the push ground: push_m must be 0");
+  }
+  if (std::isnan(p.origin_x_m)) {
+    root.Fail("commands", "(no position-triggered jump)",
+              "the task " + p.task_file +
+                  " has an obstacle placed relative to the jump's start: give the `request: "
+                  "jump` command as at_x_m (the axle position where the plan starts)");
+  }
+  constexpr double kStepLength_m = 10.0;  // the step top: long enough to roll on after landing
+  ScenarioBump b;
+  switch (task.obstacle) {
+    case planner::ObstacleKind::kStep:
+      b = {"task_step", p.origin_x_m + task.obstacle_x_m, kStepLength_m, task.landing_ground_m};
+      break;
+    case planner::ObstacleKind::kBar:
+      b = {"task_bar", p.origin_x_m + task.obstacle_x_m, task.obstacle_depth_m,
+           task.obstacle_height_m};
+      break;
+    case planner::ObstacleKind::kLedge:
+    case planner::ObstacleKind::kNone:
+      root.Fail("planner", p.task_file,
+                "a ledge task (a raised start platform) is not supported by the simulator yet");
+  }
+  p.terrain.push_back(b);
+  sc->bumps.push_back(b);
+}
+
 Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
                    const robot::RobotConfig& robot) {
   Scenario sc;
+  std::optional<planner::JumpTask> jump_task;
   sc.file = source_name;
   sc.name = std::filesystem::path(source_name).stem().string();
   if (const auto pl = root.OptionalSection("planner")) {
@@ -228,7 +312,14 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
     p.end_leg_length_m = frac("end_leg_length_frac");
     if (pl->Has("apex_rise_m")) p.apex_rise_m = pl->Number("apex_rise_m", Range::Positive(2.0));
     pl->Finish();
+    const planner::JumpTask t = planner::JumpTask::FromFile(p.task_file);  // names its errors
+    p.start_leg_length_task_m = p.start_leg_length_m.value_or(t.start_leg_length_m);
+    p.end_leg_length_task_m = p.end_leg_length_m.value_or(t.end_leg_length_m);
+    p.start_speed_mps = t.start_speed_mps;
+    p.end_speed_mps = t.end_speed_mps;
+    p.landing_ground_m = t.landing_ground_m;
     sc.planner = p;
+    jump_task = t;
   }
   sc.description = root.StringOr("description", "");
   sc.duration_s = root.Number("duration_s", Range::Positive(kMaxDuration_s));
@@ -243,10 +334,14 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
   ReadPushes(root, robot, &sc);
   ReadBumps(root, robot, &sc);
   ReadCriteria(root, &sc);
-  if (!sc.planner && (sc.success.max_apex_error_m || sc.success.balanced_after_landing_s)) {
+  const ScenarioCriteria& c = sc.success;
+  if (!sc.planner && (c.max_apex_error_m || c.balanced_after_landing_s ||
+                      c.max_landing_x_error_m || c.max_landed_height_error_m)) {
     root.Fail("success", "(jump criteria)",
-              "max_apex_error_m / balanced_after_landing_s need a planner: section");
+              "max_apex_error_m / balanced_after_landing_s / max_landing_x_error_m / "
+              "max_landed_height_error_m need a planner: section");
   }
+  if (jump_task) PlaceTaskTerrain(root, *jump_task, &sc);
   root.Finish();
   return sc;
 }

@@ -54,7 +54,7 @@ double SettleTime(const std::vector<ScenarioSample>& samples, double t_ref, doub
 
 ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSample>& samples,
                                 double loop_closure_max_m, SimStatus sim_status,
-                                const std::string& sim_message, double planned_com_rise_m) {
+                                const std::string& sim_message, const PlannedJump& planned) {
   ScenarioResult r;
   r.scenario = sc.name;
   r.loop_closure_max_m = loop_closure_max_m;
@@ -202,14 +202,21 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
   // Jump (planner:): truth events from the floor force, the CoM rise against the plan's, and
   // balance after the touch-down.
   if (sc.planner) {
-    double com0 = kNaN, zero_since = kNaN, apex = -1e300;
+    double com0 = kNaN, x0 = kNaN, zero_since = kNaN, apex = -1e300;
     bool jumped = false;
     for (std::size_t i = 0; i < samples.size(); ++i) {
       const ScenarioSample& s = samples[i];
+      if (s.mode == runtime::Mode::kJump) {
+        r.jump_peak_torque_nm = std::max(std::isnan(r.jump_peak_torque_nm) ? 0.0
+                                                                           : r.jump_peak_torque_nm,
+                                         s.torque_abs_max_nm);
+      }
       if (!jumped) {
         if (s.mode == runtime::Mode::kJump) {
           jumped = true;
-          com0 = i > 0 ? samples[i - 1].com_height_m : s.com_height_m;
+          const ScenarioSample& before = i > 0 ? samples[i - 1] : s;
+          com0 = before.com_height_m;
+          x0 = before.x_m;
         }
         continue;
       }
@@ -223,12 +230,14 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
         }
       } else if (std::isnan(r.jump_touch_down_s) && s.floor_force_n > 0.0) {
         r.jump_touch_down_s = s.t_s;
+        r.jump_landing_x_error_m = (s.x_m - x0) - planned.touch_down_dx_m;
       }
       if (!std::isnan(zero_since) && std::isnan(r.jump_touch_down_s)) {
         apex = std::max(apex, s.com_height_m);
       }
     }
-    r.jump_planned_rise_m = planned_com_rise_m;
+    r.jump_planned_rise_m = planned.com_rise_m;
+    r.jump_final_axle_height_m = last.axle_height_m;
     if (!std::isnan(r.jump_lift_off_s)) r.jump_executed_rise_m = apex - com0;
     if (!std::isnan(r.jump_touch_down_s)) {
       r.jump_balanced_after_s = kNaN;
@@ -268,6 +277,24 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
                           : "balanced " + Fmt(b) + " s after the touch-down (bound " +
                                 Fmt(*c.balanced_after_landing_s) + " s)");
     }
+  }
+
+  if (sc.planner && c.max_landing_x_error_m) {
+    const double e = std::abs(r.jump_landing_x_error_m);
+    Add(&r, "max_landing_x_error_m", e, *c.max_landing_x_error_m,
+        !std::isnan(e) && e <= *c.max_landing_x_error_m,
+        std::isnan(r.jump_touch_down_s)
+            ? "no touch-down after a lift-off"
+            : "touch-down " + Fmt(r.jump_landing_x_error_m) + " m from the plan's (bound " +
+                  Fmt(*c.max_landing_x_error_m) + " m)");
+  }
+  if (sc.planner && c.max_landed_height_error_m) {
+    const double want = planned.wheel_radius_m + sc.planner->landing_ground_m;
+    const double e = std::abs(r.jump_final_axle_height_m - want);
+    Add(&r, "max_landed_height_error_m", e, *c.max_landed_height_error_m,
+        !std::isnan(e) && e <= *c.max_landed_height_error_m,
+        "axle " + Fmt(r.jump_final_axle_height_m) + " m high at the end, on the landing ground: " +
+            Fmt(want) + " m (bound " + Fmt(*c.max_landed_height_error_m) + " m)");
   }
 
   // Pushes: recovered = not down and settled before the next push.

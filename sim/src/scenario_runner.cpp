@@ -39,32 +39,6 @@ MujocoPlant MakePlant(const robot::RobotConfig& robot, const Scenario& sc,
                               o.model_path);
 }
 
-/// The script's command values at time t (what the runner compares the robot with).
-struct CommandState {
-  double speed_mps = 0.0;
-  double yaw_rate_radps = 0.0;
-  double leg_length_m = 0.0;
-};
-
-class ScriptCursor {
- public:
-  ScriptCursor(const Scenario& sc, double leg0) : sc_(&sc) { state_.leg_length_m = leg0; }
-  const CommandState& At(double t_s) {
-    while (next_ < sc_->commands.size() && sc_->commands[next_].at_s <= t_s) {
-      const ScenarioCommand& c = sc_->commands[next_++];
-      if (c.forward_speed_mps) state_.speed_mps = *c.forward_speed_mps;
-      if (c.yaw_rate_radps) state_.yaw_rate_radps = *c.yaw_rate_radps;
-      if (c.leg_length_m) state_.leg_length_m = *c.leg_length_m;
-    }
-    return state_;
-  }
-
- private:
-  const Scenario* sc_;
-  std::size_t next_ = 0;
-  CommandState state_;
-};
-
 }  // namespace
 
 void SilController::Prepare(const Scenario& scenario) {
@@ -75,37 +49,62 @@ void SilController::Prepare(const Scenario& scenario) {
   }
 }
 
-double SilController::PlannedComRise() const { return std::numeric_limits<double>::quiet_NaN(); }
 
-std::vector<runtime::OperatorCommand> OperatorScript(const Scenario& sc, double start_leg_length_m,
-                                                     double heartbeat_s) {
-  std::vector<runtime::OperatorCommand> script;
-  runtime::OperatorCommand cur;
-  cur.leg_length_m = start_leg_length_m;
-  cur.deadman = true;
-  std::size_t next = 0;
-  const double dt = heartbeat_s > 0.0 ? heartbeat_s : 0.05;
-  const auto beats = static_cast<long>(std::floor(sc.duration_s / dt));
-  for (long k = 0; k <= beats; ++k) {
-    const double t_beat = static_cast<double>(k) * dt;
-    // Commands up to (and at) this beat, each its own entry at its own time.
-    while (next < sc.commands.size() && sc.commands[next].at_s <= t_beat + 1e-12) {
-      const ScenarioCommand& c = sc.commands[next++];
-      if (c.forward_speed_mps) cur.forward_speed_mps = *c.forward_speed_mps;
-      if (c.yaw_rate_radps) cur.yaw_rate_radps = *c.yaw_rate_radps;
-      if (c.leg_length_m) cur.leg_length_m = *c.leg_length_m;
-      if (c.deadman) cur.deadman = *c.deadman;
-      runtime::OperatorCommand e = cur;
-      e.stamp_s = c.at_s;
-      e.request = c.request;
-      e.estop = c.estop;
-      script.push_back(e);
+ScenarioOperatorSource::ScenarioOperatorSource(const Scenario& scenario,
+                                               double start_leg_length_m, double heartbeat_s)
+    : sc_(&scenario),
+      heartbeat_s_(heartbeat_s > 0.0 ? heartbeat_s : 0.05),
+      fired_s_(scenario.commands.size(), std::numeric_limits<double>::quiet_NaN()) {
+  current_.leg_length_m = start_leg_length_m;
+  current_.deadman = true;
+}
+
+void ScenarioOperatorSource::Apply(const ScenarioCommand& c, double stamp_s) noexcept {
+  if (c.forward_speed_mps) current_.forward_speed_mps = *c.forward_speed_mps;
+  if (c.yaw_rate_radps) current_.yaw_rate_radps = *c.yaw_rate_radps;
+  if (c.leg_length_m) current_.leg_length_m = *c.leg_length_m;
+  if (c.deadman) current_.deadman = *c.deadman;
+  if (c.request != runtime::ModeRequest::kNone) request_ = c.request;
+  estop_ = estop_ || c.estop;
+  current_.stamp_s = stamp_s;
+  any_ = true;
+}
+
+void ScenarioOperatorSource::Observe(double now_s, double axle_x_m) noexcept {
+  for (std::size_t i = 0; i < sc_->commands.size(); ++i) {
+    const ScenarioCommand& c = sc_->commands[i];
+    if (c.at_x_m && std::isnan(fired_s_[i]) && axle_x_m >= *c.at_x_m) {
+      fired_s_[i] = now_s;
+      Apply(c, now_s);
     }
-    runtime::OperatorCommand beat = cur;
-    beat.stamp_s = t_beat;
-    if (script.empty() || script.back().stamp_s < t_beat) script.push_back(beat);
   }
-  return script;
+}
+
+bool ScenarioOperatorSource::Poll(double now_s, runtime::OperatorCommand* command) noexcept {
+  if (command == nullptr) return false;
+  const auto& cmds = sc_->commands;
+  while (next_time_ < cmds.size() && !cmds[next_time_].at_x_m &&
+         cmds[next_time_].at_s <= now_s + 1e-12) {
+    Apply(cmds[next_time_], cmds[next_time_].at_s);
+    ++next_time_;
+  }
+  if (next_beat_s_ <= now_s + 1e-12) {
+    while (next_beat_s_ <= now_s + 1e-12) next_beat_s_ += heartbeat_s_;
+    current_.stamp_s = std::max(current_.stamp_s, next_beat_s_ - heartbeat_s_);
+    any_ = true;
+  }
+  if (!any_) {
+    command->request = runtime::ModeRequest::kNone;  // an edge is delivered once
+    return false;
+  }
+  *command = current_;
+  command->request = request_;
+  command->estop = estop_;
+  command->sequence = ++sequence_;
+  request_ = runtime::ModeRequest::kNone;
+  estop_ = false;
+  any_ = false;
+  return true;
 }
 
 ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
@@ -155,7 +154,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
       }
     }
   }
-  runtime::ScriptedOperatorSource source(OperatorScript(sc, pose.leg_length_m, o.heartbeat_s));
+  ScenarioOperatorSource source(sc, pose.leg_length_m, o.heartbeat_s);
   std::unique_ptr<runtime::LogWriter> log;
   if (!o.log_path.empty()) log = std::make_unique<runtime::LogWriter>(o.log_path);
   io.imu = &bridge.imu();
@@ -181,7 +180,6 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   const double cycle_s = dt_s * bridge.steps_per_cycle();
   std::vector<ScenarioSample> samples;
   samples.reserve(static_cast<std::size_t>(steps / bridge.steps_per_cycle() + 2));
-  ScriptCursor cursor(sc, pose.leg_length_m);
   std::size_t next_push = 0;
   double push_in_cycle_ns = 0.0;
 
@@ -235,6 +233,8 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
           pending.pop_front();
         }
       }
+      plant.GetGroundTruth(&gt);
+      source.Observe(t_s, gt.state[2]);  // position-triggered commands (axle x, truth)
       const Clock::time_point s0 = Clock::now();
       const runtime::CycleRecord& rec = controller->Step(now_ns, bridge.CycleDeadlineNs());
       const double step_wall = Seconds(Clock::now() - s0);
@@ -265,7 +265,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
       }
       yaw_unwrapped += std::remainder(gt.yaw_rad - yaw_prev, 2.0 * std::numbers::pi);
       yaw_prev = gt.yaw_rad;
-      const CommandState& cmd = cursor.At(t_s);
+      const runtime::OperatorCommand& cmd = source.values();
       ScenarioSample s;
       s.t_s = t_s;
       s.pitch_rad = gt.state[4];
@@ -273,11 +273,12 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
       s.dx_mps = gt.state[3];
       s.yaw_rad = yaw_unwrapped;
       s.leg_length_m = 0.5 * (gt.legs[0].leg_length_m + gt.legs[1].leg_length_m);
-      s.cmd_speed_mps = cmd.speed_mps;
+      s.cmd_speed_mps = cmd.forward_speed_mps;
       s.cmd_leg_length_m = cmd.leg_length_m;
       s.mode = mode;
       s.com_height_m = gt.com_height_m;
       s.floor_force_n = plant.FloorNormalForce();
+      s.axle_height_m = gt.axle_height_m;
       const JointTorques& tq = bridge.applied_torques();
       for (const auto& leg : tq) {
         for (double v : {leg.hip_rear_nm, leg.hip_front_nm, leg.wheel_nm}) {
@@ -292,7 +293,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
               << ',' << gt.legs[0].leg_length_m << ',' << gt.legs[1].leg_length_m << ','
               << gt.legs[0].theta_rad << ',' << gt.legs[1].theta_rad << ',' << gt.base_height_m
               << ',' << std::max(gt.legs[0].loop_error_m, gt.legs[1].loop_error_m) << ','
-              << cmd.speed_mps << ',' << cmd.yaw_rate_radps << ',' << cmd.leg_length_m << ','
+              << cmd.forward_speed_mps << ',' << cmd.yaw_rate_radps << ',' << cmd.leg_length_m << ','
               << static_cast<int>(mode) << ',' << tq[0].hip_rear_nm << ',' << tq[0].hip_front_nm
               << ',' << tq[0].wheel_nm << ',' << tq[1].hip_rear_nm << ',' << tq[1].hip_front_nm
               << ',' << tq[1].wheel_nm << ',' << push_in_cycle_ns << '\n';
@@ -322,7 +323,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   }
   ScenarioResult r = EvaluateScenario(sc, samples, plant.max_loop_error_m(), status,
                                       status == SimStatus::kOk ? "" : plant.status_message(),
-                                      controller->PlannedComRise());
+                                      controller->Planned());
   r.simulated_s = samples.empty() ? 0.0 : samples.back().t_s + cycle_s - samples.front().t_s;
   r.wall_s = wall_s;
   r.sim_realtime_factor = wall_s > 0.0 ? r.simulated_s / wall_s : 0.0;

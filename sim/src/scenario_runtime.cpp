@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "wheelleg/common/config_section.hpp"
-#include "wheelleg/planner/vertical_jump.hpp"
+#include "wheelleg/planner/jump_planner.hpp"
 #include "wheelleg/runtime/mpc_worker.hpp"
 
 namespace wheelleg::sim {
@@ -27,12 +27,14 @@ RuntimeController::RuntimeController(const robot::RobotConfig& robot, const SilI
 void RuntimeController::Prepare(const Scenario& scenario) {
   if (!scenario.planner) return;
   const ScenarioPlanner& p = *scenario.planner;
-  planner::VerticalJumpTask task = planner::VerticalJumpTask::FromFile(p.task_file);
+  planner::JumpTask task = planner::JumpTask::FromFile(p.task_file);
   if (p.start_leg_length_m) task.start_leg_length_m = *p.start_leg_length_m;
   if (p.end_leg_length_m) task.end_leg_length_m = *p.end_leg_length_m;
   if (p.apex_rise_m) task.apex_rise_m = *p.apex_rise_m;
   const robot::RobotConfig& robot = runtime_.robot();
-  planner::VerticalJumpPlanner jump(robot.dynamics, robot.limits, task);
+  // With the hip-motor rows (joint_constraints.hpp) as in the task tests: the plan the motors
+  // can execute.
+  planner::JumpPlanner jump(robot.dynamics, robot.limits, task, &robot.five_bar.params);
   const planner::JumpPlan plan = jump.Solve();
   if (!plan.accepted) {
     throw common::ConfigError(scenario.file + ": planner.task " + p.task_file +
@@ -40,7 +42,15 @@ void RuntimeController::Prepare(const Scenario& scenario) {
                               ", max defect " + std::to_string(plan.max_defect) + ")");
   }
   runtime_.LoadJumpPlan(plan);
-  planned_rise_m_ = plan.apex_height_m - jump.model().CenterOfMass(plan.states.col(0))(1);
+  planned_.com_rise_m = plan.apex_height_m - jump.model().CenterOfMass(plan.states.col(0))(1);
+  for (std::size_t j = 0; j < plan.phase_index.size(); ++j) {
+    if (plan.phase_index[j] == 2) {
+      planned_.touch_down_dx_m = plan.states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
+                                 plan.states(planner::PlanarIndex::kX, 0);
+      break;
+    }
+  }
+  planned_.wheel_radius_m = robot.dynamics.wheel_radius_m;
 }
 
 void RuntimeController::Report(ScenarioResult* r) const {

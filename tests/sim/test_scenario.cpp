@@ -51,6 +51,7 @@ TEST(Scenario, EveryShippedScenarioParsesOnBothPresets) {
       EXPECT_GT(sc.duration_s, 0.0);
       EXPECT_FALSE(sc.description.empty());
       for (std::size_t i = 1; i < sc.commands.size(); ++i) {
+        if (sc.commands[i].at_x_m) continue;  // position-triggered: sorted after the time ones
         EXPECT_LE(sc.commands[i - 1].at_s, sc.commands[i].at_s);
       }
     }
@@ -169,13 +170,19 @@ TEST(Scenario, OperatorScriptHasEveryCommandAtItsTimeAndAHeartbeatBetween) {
       "  d: {at_s: 0.333, forward_speed_mps: 0.4}\n  r: {at_s: 0.6, deadman: false}\n"
       "success: {}\n",
       "t.yaml", Dm());
-  const auto script = OperatorScript(sc, 0.12, 0.05);
+  ScenarioOperatorSource source(sc, 0.12, 0.05);
+  std::vector<runtime::OperatorCommand> script;
+  for (int k = 0; k <= 1000; ++k) {  // polled every 1 ms, as a 1 kHz loop would
+    runtime::OperatorCommand c;
+    if (source.Poll(k * 0.001, &c)) script.push_back(c);
+  }
   ASSERT_FALSE(script.empty());
   int requests = 0;
   for (std::size_t i = 0; i < script.size(); ++i) {
     if (i > 0) {
       EXPECT_GE(script[i].stamp_s, script[i - 1].stamp_s);
-      EXPECT_LE(script[i].stamp_s - script[i - 1].stamp_s, 0.05 + 1e-12);
+      EXPECT_LE(script[i].stamp_s - script[i - 1].stamp_s, 0.05 + 1e-9);
+      EXPECT_GT(script[i].sequence, script[i - 1].sequence);
     }
     if (script[i].request != runtime::ModeRequest::kNone) ++requests;
     const double t = script[i].stamp_s;
@@ -185,10 +192,51 @@ TEST(Scenario, OperatorScriptHasEveryCommandAtItsTimeAndAHeartbeatBetween) {
   }
   EXPECT_EQ(requests, 1);  // the edge only at its command
   EXPECT_EQ(script.front().request, runtime::ModeRequest::kStandUp);
-  EXPECT_DOUBLE_EQ(script.back().stamp_s, 1.0);
+  EXPECT_NEAR(script.back().stamp_s, 1.0, 1e-9);
   bool has_d = false;
   for (const auto& e : script) has_d = has_d || e.stamp_s == 0.333;
   EXPECT_TRUE(has_d);
+}
+
+TEST(Scenario, PositionTriggeredCommandFiresOnceWhenTheAxleReachesIt) {
+  const Scenario sc = ParseScenario(
+      "duration_s: 2.0\ncommands:\n  s: {at_s: 0.0, request: stand_up, forward_speed_mps: 0.5}\n"
+      "  j: {at_x_m: 0.5, request: balance, forward_speed_mps: 0.2}\n"
+      "  late: {at_s: 1.5, yaw_rate_radps: 0.1}\n",
+      "t.yaml", Dm());
+  ASSERT_EQ(sc.commands.size(), 3u);
+  EXPECT_TRUE(sc.commands.back().at_x_m.has_value());  // position commands after the time ones
+  ScenarioOperatorSource source(sc, 0.12, 0.05);
+  int balance_requests = 0;
+  double fired_t = -1.0;
+  for (int k = 0; k <= 2000; ++k) {
+    const double t = k * 0.001;
+    const double x = 0.5 * t;  // at 0.5 m/s: reaches 0.5 m at t = 1.0 s
+    source.Observe(t, x);
+    runtime::OperatorCommand c;
+    if (!source.Poll(t, &c)) continue;
+    if (c.request == runtime::ModeRequest::kBalance) {
+      ++balance_requests;
+      fired_t = t;
+      EXPECT_DOUBLE_EQ(c.stamp_s, t);  // a fresh command, not a stale one
+    }
+    // Its value holds from its trigger on, over the heartbeats and the later time command.
+    EXPECT_DOUBLE_EQ(c.forward_speed_mps, x >= 0.5 ? 0.2 : 0.5) << t;
+    EXPECT_DOUBLE_EQ(c.yaw_rate_radps, t >= 1.5 ? 0.1 : 0.0) << t;
+  }
+  EXPECT_EQ(balance_requests, 1);
+  EXPECT_NEAR(fired_t, 1.0, 1e-9);
+  EXPECT_NEAR(source.fired_at_s(2), 1.0, 1e-9);
+  EXPECT_TRUE(std::isnan(source.fired_at_s(0)));
+  // Exactly one of at_s / at_x_m.
+  for (const char* bad : {"  j: {request: balance}\n", "  j: {at_s: 1, at_x_m: 1}\n"}) {
+    try {
+      (void)ParseScenario(std::string("duration_s: 2.0\ncommands:\n") + bad, "t.yaml", Dm());
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const common::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("commands.j.at_s"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // ---- criteria on hand-made samples ----

@@ -199,7 +199,8 @@ class MujocoPlant {
   [[nodiscard]] std::array<double, 2> LoopClosureError() const noexcept;
   /// Largest loop-closure error seen at any Step1 since Reset [m].
   [[nodiscard]] double max_loop_error_m() const { return max_loop_error_m_; }
-  /// Sum of the normal forces of all contacts with the floor [N] (valid after Step2).
+  /// Sum of the normal forces of all contacts with the ground [N]: the floor and the terrain geoms
+  /// on the world body (scenario bumps and steps). Valid after Step2.
   [[nodiscard]] double FloorNormalForce() const noexcept;
 
   [[nodiscard]] double time_s() const;

@@ -16,6 +16,7 @@
 /// criteria without `planner:` throws common::ConfigError naming the file and the dotted key.
 /// Configuration time only.
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,7 +38,11 @@ struct ScenarioStart {
 /// value (the script starts with speed 0, yaw rate 0, the start pose's leg length, deadman held).
 struct ScenarioCommand {
   std::string name;  ///< the entry's key in `commands:`
-  double at_s = 0.0;
+  double at_s = 0.0;  ///< time command: issued at this time (unused when at_x_m is set)
+  /// Position-triggered command: issued in the first control cycle in which the axle midpoint
+  /// (MuJoCo truth, world x) is at or past this, as an operator (or a perception trigger) at the
+  /// step would; at most once. Empty: a time command.
+  std::optional<double> at_x_m;
   runtime::ModeRequest request = runtime::ModeRequest::kNone;
   std::optional<double> forward_speed_mps;
   std::optional<double> yaw_rate_radps;  ///< > 0 turns left
@@ -85,6 +90,12 @@ struct ScenarioCriteria {
   /// Jump: settled (settle_pitch_rad, settle_speed_mps, settle_hold_s) in kBalance within this
   /// after the truth touch-down [s].
   std::optional<double> balanced_after_landing_s;
+  /// Jump onto terrain: |truth x of the touch-down (axle, relative to the axle at the request) -
+  /// the plan's touch-down x| [m].
+  std::optional<double> max_landing_x_error_m;
+  /// Jump onto terrain: |axle height at the end - (wheel radius + the task's landing ground)| [m]
+  /// (on the step top, not fallen off it or back down).
+  std::optional<double> max_landed_height_error_m;
 };
 
 /// A box on the ground (a bump to roll over): along x from x_m to x_m + length_m, height_m high,
@@ -99,11 +110,26 @@ struct ScenarioBump {
 /// `planner:` (docs/sim.md "Planner"): a jump planned at scenario start and loaded into the
 /// runtime (runtime::Runtime::LoadJumpPlan) before its first cycle; a `request: jump` command
 /// executes it.
+///
+/// Terrain of the task: a task with an obstacle (step, bar, ledge) puts it into the world
+/// relative to the plan's start, x = 0 of the task = the `at_x_m` of the scenario's position-
+/// triggered `request: jump` command (the one owner of the placement; a jump onto terrain must be
+/// position-triggered). The geometry comes from the task file only (obstacle x_m / height_m /
+/// depth_m, ground landing_m): ScenarioPlanner::terrain, added to Scenario::bumps at load.
 struct ScenarioPlanner {
   std::string task_file;  ///< resolved path (`{robot}` in the file's value: the robot's name)
   std::optional<double> start_leg_length_m;  ///< task override (from *_leg_length_frac)
   std::optional<double> end_leg_length_m;
   std::optional<double> apex_rise_m;
+  // From the task file (read at load; the plan itself is solved by the controller's Prepare).
+  double start_leg_length_task_m = 0.0;  ///< the plan's start leg length (with the override)
+  double end_leg_length_task_m = 0.0;
+  double start_speed_mps = 0.0;  ///< the task's start / end speed
+  double end_speed_mps = 0.0;
+  double landing_ground_m = 0.0;  ///< the task's landing ground (+h onto a step)
+  /// World x of the plan's start (the position-triggered jump's at_x_m); NaN: a jump in place.
+  double origin_x_m = std::numeric_limits<double>::quiet_NaN();
+  std::vector<ScenarioBump> terrain;  ///< the task's obstacle in the world (also in bumps)
 };
 
 struct Scenario {

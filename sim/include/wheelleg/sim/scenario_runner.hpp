@@ -3,7 +3,7 @@
 /// Runs a Scenario (scenario.hpp) in the software-in-the-loop rig: the MuJoCo plant (generated
 /// from the robot file, or an external MJCF) with the scenario's bumps, the SilBridge (motor
 /// emulators on the virtual CAN bus, SimImu), one drivers::MotorBus per configured bus, a
-/// runtime::ScriptedOperatorSource with the scenario's commands, a runtime::LogWriter, and the
+/// ScenarioOperatorSource with the scenario's commands, a runtime::LogWriter, and the
 /// controller under test (the onboard runtime, through SilController) in every CAN cycle step
 /// between the bridge's BeginStep and EndStep. Headless and as fast as the machine allows.
 ///
@@ -14,10 +14,8 @@
 /// first cycle at or after request.stamp_ns + latency_s: the loop sees the plan exactly as late
 /// as a solver thread finishing within latency_s would deliver it, whatever the wall time.
 ///
-/// Operator script. The scenario's commands become a runtime::ScriptedOperatorSource script:
-/// each command at its time, and between them a heartbeat entry every heartbeat_s repeating the
-/// current values (the runtime treats an old command as stale and stops), deadman held unless a
-/// command releases it.
+/// Operator script: ScenarioOperatorSource (below): each time command at its time, each
+/// position-triggered command when the axle (truth) reaches its position, a heartbeat between.
 ///
 /// What is measured (ScenarioResult): the ground truth per cycle (plant, not the estimator), the
 /// runtime's CycleRecord (mode, MPC status), the torques the plant got, the loop closure, MuJoCo's
@@ -57,6 +55,14 @@ struct SilIo {
   runtime::LogWriter* log = nullptr;  ///< nullptr when the run writes no log
 };
 
+/// What the controller planned for the scenario's `planner:` jump (NaN: nothing planned).
+struct PlannedJump {
+  double com_rise_m = std::numeric_limits<double>::quiet_NaN();  ///< CoM apex above the start CoM
+  /// Axle x of the touch-down (the first landing node) relative to the plan's start [m].
+  double touch_down_dx_m = std::numeric_limits<double>::quiet_NaN();
+  double wheel_radius_m = std::numeric_limits<double>::quiet_NaN();  ///< for the landed height
+};
+
 /// The controller under test. Step() runs one control cycle at the bridge clock now_ns: it reads
 /// the IMU and buses, decides, sets the torques and cycles every bus with cycle_deadline_ns
 /// (runtime::Runtime::Step). It must not allocate, block or throw.
@@ -75,8 +81,8 @@ class SilController {
   /// its `planner:` jump. Throws common::ConfigError. Default: a controller without a planner
   /// refuses a scenario with one.
   virtual void Prepare(const Scenario& scenario);
-  /// The planned CoM rise of the jump loaded by Prepare [m] (NaN: none).
-  [[nodiscard]] virtual double PlannedComRise() const;
+  /// The jump loaded by Prepare (NaN fields: none).
+  [[nodiscard]] virtual PlannedJump Planned() const { return {}; }
 };
 
 /// Makes the controller for one run (called once, after the rig is built).
@@ -128,7 +134,8 @@ struct ScenarioSample {
   double torque_abs_max_nm = 0.0;             ///< largest |torque| the plant got, any joint
   double torque_sq_sum_nm2 = 0.0;             ///< sum of the squared torques of the six joints
   double com_height_m = 0.0;                  ///< whole-robot CoM above the ground (truth)
-  double floor_force_n = 0.0;                 ///< total floor contact normal force (truth)
+  double floor_force_n = 0.0;  ///< total ground (floor + terrain) contact normal force (truth)
+  double axle_height_m = 0.0;  ///< mean axle height above z = 0 (truth)
 };
 
 struct CriterionResult {
@@ -193,6 +200,9 @@ struct ScenarioResult {  // NOLINT(clang-analyzer-optin.performance.Padding)
   double jump_lift_off_s = std::numeric_limits<double>::quiet_NaN();
   double jump_touch_down_s = std::numeric_limits<double>::quiet_NaN();
   double jump_balanced_after_s = std::numeric_limits<double>::quiet_NaN();
+  double jump_landing_x_error_m = std::numeric_limits<double>::quiet_NaN();  ///< truth - plan
+  double jump_final_axle_height_m = std::numeric_limits<double>::quiet_NaN();
+  double jump_peak_torque_nm = std::numeric_limits<double>::quiet_NaN();  ///< any joint, in kJump
 };
 
 /// The criteria of `scenario` on the monitored samples of a run (pure: no simulation).
@@ -200,7 +210,7 @@ struct ScenarioResult {  // NOLINT(clang-analyzer-optin.performance.Padding)
 ScenarioResult EvaluateScenario(
     const Scenario& scenario, const std::vector<ScenarioSample>& samples, double loop_closure_max_m,
     SimStatus sim_status, const std::string& sim_message,
-    double planned_com_rise_m = std::numeric_limits<double>::quiet_NaN());
+    const PlannedJump& planned = {});
 
 /// Settle time: the first t >= t_ref from which |pitch| <= pitch_tol and |dx - cmd| <= speed_tol
 /// hold in every sample up to t_end, measured from t_ref, provided they hold for at least hold_s
@@ -215,8 +225,35 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& scen
                            const ControllerFactory& make_controller,
                            const ScenarioRunOptions& options = {});
 
-/// The operator script of a scenario (commands + heartbeat up to its duration).
-std::vector<runtime::OperatorCommand> OperatorScript(const Scenario& scenario,
-                                                     double start_leg_length_m, double heartbeat_s);
+/// The operator of a scenario run (runtime::OperatorSource): the scenario's time commands each at
+/// its time, its position-triggered commands (ScenarioCommand::at_x_m) in the first cycle the
+/// axle reaches their position (Observe, called by the runner with the truth before each
+/// controller Step), and between them a heartbeat every heartbeat_s repeating the current values
+/// (the runtime treats an old command as stale and stops). Deadman held unless a command releases
+/// it. A command changes only the values it names. Poll, Observe and values() allocate nothing.
+class ScenarioOperatorSource final : public runtime::OperatorSource {
+ public:
+  ScenarioOperatorSource(const Scenario& scenario, double start_leg_length_m, double heartbeat_s);
+  /// The axle's world x (truth) at the coming cycle: fires the position-triggered commands.
+  void Observe(double now_s, double axle_x_m) noexcept;
+  [[nodiscard]] bool Poll(double now_s, runtime::OperatorCommand* command) noexcept override;
+  /// The current values (what the script commands now).
+  [[nodiscard]] const runtime::OperatorCommand& values() const noexcept { return current_; }
+  /// Time the position-triggered command `i` (in Scenario::commands order) fired; NaN: not yet.
+  [[nodiscard]] double fired_at_s(std::size_t i) const noexcept { return fired_s_[i]; }
+
+ private:
+  void Apply(const ScenarioCommand& c, double stamp_s) noexcept;
+  const Scenario* sc_;
+  double heartbeat_s_;
+  runtime::OperatorCommand current_;
+  std::size_t next_time_ = 0;
+  double next_beat_s_ = 0.0;
+  bool any_ = false;  ///< something new since the last Poll
+  runtime::ModeRequest request_ = runtime::ModeRequest::kNone;
+  bool estop_ = false;
+  std::uint32_t sequence_ = 0;
+  std::vector<double> fired_s_;  ///< per command (time commands: unused)
+};
 
 }  // namespace wheelleg::sim

@@ -33,12 +33,12 @@ class RuntimeController final : public SilController {
   /// planner::VerticalJumpPlanner and loaded with Runtime::LoadJumpPlan. Throws
   /// common::ConfigError naming the task when it cannot be read or its plan is not accepted.
   void Prepare(const Scenario& scenario) override;
-  [[nodiscard]] double PlannedComRise() const override { return planned_rise_m_; }
+  [[nodiscard]] PlannedJump Planned() const override { return planned_; }
   [[nodiscard]] const runtime::Runtime& runtime() const { return runtime_; }
 
  private:
   runtime::Runtime runtime_;
-  double planned_rise_m_ = std::numeric_limits<double>::quiet_NaN();
+  PlannedJump planned_;
 };
 
 /// The MPC of the runtime served in simulated time: one runtime::MpcWorker (built and warmed up
