@@ -99,8 +99,9 @@ void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Sc
       const bool speed = std::string(k) == "plan_speed";
       if (plan == nullptr) c.Fail(k, c.String(k), "needs a planner: section");
       if (speed ? (cmd.forward_speed_mps.has_value()) : (cmd.leg_length_m.has_value())) {
-        c.Fail(k, c.String(k), speed ? "give forward_speed_mps or plan_speed, not both"
-                                     : "give leg_length_m/_frac or plan_leg_length, not both");
+        c.Fail(k, c.String(k),
+               speed ? "give forward_speed_mps or plan_speed, not both"
+                     : "give leg_length_m/_frac or plan_leg_length, not both");
       }
       const bool start = c.String(k, {"start", "end"}) == "start";
       if (speed) {
@@ -335,8 +336,8 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
   ReadBumps(root, robot, &sc);
   ReadCriteria(root, &sc);
   const ScenarioCriteria& c = sc.success;
-  if (!sc.planner && (c.max_apex_error_m || c.balanced_after_landing_s ||
-                      c.max_landing_x_error_m || c.max_landed_height_error_m)) {
+  if (!sc.planner && (c.max_apex_error_m || c.balanced_after_landing_s || c.max_landing_x_error_m ||
+                      c.max_landed_height_error_m)) {
     root.Fail("success", "(jump criteria)",
               "max_apex_error_m / balanced_after_landing_s / max_landing_x_error_m / "
               "max_landed_height_error_m need a planner: section");

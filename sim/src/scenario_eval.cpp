@@ -207,9 +207,8 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
     for (std::size_t i = 0; i < samples.size(); ++i) {
       const ScenarioSample& s = samples[i];
       if (s.mode == runtime::Mode::kJump) {
-        r.jump_peak_torque_nm = std::max(std::isnan(r.jump_peak_torque_nm) ? 0.0
-                                                                           : r.jump_peak_torque_nm,
-                                         s.torque_abs_max_nm);
+        r.jump_peak_torque_nm = std::max(
+            std::isnan(r.jump_peak_torque_nm) ? 0.0 : r.jump_peak_torque_nm, s.torque_abs_max_nm);
       }
       if (!jumped) {
         if (s.mode == runtime::Mode::kJump) {

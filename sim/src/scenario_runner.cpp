@@ -49,9 +49,8 @@ void SilController::Prepare(const Scenario& scenario) {
   }
 }
 
-
-ScenarioOperatorSource::ScenarioOperatorSource(const Scenario& scenario,
-                                               double start_leg_length_m, double heartbeat_s)
+ScenarioOperatorSource::ScenarioOperatorSource(const Scenario& scenario, double start_leg_length_m,
+                                               double heartbeat_s)
     : sc_(&scenario),
       heartbeat_s_(heartbeat_s > 0.0 ? heartbeat_s : 0.05),
       fired_s_(scenario.commands.size(), std::numeric_limits<double>::quiet_NaN()) {
@@ -293,10 +292,10 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
               << ',' << gt.legs[0].leg_length_m << ',' << gt.legs[1].leg_length_m << ','
               << gt.legs[0].theta_rad << ',' << gt.legs[1].theta_rad << ',' << gt.base_height_m
               << ',' << std::max(gt.legs[0].loop_error_m, gt.legs[1].loop_error_m) << ','
-              << cmd.forward_speed_mps << ',' << cmd.yaw_rate_radps << ',' << cmd.leg_length_m << ','
-              << static_cast<int>(mode) << ',' << tq[0].hip_rear_nm << ',' << tq[0].hip_front_nm
-              << ',' << tq[0].wheel_nm << ',' << tq[1].hip_rear_nm << ',' << tq[1].hip_front_nm
-              << ',' << tq[1].wheel_nm << ',' << push_in_cycle_ns << '\n';
+              << cmd.forward_speed_mps << ',' << cmd.yaw_rate_radps << ',' << cmd.leg_length_m
+              << ',' << static_cast<int>(mode) << ',' << tq[0].hip_rear_nm << ','
+              << tq[0].hip_front_nm << ',' << tq[0].wheel_nm << ',' << tq[1].hip_rear_nm << ','
+              << tq[1].hip_front_nm << ',' << tq[1].wheel_nm << ',' << push_in_cycle_ns << '\n';
       }
       push_in_cycle_ns = 0.0;
       if (o.progress != nullptr && t_s + 1e-9 >= next_progress_s) {

@@ -45,8 +45,9 @@ void RuntimeController::Prepare(const Scenario& scenario) {
   planned_.com_rise_m = plan.apex_height_m - jump.model().CenterOfMass(plan.states.col(0))(1);
   for (std::size_t j = 0; j < plan.phase_index.size(); ++j) {
     if (plan.phase_index[j] == 2) {
-      planned_.touch_down_dx_m = plan.states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
-                                 plan.states(planner::PlanarIndex::kX, 0);
+      planned_.touch_down_dx_m =
+          plan.states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
+          plan.states(planner::PlanarIndex::kX, 0);
       break;
     }
   }

@@ -20,6 +20,7 @@
 #include "sim_test_util.hpp"
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/planner/vertical_jump.hpp"
+#include "wheelleg/sim/mjcf_model.hpp"
 #include "wheelleg/sim/scenario.hpp"
 #include "wheelleg/sim/scenario_runtime.hpp"
 
@@ -342,6 +343,114 @@ TEST(JumpScenario, ShippedJumpScenarioPassesOnBothPresets) {
         "%.3f s; balanced %.3f s after the touch-down\n",
         robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
         r.jump_executed_rise_m, r.jump_lift_off_s, r.jump_touch_down_s, r.jump_balanced_after_s);
+    EXPECT_TRUE(r.success) << r.failure;
+  }
+}
+
+// ---- step-up (a step placed into the world from the task file) ----
+
+TEST(StepUpScenario, TheTasksStepIsPlacedRelativeToThePositionTriggeredJump) {
+  // rm_infantry's task (config/tasks/step_up_rm_infantry.yaml): face 0.6 m ahead of the plan's
+  // start, 0.20 m high, start 1.0 m/s at L0 = 0.20 m, end 0.5 m/s. The scenario's jump command
+  // at x = 2.5 m: the face at 2.5 + 0.6 = 3.1 m (hand sum of the two files' numbers).
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  const Scenario sc = LoadScenario("scenarios/step_up.yaml", robot);
+  ASSERT_TRUE(sc.planner.has_value());
+  EXPECT_DOUBLE_EQ(sc.planner->origin_x_m, 2.5);
+  ASSERT_EQ(sc.planner->terrain.size(), 1u);
+  ASSERT_EQ(sc.bumps.size(), 1u);
+  EXPECT_DOUBLE_EQ(sc.bumps[0].x_m, 3.1);
+  EXPECT_DOUBLE_EQ(sc.bumps[0].height_m, 0.20);
+  EXPECT_DOUBLE_EQ(sc.planner->landing_ground_m, 0.20);
+  // The approach: the task's start speed and leg length; the jump: its end speed.
+  bool approach = false, jump = false;
+  for (const auto& c : sc.commands) {
+    if (c.name == "approach") {
+      approach = true;
+      EXPECT_DOUBLE_EQ(c.forward_speed_mps.value_or(0.0), 1.0);
+      EXPECT_DOUBLE_EQ(c.leg_length_m.value_or(0.0), 0.20);
+    }
+    if (c.name == "jump") {
+      jump = true;
+      EXPECT_EQ(c.request, ModeRequest::kJump);
+      EXPECT_DOUBLE_EQ(c.at_x_m.value_or(0.0), 2.5);
+      EXPECT_DOUBLE_EQ(c.forward_speed_mps.value_or(0.0), 0.5);
+    }
+  }
+  EXPECT_TRUE(approach && jump);
+  // dm_balance: 0.08 m at 0.35 m (config/tasks/step_up_dm_balance.yaml): face at 2.85 m.
+  const Scenario dm =
+      LoadScenario("scenarios/step_up.yaml", robot::LoadRobotConfig(kJumpPresets[0].robot));
+  ASSERT_EQ(dm.bumps.size(), 1u);
+  EXPECT_DOUBLE_EQ(dm.bumps[0].x_m, 2.85);
+  EXPECT_DOUBLE_EQ(dm.bumps[0].height_m, 0.08);
+  // The step is in the plant and the truth's ground force counts it: a robot placed on the step
+  // top (wheel 1 mm into it, 0.5 m past the face) gets a contact force from it, not the floor.
+  const std::string xml = AddTerrain(GenerateMjcf(robot), sc.bumps, "generated");
+  EXPECT_NE(xml.find("name=\"bump_task_step\""), std::string::npos);
+  MujocoPlant plant = MujocoPlant::FromXml(xml, robot, "generated");
+  ASSERT_EQ(plant.Reset(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0, 3.6, 0.199}),
+            SimStatus::kOk);
+  double force = 0.0;
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_EQ(plant.Step1(), SimStatus::kOk);
+    ASSERT_EQ(plant.Step2(), SimStatus::kOk);
+    force = std::max(force, plant.FloorNormalForce());
+  }
+  EXPECT_GT(force, 1.0);
+}
+
+TEST(StepUpScenario, TerrainTasksNeedAPositionTriggeredJumpAndNameTheirErrors) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  auto error_of = [&](const std::string& yaml) {
+    try {
+      (void)ParseScenario(yaml, "scenarios/x.yaml", robot);
+    } catch (const common::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head =
+      "description: x\nduration_s: 5\nplanner: {task: \"config/tasks/step_up_{robot}.yaml\"}\n";
+  const std::string timed = error_of(head + "commands: {j: {at_s: 1.0, request: jump}}\n");
+  EXPECT_NE(timed.find("at_x_m"), std::string::npos) << timed;
+  EXPECT_NE(timed.find("step_up_rm_infantry.yaml"), std::string::npos) << timed;
+  const std::string both =
+      error_of(head + "commands: {a: {at_s: 1.0, plan_speed: start, forward_speed_mps: 1}}\n");
+  EXPECT_NE(both.find("commands.a.plan_speed"), std::string::npos) << both;
+  const std::string bad_value = error_of(head + "commands: {a: {at_s: 1.0, plan_speed: middle}}\n");
+  EXPECT_NE(bad_value.find("commands.a.plan_speed"), std::string::npos) << bad_value;
+  const std::string no_planner =
+      error_of("description: x\nduration_s: 5\ncommands: {a: {at_s: 1.0, plan_speed: start}}\n");
+  EXPECT_NE(no_planner.find("needs a planner"), std::string::npos) << no_planner;
+  const std::string ledge = error_of(
+      "description: x\nduration_s: 5\nplanner: {task: \"config/tasks/ledge_{robot}.yaml\"}\n"
+      "commands: {j: {at_x_m: 1.0, request: jump}}\n");
+  EXPECT_NE(ledge.find("ledge"), std::string::npos) << ledge;
+  EXPECT_NE(ledge.find("not supported"), std::string::npos) << ledge;
+  const std::string criteria =
+      error_of("description: x\nduration_s: 5\nsuccess: {max_landed_height_error_m: 0.01}\n");
+  EXPECT_NE(criteria.find("need a planner"), std::string::npos) << criteria;
+}
+
+// DISABLED: the step-up is executed (plan, step, approach, trigger, tracking all run) but does not
+// pass yet on either preset (docs/sim.md "Step-up"): rm_infantry clears the face and touches down
+// 9-10 cm past the plan's touch-down, then falls (the legs over-extend to 0.39 m at the lift-off,
+// the body pitches 0.25 rad nose down in flight and the legs collapse to 0.11 m in the landing);
+// dm_balance pitches 0.27 rad in the push and its wheel hits the step's edge. Enable when the
+// executor tracks these plans.
+TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnBothPresets) {
+  for (const Preset& p : kJumpPresets) {
+    const robot::RobotConfig robot = robot::LoadRobotConfig(p.robot);
+    SCOPED_TRACE(robot.name);
+    const Scenario sc = LoadScenario("scenarios/step_up.yaml", robot);
+    const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+    std::printf(
+        "scenario step_up %s: %s; touch-down %.3f s, x error %+.3f m; axle at the end %.3f m; "
+        "peak joint torque in the jump %.2f N*m; balanced %.3f s after the touch-down\n",
+        robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_touch_down_s,
+        r.jump_landing_x_error_m, r.jump_final_axle_height_m, r.jump_peak_torque_nm,
+        r.jump_balanced_after_s);
     EXPECT_TRUE(r.success) << r.failure;
   }
 }

@@ -37,7 +37,7 @@ struct ScenarioStart {
 /// One timed operator command. Only the values present change; the others keep their previous
 /// value (the script starts with speed 0, yaw rate 0, the start pose's leg length, deadman held).
 struct ScenarioCommand {
-  std::string name;  ///< the entry's key in `commands:`
+  std::string name;   ///< the entry's key in `commands:`
   double at_s = 0.0;  ///< time command: issued at this time (unused when at_x_m is set)
   /// Position-triggered command: issued in the first control cycle in which the axle midpoint
   /// (MuJoCo truth, world x) is at or past this, as an operator (or a perception trigger) at the

@@ -207,10 +207,10 @@ struct ScenarioResult {  // NOLINT(clang-analyzer-optin.performance.Padding)
 
 /// The criteria of `scenario` on the monitored samples of a run (pure: no simulation).
 /// `loop_closure_max_m` and `sim_status`/`sim_message` add the always-checked criteria.
-ScenarioResult EvaluateScenario(
-    const Scenario& scenario, const std::vector<ScenarioSample>& samples, double loop_closure_max_m,
-    SimStatus sim_status, const std::string& sim_message,
-    const PlannedJump& planned = {});
+ScenarioResult EvaluateScenario(const Scenario& scenario,
+                                const std::vector<ScenarioSample>& samples,
+                                double loop_closure_max_m, SimStatus sim_status,
+                                const std::string& sim_message, const PlannedJump& planned = {});
 
 /// Settle time: the first t >= t_ref from which |pitch| <= pitch_tol and |dx - cmd| <= speed_tol
 /// hold in every sample up to t_end, measured from t_ref, provided they hold for at least hold_s
