@@ -131,7 +131,13 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
     // threshold for one cycle is enough (the estimate lags the real unloading by its
     // derivative filter; meanwhile the held last push node would keep extending the legs).
     const bool late = t >= planned;
-    const bool late_off = late && force < config_.touch_down_above_n;
+    // Or the legs have reached the plan's lift-off length while extending: the wheel leaves the
+    // ground there in the plan; held longer, the last node's push force over-extends them.
+    const planner::TrackingSample end = tracking_.Sample(0, planned);
+    const bool stretched =
+        late && m.leg_length_rate_mps > 0.0 &&
+        m.leg_length_m >= end.state_ref(PlanarIndex::kLegLength);
+    const bool late_off = late && (force < config_.touch_down_above_n || stretched);
     const bool off = finite ? (below_cycles_ >= config_.lift_off_cycles || late_off)
                             : (!m.on_ground[0] && !m.on_ground[1]);
     if (off && t >= config_.min_push_fraction * planned) {
