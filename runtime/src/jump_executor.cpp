@@ -38,6 +38,10 @@ void JumpExecutorConfig::Validate() const {
           lift_off_timeout_s, "in [0, 5] s");
   Require(flight_timeout_s >= 0.0 && flight_timeout_s <= 5.0, "flight_timeout_s", flight_timeout_s,
           "in [0, 5] s");
+  Require(touch_down_near_m >= 0.0 && touch_down_near_m <= 0.5, "touch_down_near_m",
+          touch_down_near_m, "in [0, 0.5] m");
+  Require(touch_down_far_m >= touch_down_near_m && touch_down_far_m <= 1.0, "touch_down_far_m",
+          touch_down_far_m, "in [touch_down_near_m, 1] m");
 }
 
 std::string_view ToString(JumpPhase phase) noexcept {
@@ -81,6 +85,51 @@ void JumpExecutor::Load(planner::JumpTracking tracking, const JumpExecutorConfig
   loaded_ = true;
   phase_ = JumpPhase::kIdle;
   outcome_ = JumpOutcome::kNone;
+}
+
+void JumpExecutor::Load(planner::JumpTracking tracking, const JumpExecutorConfig& config,
+                        const planner::PlanarModel& model) {
+  Load(std::move(tracking), config);
+  model_ = model;
+}
+
+planner::PlanarState JumpExecutor::Measured(const JumpMeasurement& m) const noexcept {
+  planner::PlanarState s = planner::PlanarState::Zero();
+  s(PlanarIndex::kX) = m.x_m + x_offset_m_;
+  s(PlanarIndex::kXDot) = m.dx_mps;
+  s(PlanarIndex::kTheta) = m.theta_rad;
+  s(PlanarIndex::kThetaDot) = m.dtheta_radps;
+  s(PlanarIndex::kLegLength) = m.leg_length_m;
+  s(PlanarIndex::kLegLengthDot) = m.leg_length_rate_mps;
+  s(PlanarIndex::kPhi) = m.phi_rad;
+  s(PlanarIndex::kPhiDot) = m.dphi_radps;
+  return s;
+}
+
+void JumpExecutor::StartFlightEstimate(double now_s, const JumpMeasurement& m) noexcept {
+  flight_ = FlightEstimate{};
+  if (!model_) return;
+  // At the lift-off the axle is on the push ground with dz = 0 (the last push node's z).
+  planner::PlanarState s = Measured(m);
+  const auto last_push = static_cast<Eigen::Index>(tracking_.last_node[0]);
+  s(PlanarIndex::kZ) = tracking_.states(PlanarIndex::kZ, last_push);
+  const Eigen::Vector4d com = model_->CenterOfMass(s);
+  flight_t0_s_ = now_s;
+  com_z0_m_ = com(1);
+  com_dz0_mps_ = com(3);
+}
+
+void JumpExecutor::UpdateFlightEstimate(double now_s, const JumpMeasurement& m) noexcept {
+  if (!model_) return;
+  const double t = now_s - flight_t0_s_;
+  const double g = model_->params().g;
+  // The axle below the CoM by the measured leg geometry (CoM of the state at z = 0, dz = 0).
+  const Eigen::Vector4d rel = model_->CenterOfMass(Measured(m));
+  flight_.axle_z_m = com_z0_m_ + com_dz0_mps_ * t - 0.5 * g * t * t - rel(1);
+  flight_.axle_dz_mps = com_dz0_mps_ - g * t - rel(3);
+  const auto first_landing = static_cast<Eigen::Index>(tracking_.first_node[2]);
+  flight_.above_landing_m = flight_.axle_z_m - tracking_.states(PlanarIndex::kZ, first_landing);
+  flight_.valid = true;
 }
 
 void JumpExecutor::Enter(JumpPhase phase, double anchor_s) noexcept {
@@ -134,9 +183,8 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
     // Or the legs have reached the plan's lift-off length while extending: the wheel leaves the
     // ground there in the plan; held longer, the last node's push force over-extends them.
     const planner::TrackingSample end = tracking_.Sample(0, planned);
-    const bool stretched =
-        late && m.leg_length_rate_mps > 0.0 &&
-        m.leg_length_m >= end.state_ref(PlanarIndex::kLegLength);
+    const bool stretched = late && m.leg_length_rate_mps > 0.0 &&
+                           m.leg_length_m >= end.state_ref(PlanarIndex::kLegLength);
     const bool late_off = late && (force < config_.touch_down_above_n || stretched);
     const bool off = finite ? (below_cycles_ >= config_.lift_off_cycles || late_off)
                             : (!m.on_ground[0] && !m.on_ground[1]);
@@ -144,6 +192,7 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
       events_.lift_off_s = below_cycles_ > 0 ? below_since_s_ : now_s;
       events_.lifted_off = true;
       Enter(JumpPhase::kFlight, events_.lift_off_s);
+      StartFlightEstimate(now_s, m);
     } else if (t > planned + config_.lift_off_timeout_s) {
       outcome_ = JumpOutcome::kLiftOffTimeout;
       events_.done_s = now_s;
@@ -153,11 +202,21 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
     }
   } else if (phase_ == JumpPhase::kFlight) {
     const double planned = tracking_.phase_duration_s(1);
-    const bool on =
+    UpdateFlightEstimate(now_s, m);
+    bool on =
         finite ? above_cycles_ >= config_.touch_down_cycles : (m.on_ground[0] || m.on_ground[1]);
+    if (finite && flight_.valid) {
+      // Hysteresis on the predicted height: near the landing ground the lower threshold is
+      // contact; far above it the higher one is not yet (until the planned flight has passed).
+      const double h = flight_.above_landing_m;
+      const bool near = h <= config_.touch_down_near_m;
+      const bool far = h > config_.touch_down_far_m && t < planned;
+      on = near || (on && !far);
+    }
     if (on && t >= config_.min_flight_fraction * planned) {
       events_.touch_down_s = above_cycles_ > 0 ? above_since_s_ : now_s;
       events_.touched_down = true;
+      flight_.valid = false;
       Enter(JumpPhase::kLanding, events_.touch_down_s);
     } else if (t > planned + config_.flight_timeout_s) {
       outcome_ = JumpOutcome::kTouchDownTimeout;

@@ -43,7 +43,8 @@ void Runtime::LoadJumpPlan(const planner::JumpPlan& plan, const planner::Trackin
     throw common::ConfigError(robot_.file + ": jump plan: " + tracking.message);
   }
   JumpExecutor next;
-  next.Load(std::move(tracking), config);  // validates config; throws before anything changes
+  next.Load(std::move(tracking), config,
+            model);  // validates config; throws before anything changes
   jump_ = std::move(next);
 }
 

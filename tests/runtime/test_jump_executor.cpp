@@ -141,6 +141,32 @@ TEST(JumpExecutor, EarlyLiftOffStartsTheFlightEarlyAndAGlitchIsNotALiftOff) {
   EXPECT_EQ(tr2.outcome, JumpOutcome::kLiftOffTimeout);
 }
 
+TEST(JumpExecutor, LegsAtThePlansLiftOffLengthAfterThePlannedPushAreALiftOff) {
+  // The support-force estimate lags the unloading (its derivative filter): still 40 N (above the
+  // 20 N touch-down threshold) after the planned push. The legs at the plan's last push length
+  // and extending: lift-off in the first cycle at or after the planned push end; shorter (the
+  // length of 0.9 of the push, extending) or at the length but not extending: still pushing.
+  const double push = Tracking().phase_duration_s(0);
+  const JumpMeasurement stretched = OnPlan(0, push, 40.0);
+  ASSERT_GT(stretched.leg_length_rate_mps, 0.0);  // the vertical jump extends into the lift-off
+  auto first_flight = [&](const JumpMeasurement& m) {
+    JumpExecutor ex;
+    ex.Load(Tracking(), Config());
+    ex.Start(0.0, OnPlan(0, 0.0, 40.0));
+    for (int i = 1; i < 300; ++i) {
+      if (ex.Step(i * kDt, m).phase == JumpPhase::kFlight) return i * kDt;
+    }
+    return -1.0;
+  };
+  const double t = first_flight(stretched);
+  EXPECT_GE(t, push - 1e-9);
+  EXPECT_LT(t, push + kDt + 1e-9);
+  EXPECT_LT(first_flight(OnPlan(0, 0.9 * push, 40.0)), 0.0);
+  JumpMeasurement still = stretched;
+  still.leg_length_rate_mps = 0.0;
+  EXPECT_LT(first_flight(still), 0.0);
+}
+
 TEST(JumpExecutor, NoLiftOffEndsAtTheTimeoutAndNoTouchDownLandsAtItsTimeout) {
   const double push = Tracking().phase_duration_s(0);
   const double flight = Tracking().phase_duration_s(1);

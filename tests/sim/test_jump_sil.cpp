@@ -48,7 +48,8 @@ planner::JumpPlan PlanFor(const robot::RobotConfig& robot, const char* task_file
   planner::VerticalJumpTask task = planner::VerticalJumpTask::FromFile(task_file);
   task.start_leg_length_m = robot.control.leg_length_range_m[0];
   task.end_leg_length_m = robot.control.leg_length_range_m[0];
-  planner::VerticalJumpPlanner planner(robot.dynamics, robot.limits, task);
+  // With the hip-motor rows (joint_constraints.hpp), as the scenario runner plans.
+  planner::VerticalJumpPlanner planner(robot.dynamics, robot.limits, task, &robot.five_bar.params);
   return planner.Solve();
 }
 
@@ -92,7 +93,7 @@ JumpRun ExecuteJump(const robot::RobotConfig& robot, const planner::JumpPlan& pl
     std::fprintf(csv,
                  "time_s,mode,jump_phase,truth_com_z_m,truth_axle_z_m,truth_leg_m,truth_phi_rad,"
                  "truth_theta_rad,floor_force_n,est_force_n,ref_leg_m,ref_phi_rad,ref_theta_rad,"
-                 "cmd_force_n,cmd_tp_nm,cmd_t_nm,ref_com_z_m\n");
+                 "cmd_force_n,cmd_tp_nm,cmd_t_nm,ref_com_z_m,est_axle_z_m\n");
   }
   double settled_since = -1.0;
   double zero_since = -1.0;
@@ -151,7 +152,8 @@ JumpRun ExecuteJump(const robot::RobotConfig& robot, const planner::JumpPlan& pl
       const double est_force = sil.rt->estimate().support[0].normal_force_n +
                                sil.rt->estimate().support[1].normal_force_n;
       std::fprintf(
-          csv, "%.4f,%d,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.2f,%.2f,%.5f,%.5f,%.5f,%.2f,%.3f,%.3f,%.5f\n",
+          csv,
+          "%.4f,%d,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.2f,%.2f,%.5f,%.5f,%.5f,%.2f,%.3f,%.3f,%.5f,%.5f\n",
           t, static_cast<int>(sil.mode()), static_cast<int>(ex.phase()), sil.truth.com_height_m,
           sil.truth.axle_height_m,
           0.5 * (sil.truth.legs[0].leg_length_m + sil.truth.legs[1].leg_length_m),
@@ -159,7 +161,8 @@ JumpRun ExecuteJump(const robot::RobotConfig& robot, const planner::JumpPlan& pl
           sil.truth.state[dynamics::WheelLegIndex::kTheta], floor, est_force,
           ref(planner::PlanarIndex::kLegLength), ref(planner::PlanarIndex::kPhi),
           ref(planner::PlanarIndex::kTheta), c.leg_force_n, c.hip_torque_nm, c.wheel_torque_nm,
-          sil.mode() == Mode::kJump ? model.CenterOfMass(ref)(1) : std::nan(""));
+          sil.mode() == Mode::kJump ? model.CenterOfMass(ref)(1) : std::nan(""),
+          ex.flight_estimate().valid ? ex.flight_estimate().axle_z_m : std::nan(""));
     }
   }
   if (csv != nullptr) std::fclose(csv);
@@ -433,26 +436,37 @@ TEST(StepUpScenario, TerrainTasksNeedAPositionTriggeredJumpAndNameTheirErrors) {
   EXPECT_NE(criteria.find("need a planner"), std::string::npos) << criteria;
 }
 
-// DISABLED: the step-up is executed (plan, step, approach, trigger, tracking all run) but does not
-// pass yet on either preset (docs/sim.md "Step-up"): rm_infantry clears the face and touches down
-// 9-10 cm past the plan's touch-down, then falls (the legs over-extend to 0.39 m at the lift-off,
-// the body pitches 0.25 rad nose down in flight and the legs collapse to 0.11 m in the landing);
-// dm_balance pitches 0.27 rad in the push and its wheel hits the step's edge. Enable when the
-// executor tracks these plans.
-TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnBothPresets) {
-  for (const Preset& p : kJumpPresets) {
-    const robot::RobotConfig robot = robot::LoadRobotConfig(p.robot);
-    SCOPED_TRACE(robot.name);
-    const Scenario sc = LoadScenario("scenarios/step_up.yaml", robot);
-    const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
-    std::printf(
-        "scenario step_up %s: %s; touch-down %.3f s, x error %+.3f m; axle at the end %.3f m; "
-        "peak joint torque in the jump %.2f N*m; balanced %.3f s after the touch-down\n",
-        robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_touch_down_s,
-        r.jump_landing_x_error_m, r.jump_final_axle_height_m, r.jump_peak_torque_nm,
-        r.jump_balanced_after_s);
-    EXPECT_TRUE(r.success) << r.failure;
-  }
+/// Runs scenarios/step_up.yaml on a preset with the runtime; prints the executed numbers.
+ScenarioResult RunStepUp(const char* robot_file) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
+  const Scenario sc = LoadScenario("scenarios/step_up.yaml", robot);
+  const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+  std::printf(
+      "scenario step_up %s: %s; lift-off %.3f touch-down %.3f s, touch-down x error %+.3f m; axle "
+      "at the end %.4f m; peak joint torque in the jump %.2f N*m; balanced %.3f s after the "
+      "touch-down; max loop closure %.3f mm\n",
+      robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_lift_off_s,
+      r.jump_touch_down_s, r.jump_landing_x_error_m, r.jump_final_axle_height_m,
+      r.jump_peak_torque_nm, r.jump_balanced_after_s, r.loop_closure_max_m * 1e3);
+  return r;
+}
+
+// rm_infantry onto its 0.20 m step (issue 11's target): the criteria of the file (final mode
+// balance, on the step top within 1 cm, balanced within 1 s of the truth touch-down, the
+// touch-down within 10 cm of the plan's, no MuJoCo warning, loop closure < 1 mm, never fallen).
+TEST(StepUpScenario, ShippedStepUpScenarioPassesOnRmInfantry) {
+  const ScenarioResult r = RunStepUp("config/rm_infantry.yaml");
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_LE(r.jump_balanced_after_s, 1.0);
+}
+
+// DISABLED: dm_balance's step-up (0.08 m) is executed but does not pass (docs/sim.md
+// "Step-up"): its plan pitches the body +0.45 rad in the push and lands at -0.46 rad 4-5 cm past
+// the step's edge; executed, the wheel lands on the step top within 2 cm of the plan's touch-down
+// x, then the landing's braking rolls it back off the edge and it falls. Enable when it passes.
+TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
+  const ScenarioResult r = RunStepUp("config/dm_balance.yaml");
+  EXPECT_TRUE(r.success) << r.failure;
 }
 
 }  // namespace

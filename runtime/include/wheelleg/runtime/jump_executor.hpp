@@ -37,6 +37,7 @@
 /// accessors are noexcept and allocation-free.
 
 #include <cstdint>
+#include <optional>
 #include <string_view>
 
 #include "wheelleg/planner/tracking.hpp"
@@ -52,7 +53,26 @@ struct JumpExecutorConfig {
   double min_flight_fraction = 0.5;  ///< of the planned flight before a touch-down is accepted
   double lift_off_timeout_s = 0.1;   ///< beyond the planned push
   double flight_timeout_s = 0.3;     ///< beyond the planned flight
-  void Validate() const;             ///< throws common::ConfigError naming the field
+  /// Flight estimate (Load with a model): the predicted axle height above the landing stance's
+  /// axle height at which a force above lift_off_below_n (the lower threshold: hysteresis) is
+  /// already a touch-down [m] ...
+  double touch_down_near_m = 0.0;
+  /// ... and above which the force above touch_down_above_n is not yet one (the plan's catch
+  /// force read as contact) until the planned flight has passed [m].
+  double touch_down_far_m = 0.03;
+  void Validate() const;  ///< throws common::ConfigError naming the field
+};
+
+/// The flight-phase height estimate: ballistic prediction of the whole-robot CoM from the
+/// lift-off (its height and vertical speed from the measured stance state at the lift-off
+/// cycle, the axle on the push ground with dz = 0), then the axle below the CoM by the measured
+/// leg geometry (planar_model.hpp CenterOfMass at z = 0): z_com(t) = z0 + v0 t - g t^2 / 2 with t
+/// the real time since the lift-off cycle (the loop's own clock, not a nominal step).
+struct FlightEstimate {
+  bool valid = false;            ///< in flight with a model (Load with a PlanarModel)
+  double axle_z_m = 0.0;         ///< predicted axle height (the plan's z frame)
+  double axle_dz_mps = 0.0;      ///< its rate
+  double above_landing_m = 0.0;  ///< axle_z_m - the landing stance's axle height
 };
 
 enum class JumpPhase : std::uint8_t { kIdle, kPush, kFlight, kLanding, kDone };
@@ -91,7 +111,11 @@ class JumpExecutor {
  public:
   JumpExecutor() = default;
   /// Takes a designed tracking (must be ok) and the thresholds; throws common::ConfigError.
+  /// Without a model there is no flight estimate (touch-down from the support force alone).
   void Load(planner::JumpTracking tracking, const JumpExecutorConfig& config);
+  /// The same with the plan's model: the flight estimate (FlightEstimate) gates the touch-down.
+  void Load(planner::JumpTracking tracking, const JumpExecutorConfig& config,
+            const planner::PlanarModel& model);
   [[nodiscard]] bool loaded() const noexcept { return loaded_; }
   [[nodiscard]] const planner::JumpTracking& tracking() const noexcept { return tracking_; }
   [[nodiscard]] const JumpExecutorConfig& config() const noexcept { return config_; }
@@ -110,11 +134,16 @@ class JumpExecutor {
   /// The reference and the measured state of the last Step (planar order).
   [[nodiscard]] const planner::TrackingSample& last_sample() const noexcept { return sample_; }
   [[nodiscard]] const planner::PlanarState& last_state() const noexcept { return state_; }
+  /// The flight estimate of the last Step (valid in flight with a model).
+  [[nodiscard]] const FlightEstimate& flight_estimate() const noexcept { return flight_; }
   /// Time into the current phase of the last Step [s].
   [[nodiscard]] double phase_time_s() const noexcept { return phase_time_s_; }
 
  private:
   void Enter(JumpPhase phase, double anchor_s) noexcept;
+  void StartFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
+  void UpdateFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
+  [[nodiscard]] planner::PlanarState Measured(const JumpMeasurement& m) const noexcept;
 
   planner::JumpTracking tracking_;
   JumpExecutorConfig config_;
@@ -127,6 +156,9 @@ class JumpExecutor {
   int below_cycles_ = 0, above_cycles_ = 0;
   double below_since_s_ = 0.0, above_since_s_ = 0.0;
   double phase_time_s_ = 0.0;
+  std::optional<planner::PlanarModel> model_;
+  FlightEstimate flight_;
+  double flight_t0_s_ = 0.0, com_z0_m_ = 0.0, com_dz0_mps_ = 0.0;
   planner::TrackingSample sample_;
   planner::PlanarState state_ = planner::PlanarState::Zero();
 };
