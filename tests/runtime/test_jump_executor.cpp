@@ -167,6 +167,69 @@ TEST(JumpExecutor, LegsAtThePlansLiftOffLengthAfterThePlannedPushAreALiftOff) {
   EXPECT_LT(first_flight(still), 0.0);
 }
 
+TEST(JumpExecutor, FlightEstimateIsBallisticFromTheLiftOffAndGatesTheTouchDown) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  const auto& d = robot.dynamics;
+  const planner::PlanarModel model(d);
+  const double push = Tracking().phase_duration_s(0);
+  const double flight = Tracking().phase_duration_s(1);
+  const double ground_z = Tracking().states(PlanarIndex::kZ, 0);  // R on the push ground
+  // At the lift-off the legs are vertical and extending at 1.3 m/s, body level, no other rate: the
+  // CoM rises at v0 = (mp c + M) dL / m (hand: the leg's CoM at c L, the body's at L + l above the
+  // axle, which is on the ground). In flight the legs are held (L constant, all rates 0), so the
+  // axle follows the CoM: z(t) = R + v0 t - g t^2 / 2, back on the ground at t = 2 v0 / g.
+  JumpMeasurement m;
+  m.leg_length_m = 0.12;
+  m.leg_length_rate_mps = 1.3;
+  const double mass = d.body_mass_kg + d.leg_mass_kg + d.wheel_mass_kg;
+  const double v0 = (d.leg_mass_kg * d.leg_com_ratio + d.body_mass_kg) * 1.3 / mass;
+  const double g = d.gravity_mps2;
+  const double t_down = 2.0 * v0 / g;
+  ASSERT_GT(t_down, 0.5 * flight);  // after min_flight_fraction: the estimate decides
+  ASSERT_LT(t_down, flight);
+  // force(t): on the ground until the planned push end, then 0; a 40 N spike (above the 20 N
+  // touch-down threshold) for 3 cycles at 0.65 t_down (0.91 of the apex height, after
+  // min_flight_fraction of the planned flight).
+  auto run = [&](bool with_model, double* lift_off, double* max_err) {
+    JumpExecutor ex;
+    if (with_model) {
+      ex.Load(Tracking(), Config(), model);
+    } else {
+      ex.Load(Tracking(), Config());
+    }
+    ex.Start(0.0, m);
+    *lift_off = -1.0;
+    *max_err = 0.0;
+    for (int i = 1; i < 600; ++i) {
+      const double now = i * kDt;
+      const bool spike = *lift_off > 0.0 && std::abs(now - *lift_off - 0.65 * t_down) < 2.5 * kDt;
+      m.normal_force_n[0] = m.normal_force_n[1] = now < push || spike ? 20.0 : 0.0;
+      m.leg_length_rate_mps = ex.phase() == JumpPhase::kPush ? 1.3 : 0.0;
+      const JumpCommand c = ex.Step(now, m);
+      if (c.phase == JumpPhase::kFlight && *lift_off < 0.0) *lift_off = now;
+      if (c.phase == JumpPhase::kFlight && ex.flight_estimate().valid) {
+        const double t = now - *lift_off;
+        const double want = ground_z + v0 * t - 0.5 * g * t * t;
+        *max_err = std::max(*max_err, std::abs(ex.flight_estimate().axle_z_m - want));
+        EXPECT_NEAR(ex.flight_estimate().axle_dz_mps, v0 - g * t, 1e-9);
+      }
+      if (c.phase == JumpPhase::kLanding) return ex.events().touch_down_s - *lift_off;
+    }
+    return -1.0;
+  };
+  double lift_off = 0.0, err = 0.0;
+  const double down = run(true, &lift_off, &err);
+  EXPECT_LT(err, 1e-9);
+  // The spike high above the ground (0.91 v0^2 / 2g > touch_down_far_m) is not a touch-down;
+  // the predicted return to the ground is, in the first cycle at or after t_down.
+  ASSERT_GT(0.91 * v0 * v0 / (2.0 * g), Config().touch_down_far_m);
+  EXPECT_GE(down, t_down - 1e-9);
+  EXPECT_LT(down, t_down + kDt + 1e-9);
+  // Without the model the spike is the touch-down (the support force alone).
+  const double down_force_only = run(false, &lift_off, &err);
+  EXPECT_NEAR(down_force_only, 0.65 * t_down, 3.0 * kDt);
+}
+
 TEST(JumpExecutor, NoLiftOffEndsAtTheTimeoutAndNoTouchDownLandsAtItsTimeout) {
   const double push = Tracking().phase_duration_s(0);
   const double flight = Tracking().phase_duration_s(1);
@@ -250,6 +313,14 @@ TEST(JumpExecutor, BadConfigAndBadTrackingAreNamed) {
   c = Config();
   c.lift_off_cycles = 0;
   EXPECT_THROW(c.Validate(), common::ConfigError);
+  c = Config();
+  c.touch_down_near_m = 0.05;  // above touch_down_far_m (0.03)
+  try {
+    c.Validate();
+    ADD_FAILURE() << "no error";
+  } catch (const common::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("touch_down_far_m"), std::string::npos) << e.what();
+  }
   planner::JumpTracking bad;
   bad.message = "phase 1 has fewer than 2 nodes";
   JumpExecutor ex;
