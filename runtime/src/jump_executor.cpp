@@ -38,8 +38,8 @@ void JumpExecutorConfig::Validate() const {
           lift_off_timeout_s, "in [0, 5] s");
   Require(flight_timeout_s >= 0.0 && flight_timeout_s <= 5.0, "flight_timeout_s", flight_timeout_s,
           "in [0, 5] s");
-  Require(touch_down_near_m >= 0.0 && touch_down_near_m <= 0.5, "touch_down_near_m",
-          touch_down_near_m, "in [0, 0.5] m");
+  Require(touch_down_near_m >= -0.5 && touch_down_near_m <= 0.5, "touch_down_near_m",
+          touch_down_near_m, "in [-0.5, 0.5] m");
   Require(touch_down_far_m >= touch_down_near_m && touch_down_far_m <= 1.0, "touch_down_far_m",
           touch_down_far_m, "in [touch_down_near_m, 1] m");
 }

@@ -221,10 +221,14 @@ TEST(JumpExecutor, FlightEstimateIsBallisticFromTheLiftOffAndGatesTheTouchDown) 
   const double down = run(true, &lift_off, &err);
   EXPECT_LT(err, 1e-9);
   // The spike high above the ground (0.91 v0^2 / 2g > touch_down_far_m) is not a touch-down;
-  // the predicted return to the ground is, in the first cycle at or after t_down.
+  // the predicted return to the ground is, in the first cycle at or after it.
   ASSERT_GT(0.91 * v0 * v0 / (2.0 * g), Config().touch_down_far_m);
-  EXPECT_GE(down, t_down - 1e-9);
-  EXPECT_LT(down, t_down + kDt + 1e-9);
+  // The predicted axle touch_down_near_m (-1 cm) below the landing ground: R + v0 t - g t^2 / 2
+  // = R + near, t = (v0 + sqrt(v0^2 - 2 g near)) / g.
+  const double near = Config().touch_down_near_m;
+  const double t_near = (v0 + std::sqrt(v0 * v0 - 2.0 * g * near)) / g;
+  EXPECT_GE(down, t_near - 1e-9);
+  EXPECT_LT(down, t_near + kDt + 1e-9);
   // Without the model the spike is the touch-down (the support force alone).
   const double down_force_only = run(false, &lift_off, &err);
   EXPECT_NEAR(down_force_only, 0.65 * t_down, 3.0 * kDt);

@@ -22,15 +22,23 @@
 ///   flight  t re-anchored at the first cycle of the detected lift-off (the instant the force
 ///           first fell below the threshold). Touch-down: the summed force above
 ///           touch_down_above_n for touch_down_cycles cycles (not finite: either detector
-///           on ground), accepted after min_flight_fraction of the planned flight. A late
-///           touch-down holds the last flight node's state as reference without its feed-forward
-///           (the plan's catch force is meant for the instant of contact); flight_timeout_s beyond
-///           the planned flight: landing anyway (outcome kTouchDownTimeout).
+///           on ground), accepted after min_flight_fraction of the planned flight. With a model
+///           (Load's third argument) the flight estimate (FlightEstimate) gates it: the
+///           predicted axle at touch_down_near_m above the landing ground is a touch-down, the
+///           force alone is not while the axle is predicted more than touch_down_far_m above it
+///           before the planned flight end (hysteresis: the plan's catch force reads as contact). A
+///           late touch-down holds the last flight node's state as reference without its
+///           feed-forward (the plan's catch force is meant for the instant of contact);
+///           flight_timeout_s beyond the planned flight: landing anyway (outcome
+///           kTouchDownTimeout).
 ///   landing t re-anchored at the first cycle of the detected touch-down; done at the end of the
 ///           planned landing (outcome kLanded); the runtime's balance takes over (kJumpComplete).
+/// Lift-off also: after the planned push, the legs at the plan's lift-off length and extending
+/// (kinematic, no filter lag; held longer the last node's push force over-extends them).
 /// Measured state: x relative to where the jump started plus the plan's start x; theta, L0, phi
 /// and their rates from the estimate; z, dz are not measured (the runtime has no wheel height):
-/// in stance the gains do not use them, in flight their reference is used (deviation 0).
+/// in stance the gains do not use them, in flight their reference is used (deviation 0; the
+/// flight estimate is used for the touch-down only).
 /// In flight the wheel torque is 0 (the plan holds it 0).
 ///
 /// Load() allocates (configuration time, before the loop starts); Start(), Step() and the
@@ -54,9 +62,10 @@ struct JumpExecutorConfig {
   double lift_off_timeout_s = 0.1;   ///< beyond the planned push
   double flight_timeout_s = 0.3;     ///< beyond the planned flight
   /// Flight estimate (Load with a model): the predicted axle height above the landing stance's
-  /// axle height at which a force above lift_off_below_n (the lower threshold: hysteresis) is
-  /// already a touch-down [m] ...
-  double touch_down_near_m = 0.0;
+  /// axle height at or below which the flight is over (touch-down), whatever the lagging force
+  /// estimate says [m]. -1 cm: in MuJoCo the prediction runs 0.5-2.6 cm low by the end of the
+  /// flight (docs/runtime.md section 17) ...
+  double touch_down_near_m = -0.01;
   /// ... and above which the force above touch_down_above_n is not yet one (the plan's catch
   /// force read as contact) until the planned flight has passed [m].
   double touch_down_far_m = 0.03;
