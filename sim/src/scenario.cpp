@@ -218,6 +218,9 @@ void ReadCriteria(const ConfigSection& root, Scenario* sc) {
   if (s.Has("balanced_after_landing_s")) {
     c.balanced_after_landing_s = s.Number("balanced_after_landing_s", Range::Closed(0.0, d));
   }
+  if (s.Has("min_apex_fraction")) {
+    c.min_apex_fraction = s.Number("min_apex_fraction", Range::Closed(0.0, 2.0));
+  }
   if (s.Has("max_landing_x_error_m")) {
     c.max_landing_x_error_m = s.Number("max_landing_x_error_m", Range::Positive(5.0));
   }
@@ -336,10 +339,11 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
   ReadBumps(root, robot, &sc);
   ReadCriteria(root, &sc);
   const ScenarioCriteria& c = sc.success;
-  if (!sc.planner && (c.max_apex_error_m || c.balanced_after_landing_s || c.max_landing_x_error_m ||
-                      c.max_landed_height_error_m)) {
+  if (!sc.planner && (c.max_apex_error_m || c.min_apex_fraction || c.balanced_after_landing_s ||
+                      c.max_landing_x_error_m || c.max_landed_height_error_m)) {
     root.Fail("success", "(jump criteria)",
-              "max_apex_error_m / balanced_after_landing_s / max_landing_x_error_m / "
+              "max_apex_error_m / min_apex_fraction / balanced_after_landing_s / "
+              "max_landing_x_error_m / "
               "max_landed_height_error_m need a planner: section");
   }
   if (jump_task) PlaceTaskTerrain(root, *jump_task, &sc);

@@ -267,6 +267,16 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
               : "CoM rise executed " + Fmt(r.jump_executed_rise_m) + " m, planned " +
                     Fmt(r.jump_planned_rise_m) + " m (bound " + Fmt(*c.max_apex_error_m) + " m)");
     }
+    if (c.min_apex_fraction) {
+      const double f = r.jump_executed_rise_m / r.jump_planned_rise_m;
+      const bool ok = !std::isnan(f) && f >= *c.min_apex_fraction;
+      Add(&r, "min_apex_fraction", f, *c.min_apex_fraction, ok,
+          std::isnan(r.jump_lift_off_s)
+              ? "never left the ground"
+              : "CoM rise executed " + Fmt(r.jump_executed_rise_m) + " m = " + Fmt(100.0 * f) +
+                    " % of the planned " + Fmt(r.jump_planned_rise_m) + " m (needed " +
+                    Fmt(100.0 * *c.min_apex_fraction) + " %)");
+    }
     if (c.balanced_after_landing_s) {
       const double b = r.jump_balanced_after_s;
       const bool ok = !std::isnan(b) && b <= *c.balanced_after_landing_s;

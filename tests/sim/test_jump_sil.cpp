@@ -469,5 +469,22 @@ TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
   EXPECT_TRUE(r.success) << r.failure;
 }
 
+// DISABLED: the planner does not solve config/tasks/highest_jump_*.yaml on this branch
+// (docs/planner.md "Not done": restoration_failed / max_iterations, up to its 60 s time limit),
+// so RunScenario refuses scenarios/highest_jump.yaml with the planner's status
+// ("planner.task ...: the plan was not accepted"). Enable when the highest jump solves.
+TEST(HighestJumpScenario, DISABLED_ShippedHighestJumpReaches90PercentOfThePlannedApex) {
+  for (const Preset& p : kJumpPresets) {
+    const robot::RobotConfig robot = robot::LoadRobotConfig(p.robot);
+    SCOPED_TRACE(robot.name);
+    const Scenario sc = LoadScenario("scenarios/highest_jump.yaml", robot);
+    const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+    std::printf("scenario highest_jump %s: %s; CoM rise planned %.4f executed %.4f m\n",
+                robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
+                r.jump_executed_rise_m);
+    EXPECT_TRUE(r.success) << r.failure;
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::sim

@@ -380,6 +380,56 @@ TEST(ScenarioCriteria, SpeedTravelYawLegLengthAndBalanceTime) {
   EXPECT_NEAR(Find(r, "max_leg_length_error_m")->value, 0.015, 1e-12);
 }
 
+TEST(ScenarioCriteria, JumpApexFractionLandingXAndLandedHeight) {
+  // Hand-made jump: balance to 1.0 s (CoM 0.20 m, 100 N on the ground), kJump from 1.0 s, off the
+  // ground 1.1-1.4 s with the CoM rising to 0.30 m at 1.25 s, touch-down at 1.4 s 0.50 m ahead
+  // of the request, balance (upright, at rest) from 1.6 s, the axle 0.276 m high at the end.
+  std::vector<ScenarioSample> v;
+  for (int k = 0; k * 0.002 <= 3.0 + 1e-9; ++k) {
+    ScenarioSample s;
+    s.t_s = k * 0.002;
+    const bool air = s.t_s >= 1.1 && s.t_s < 1.4;
+    s.mode = s.t_s >= 1.0 && s.t_s < 1.6 ? runtime::Mode::kJump : runtime::Mode::kBalance;
+    s.floor_force_n = air ? 0.0 : 100.0;
+    s.com_height_m = air ? 0.30 - 0.1 * std::pow((s.t_s - 1.25) / 0.15, 2) : 0.20;
+    s.x_m = s.t_s < 1.0 ? 0.0 : std::min(0.5, 0.5 * (s.t_s - 1.0) / 0.4);
+    s.axle_height_m = s.t_s >= 1.4 ? 0.276 : 0.076;
+    v.push_back(s);
+  }
+  Scenario sc;
+  sc.name = "jump";
+  sc.duration_s = 3.0;
+  sc.planner = ScenarioPlanner{};
+  sc.planner->landing_ground_m = 0.20;
+  sc.success.min_apex_fraction = 0.9;
+  sc.success.max_landing_x_error_m = 0.1;
+  sc.success.max_landed_height_error_m = 0.01;
+  PlannedJump planned;
+  planned.com_rise_m = 0.10;       // executed: 0.30 - 0.20 = 0.10 (100 %)
+  planned.touch_down_dx_m = 0.45;  // executed 0.50: +0.05 m
+  planned.wheel_radius_m = 0.076;  // landed on 0.076 + 0.20 = 0.276
+  auto criterion = [](const ScenarioResult& r, const std::string& name) {
+    for (const auto& c : r.criteria) {
+      if (c.name == name) return c;
+    }
+    return CriterionResult{name, std::nan(""), 0.0, false, "missing"};
+  };
+  ScenarioResult r = EvaluateScenario(sc, v, 1e-5, SimStatus::kOk, "", planned);
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_NEAR(criterion(r, "min_apex_fraction").value, 1.0, 1e-3);
+  EXPECT_NEAR(r.jump_landing_x_error_m, 0.05, 0.003);  // one 2 ms sample of x at 1.25 m/s
+  EXPECT_NEAR(criterion(r, "max_landed_height_error_m").value, 0.0, 1e-12);
+  planned.com_rise_m = 0.12;           // 0.10 / 0.12 = 83 % < 90 %
+  planned.touch_down_dx_m = 0.35;      // +0.15 m > 0.1 m
+  sc.planner->landing_ground_m = 0.0;  // the axle at the end 0.2 m above the landing ground
+  r = EvaluateScenario(sc, v, 1e-5, SimStatus::kOk, "", planned);
+  EXPECT_FALSE(criterion(r, "min_apex_fraction").pass);
+  EXPECT_NEAR(criterion(r, "min_apex_fraction").value, 0.10 / 0.12, 1e-3);
+  EXPECT_FALSE(criterion(r, "max_landing_x_error_m").pass);
+  EXPECT_FALSE(criterion(r, "max_landed_height_error_m").pass);
+  EXPECT_FALSE(r.success);
+}
+
 TEST(ScenarioCriteria, LargestPushRecoveredIsTheBiggestOneNotFollowedByAFall) {
   const Scenario sc = ParseScenario(
       "duration_s: 6\npushes:\n  a: {at_s: 1.0, impulse_ns: 0.2}\n  b: {at_s: 3.0, impulse_ns: "

@@ -87,6 +87,8 @@ struct ScenarioCriteria {
   /// Jump (needs `planner:`): |executed - planned CoM rise| [m], the rise being the CoM apex
   /// (MuJoCo's whole-robot CoM, truth) above the CoM when the jump was requested.
   std::optional<double> max_apex_error_m;
+  /// Jump: executed CoM rise / planned CoM rise at least this (highest jump: 0.9).
+  std::optional<double> min_apex_fraction;
   /// Jump: settled (settle_pitch_rad, settle_speed_mps, settle_hold_s) in kBalance within this
   /// after the truth touch-down [s].
   std::optional<double> balanced_after_landing_s;
