@@ -381,6 +381,16 @@ void Runtime::UpdateReferences(double now_s) noexcept {
   leg_ref_m_ = Slew(leg_ref_m_, leg_target_m_, c.leg_max_rate_mps * dt_s_);
 }
 
+void Runtime::ResetReferencesToEstimate(double speed_mps) noexcept {
+  const RuntimeEstimate& e = estimate_;
+  leg_ref_m_ = e.valid ? Clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
+                               robot_.dynamics.leg_length_max_m)
+                       : robot_.control.stand_leg_length_m;
+  reference_.position_m = e.valid ? e.x_predicted[WheelLegIndex::kX] : 0.0;
+  reference_.speed_mps = speed_mps;
+  speed_ref_mps_ = speed_mps;
+}
+
 void Runtime::StepModes(double now_s) noexcept {
   ModeInputs in;
   in.now_s = now_s;
@@ -431,13 +441,7 @@ void Runtime::StepModes(double now_s) noexcept {
   if (after != before && before == Mode::kJump) jump_.Cancel();  // landed, fallen or stopped
   if (after != before && (after == Mode::kStandUp || after == Mode::kRecover)) {
     // Start the references from where the robot is: no jump in the leg or position command.
-    // (from the measured length, even below the operating range: it slews there.)
-    leg_ref_m_ = e.valid ? Clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
-                                 robot_.dynamics.leg_length_max_m)
-                         : c.stand_leg_length_m;
-    reference_.position_m = e.valid ? e.x_predicted[WheelLegIndex::kX] : 0.0;
-    reference_.speed_mps = 0.0;
-    speed_ref_mps_ = 0.0;
+    ResetReferencesToEstimate(0.0);
     blend_ = 0.0;
     have_plan_ = false;
     source_ = prev_source_ = BalanceSource::kNone;

@@ -76,17 +76,10 @@ bool Runtime::ComputeJump(double now_s) noexcept {
     // vertical jump, rolling on after a step-up): the position reference from there, the speed
     // reference slewing from the plan's end speed to the operator's command, the leg reference
     // from the measured length (it slews to the target).
-    const RuntimeEstimate& e = estimate_;
     const planner::JumpTracking& plan = jump_.tracking();
-    const double end_speed_mps =
-        jump_.loaded() && plan.states.cols() > 0
-            ? plan.states(planner::PlanarIndex::kXDot, plan.states.cols() - 1)
-            : 0.0;
-    reference_.position_m = e.x_predicted[WheelLegIndex::kX];
-    reference_.speed_mps = end_speed_mps;
-    speed_ref_mps_ = end_speed_mps;
-    leg_ref_m_ = std::clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
-                            robot_.dynamics.leg_length_max_m);
+    ResetReferencesToEstimate(jump_.loaded() && plan.states.cols() > 0
+                                  ? plan.states(planner::PlanarIndex::kXDot, plan.states.cols() - 1)
+                                  : 0.0);
     return false;
   }
   mpc::Input u(jump_cmd_.wheel_torque_nm, jump_cmd_.hip_torque_nm);

@@ -191,6 +191,11 @@ class Runtime {  // NOLINT(clang-analyzer-optin.performance.Padding)
   [[nodiscard]] JumpMeasurement JumpMeasurementNow() const noexcept;
   void SendCommands(std::int64_t now_ns) noexcept;
   void UpdateReferences(double now_s) noexcept;
+  /// The references from where the robot is (one place for stand-up, recover and the end of a
+  /// jump): position at the estimated x, speed (and its slewed reference) speed_mps, the leg
+  /// reference from the measured length (even below the operating range: it slews). Without a
+  /// valid estimate: x = 0 and the stand length.
+  void ResetReferencesToEstimate(double speed_mps) noexcept;
   void FillRecord(std::int64_t now_ns) noexcept;
   void ApplyEnablePolicy(OutputPolicy policy) noexcept;
   [[nodiscard]] const drivers::MotorState& State(int side, robot::LegJoint j) const noexcept;
