@@ -440,7 +440,7 @@ TEST(StepUpScenario, TerrainTasksNeedAPositionTriggeredJumpAndNameTheirErrors) {
 ScenarioResult RunStepUp(const char* robot_file) {
   const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
   const Scenario sc = LoadScenario("scenarios/step_up.yaml", robot);
-  const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+  ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
   std::printf(
       "scenario step_up %s: %s; lift-off %.3f touch-down %.3f s, touch-down x error %+.3f m; axle "
       "at the end %.4f m; peak joint torque in the jump %.2f N*m; balanced %.3f s after the "
