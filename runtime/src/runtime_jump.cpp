@@ -43,7 +43,8 @@ void Runtime::LoadJumpPlan(const planner::JumpPlan& plan, const planner::Trackin
     throw common::ConfigError(robot_.file + ": jump plan: " + tracking.message);
   }
   JumpExecutor next;
-  next.Load(std::move(tracking), config);  // validates config; throws before anything changes
+  next.Load(std::move(tracking), config,
+            model);  // validates config; throws before anything changes
   jump_ = std::move(next);
 }
 
@@ -71,14 +72,14 @@ JumpMeasurement Runtime::JumpMeasurementNow() const noexcept {
 bool Runtime::ComputeJump(double now_s) noexcept {
   jump_cmd_ = jump_.Step(now_s, JumpMeasurementNow());
   if (jump_cmd_.phase == JumpPhase::kDone || jump_cmd_.phase == JumpPhase::kIdle) {
-    // Balance takes over from where the robot landed: position held there, at rest, the leg
-    // reference from the measured length (it slews to the target).
-    const RuntimeEstimate& e = estimate_;
-    reference_.position_m = e.x_predicted[WheelLegIndex::kX];
-    reference_.speed_mps = 0.0;
-    speed_ref_mps_ = 0.0;
-    leg_ref_m_ = std::clamp(e.leg_length_m, robot_.dynamics.leg_length_min_m,
-                            robot_.dynamics.leg_length_max_m);
+    // Balance takes over from where the robot landed at the plan's final speed (at rest after a
+    // vertical jump, rolling on after a step-up): the position reference from there, the speed
+    // reference slewing from the plan's end speed to the operator's command, the leg reference
+    // from the measured length (it slews to the target).
+    const planner::JumpTracking& plan = jump_.tracking();
+    ResetReferencesToEstimate(jump_.loaded() && plan.states.cols() > 0
+                                  ? plan.states(planner::PlanarIndex::kXDot, plan.states.cols() - 1)
+                                  : 0.0);
     return false;
   }
   mpc::Input u(jump_cmd_.wheel_torque_nm, jump_cmd_.hip_torque_nm);

@@ -22,21 +22,30 @@
 ///   flight  t re-anchored at the first cycle of the detected lift-off (the instant the force
 ///           first fell below the threshold). Touch-down: the summed force above
 ///           touch_down_above_n for touch_down_cycles cycles (not finite: either detector
-///           on ground), accepted after min_flight_fraction of the planned flight. A late
-///           touch-down holds the last flight node's state as reference without its feed-forward
-///           (the plan's catch force is meant for the instant of contact); flight_timeout_s beyond
-///           the planned flight: landing anyway (outcome kTouchDownTimeout).
+///           on ground), accepted after min_flight_fraction of the planned flight. With a model
+///           (Load's third argument) the flight estimate (FlightEstimate) gates it: the
+///           predicted axle at touch_down_near_m above the landing ground is a touch-down, the
+///           force alone is not while the axle is predicted more than touch_down_far_m above it
+///           before the planned flight end (hysteresis: the plan's catch force reads as contact). A
+///           late touch-down holds the last flight node's state as reference without its
+///           feed-forward (the plan's catch force is meant for the instant of contact);
+///           flight_timeout_s beyond the planned flight: landing anyway (outcome
+///           kTouchDownTimeout).
 ///   landing t re-anchored at the first cycle of the detected touch-down; done at the end of the
 ///           planned landing (outcome kLanded); the runtime's balance takes over (kJumpComplete).
+/// Lift-off also: after the planned push, the legs at the plan's lift-off length and extending
+/// (kinematic, no filter lag; held longer the last node's push force over-extends them).
 /// Measured state: x relative to where the jump started plus the plan's start x; theta, L0, phi
 /// and their rates from the estimate; z, dz are not measured (the runtime has no wheel height):
-/// in stance the gains do not use them, in flight their reference is used (deviation 0).
+/// in stance the gains do not use them, in flight their reference is used (deviation 0; the
+/// flight estimate is used for the touch-down only).
 /// In flight the wheel torque is 0 (the plan holds it 0).
 ///
 /// Load() allocates (configuration time, before the loop starts); Start(), Step() and the
 /// accessors are noexcept and allocation-free.
 
 #include <cstdint>
+#include <optional>
 #include <string_view>
 
 #include "wheelleg/planner/tracking.hpp"
@@ -52,7 +61,27 @@ struct JumpExecutorConfig {
   double min_flight_fraction = 0.5;  ///< of the planned flight before a touch-down is accepted
   double lift_off_timeout_s = 0.1;   ///< beyond the planned push
   double flight_timeout_s = 0.3;     ///< beyond the planned flight
-  void Validate() const;             ///< throws common::ConfigError naming the field
+  /// Flight estimate (Load with a model): the predicted axle height above the landing stance's
+  /// axle height at or below which the flight is over (touch-down), whatever the lagging force
+  /// estimate says [m]. -1 cm: in MuJoCo the prediction runs 0.5-2.6 cm low by the end of the
+  /// flight (docs/runtime.md section 17) ...
+  double touch_down_near_m = -0.01;
+  /// ... and above which the force above touch_down_above_n is not yet one (the plan's catch
+  /// force read as contact) until the planned flight has passed [m].
+  double touch_down_far_m = 0.03;
+  void Validate() const;  ///< throws common::ConfigError naming the field
+};
+
+/// The flight-phase height estimate: ballistic prediction of the whole-robot CoM from the
+/// lift-off (its height and vertical speed from the measured stance state at the lift-off
+/// cycle, the axle on the push ground with dz = 0), then the axle below the CoM by the measured
+/// leg geometry (planar_model.hpp CenterOfMass at z = 0): z_com(t) = z0 + v0 t - g t^2 / 2 with t
+/// the real time since the lift-off cycle (the loop's own clock, not a nominal step).
+struct FlightEstimate {
+  bool valid = false;            ///< in flight with a model (Load with a PlanarModel)
+  double axle_z_m = 0.0;         ///< predicted axle height (the plan's z frame)
+  double axle_dz_mps = 0.0;      ///< its rate
+  double above_landing_m = 0.0;  ///< axle_z_m - the landing stance's axle height
 };
 
 enum class JumpPhase : std::uint8_t { kIdle, kPush, kFlight, kLanding, kDone };
@@ -91,7 +120,11 @@ class JumpExecutor {
  public:
   JumpExecutor() = default;
   /// Takes a designed tracking (must be ok) and the thresholds; throws common::ConfigError.
+  /// Without a model there is no flight estimate (touch-down from the support force alone).
   void Load(planner::JumpTracking tracking, const JumpExecutorConfig& config);
+  /// The same with the plan's model: the flight estimate (FlightEstimate) gates the touch-down.
+  void Load(planner::JumpTracking tracking, const JumpExecutorConfig& config,
+            const planner::PlanarModel& model);
   [[nodiscard]] bool loaded() const noexcept { return loaded_; }
   [[nodiscard]] const planner::JumpTracking& tracking() const noexcept { return tracking_; }
   [[nodiscard]] const JumpExecutorConfig& config() const noexcept { return config_; }
@@ -110,11 +143,16 @@ class JumpExecutor {
   /// The reference and the measured state of the last Step (planar order).
   [[nodiscard]] const planner::TrackingSample& last_sample() const noexcept { return sample_; }
   [[nodiscard]] const planner::PlanarState& last_state() const noexcept { return state_; }
+  /// The flight estimate of the last Step (valid in flight with a model).
+  [[nodiscard]] const FlightEstimate& flight_estimate() const noexcept { return flight_; }
   /// Time into the current phase of the last Step [s].
   [[nodiscard]] double phase_time_s() const noexcept { return phase_time_s_; }
 
  private:
   void Enter(JumpPhase phase, double anchor_s) noexcept;
+  void StartFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
+  void UpdateFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
+  [[nodiscard]] planner::PlanarState Measured(const JumpMeasurement& m) const noexcept;
 
   planner::JumpTracking tracking_;
   JumpExecutorConfig config_;
@@ -127,6 +165,9 @@ class JumpExecutor {
   int below_cycles_ = 0, above_cycles_ = 0;
   double below_since_s_ = 0.0, above_since_s_ = 0.0;
   double phase_time_s_ = 0.0;
+  std::optional<planner::PlanarModel> model_;
+  FlightEstimate flight_;
+  double flight_t0_s_ = 0.0, com_z0_m_ = 0.0, com_dz0_mps_ = 0.0;
   planner::TrackingSample sample_;
   planner::PlanarState state_ = planner::PlanarState::Zero();
 };
