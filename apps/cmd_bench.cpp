@@ -14,6 +14,8 @@
 //   MuJoCo only), the LQR step (gain-schedule lookup + law), the five-bar FK/IK/VMC and the
 //   DM/DJI/LK codecs (per call: each sample times a batch of calls and divides).
 // The machine load (/proc/loadavg) before and after goes into the output.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -137,6 +139,7 @@ struct MpcRun {
   int fallbacks = 0;
   std::map<std::string, int> statuses;
   double solve = 0.0, ipopt = 0.0, callbacks = 0.0, kkt = 0.0, linear = 0.0;
+  double kkt_rounds = 0.0;  ///< summed KKT factorizations of the refinement
   std::map<std::string, int> kkt_statuses;
   int linear_solver_fallbacks = 0;  ///< SuiteSparse solves re-run with MUMPS
   void Add(const mpc::MpcSolution& s, double wall) {
@@ -149,6 +152,7 @@ struct MpcRun {
     ipopt += s.ipopt_time_s;
     callbacks += s.callback_time_s;
     kkt += s.kkt_time_s;
+    kkt_rounds += s.kkt_rounds;
     linear += s.linear_solver_time_s;
     ++kkt_statuses[mpc::ToString(s.kkt)];
     linear_solver_fallbacks += s.linear_solver_fallback ? 1 : 0;
@@ -226,8 +230,174 @@ Json MpcJson(const MpcRun& r) {
   j["fallbacks"] = r.fallbacks;
   j["statuses"] = r.statuses;
   j["kkt_statuses"] = r.kkt_statuses;
+  j["kkt_rounds"] = r.kkt_rounds / count;
   j["linear_solver_fallbacks"] = r.linear_solver_fallbacks;
   j["shares"] = SharesJson(r);
+  return j;
+}
+
+std::string Ms(double s) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(s < 1e-3 ? 4 : 3) << 1e3 * s;
+  return os.str();
+}
+
+// --- levers of the warm N = 20 solve ------------------------------------------------------------
+
+/// Thread page faults and context switches (getrusage RUSAGE_THREAD), read around a solve.
+struct ThreadUsage {
+  long minor_faults = 0, major_faults = 0, involuntary_switches = 0, voluntary_switches = 0;
+};
+ThreadUsage ReadThreadUsage() {
+  rusage u{};
+  getrusage(RUSAGE_THREAD, &u);
+  return {u.ru_minflt, u.ru_majflt, u.ru_nivcsw, u.ru_nvcsw};
+}
+
+/// Two variants of the warm N = 20 trapezoidal MPC, alternating on the same states (one
+/// controller each); `before(v)` runs before each solve of variant v (0: the lever on, 1: off).
+struct LeverRun {
+  std::array<MpcRun, 2> runs;
+  /// Per solve of variant 0: wall time, iterations, minor faults, involuntary switches.
+  std::vector<std::array<double, 4>> detail;
+};
+LeverRun MeasureLever(const robot::RobotConfig& robot, const std::vector<mpc::State>& states,
+                      double leg_m, int samples, const std::array<mpc::MpcOptions, 2>& options,
+                      const std::function<void(int)>& before) {
+  const dynamics::WheelLegModel model(robot.dynamics);
+  LeverRun out;
+  std::array<std::unique_ptr<mpc::MpcController>, 2> controllers;
+  for (std::size_t v = 0; v < 2; ++v) {
+    before(static_cast<int>(v));
+    out.runs[v].n = options[v].transcription.horizon_intervals;
+    out.runs[v].warm = true;
+    out.runs[v].solver = options[v].linear_solver;
+    controllers[v] =
+        std::make_unique<mpc::MpcController>(model, robot.limits, robot.lqr, options[v]);
+    controllers[v]->WarmUp(leg_m);
+  }
+  for (std::size_t k = 0; static_cast<int>(out.runs[0].wall_s.size()) < samples; ++k) {
+    const bool first_of_run = k % states.size() == 0;
+    const mpc::State& x = states[k % states.size()];
+    for (std::size_t v = 0; v < 2; ++v) {
+      before(static_cast<int>(v));
+      if (first_of_run) controllers[v]->ResetWarmStart();
+      const ThreadUsage u0 = ReadThreadUsage();
+      const Clock::time_point t0 = Clock::now();
+      const mpc::MpcSolution& sol = controllers[v]->Solve(x, {}, leg_m);
+      const Clock::time_point t1 = Clock::now();
+      const ThreadUsage u1 = ReadThreadUsage();
+      if (first_of_run) continue;
+      out.runs[v].Add(sol, Seconds(t0, t1));
+      if (v == 0) {
+        out.detail.push_back(
+            {Seconds(t0, t1), static_cast<double>(sol.iterations),
+             static_cast<double>(u1.minor_faults - u0.minor_faults),
+             static_cast<double>(u1.involuntary_switches - u0.involuntary_switches)});
+      }
+    }
+  }
+  before(0);
+  return out;
+}
+
+Json LeverJson(const std::string& name, const std::string& on, const std::string& off,
+               const LeverRun& l) {
+  const Stats a = StatsOf(l.runs[0].wall_s), b = StatsOf(l.runs[1].wall_s);
+  Json j;
+  j["lever"] = name;
+  j["on"] = on;
+  j["off"] = off;
+  Json ja = ToJson(a), jb = ToJson(b);
+  const auto count = [](const MpcRun& r) {
+    return static_cast<double>(std::max<std::size_t>(1, r.wall_s.size()));
+  };
+  ja["iterations"] = l.runs[0].iterations / count(l.runs[0]);
+  jb["iterations"] = l.runs[1].iterations / count(l.runs[1]);
+  ja["ipopt_itself_s"] =
+      (l.runs[0].ipopt - l.runs[0].callbacks - l.runs[0].linear) / count(l.runs[0]);
+  jb["ipopt_itself_s"] =
+      (l.runs[1].ipopt - l.runs[1].callbacks - l.runs[1].linear) / count(l.runs[1]);
+  j["with"] = ja;
+  j["without"] = jb;
+  j["gain_median_s"] = b.median_s - a.median_s;
+  j["gain_p99_s"] = b.p99_s - a.p99_s;
+  return j;
+}
+
+/// The tail of variant 0 of a lever run: the solves at or above the p99 against the rest.
+Json TailJson(const LeverRun& l) {
+  std::vector<std::array<double, 4>> d = l.detail;
+  std::sort(d.begin(), d.end(), [](const auto& x, const auto& y) { return x[0] < y[0]; });
+  Json j;
+  if (d.empty()) return j;
+  const std::size_t cut =
+      std::min(d.size() - 1, static_cast<std::size_t>(0.98 * static_cast<double>(d.size())));
+  auto mean = [&](std::size_t from, std::size_t to, int col) {
+    double sum = 0.0;
+    for (std::size_t i = from; i < to; ++i) sum += d[i][col];
+    return to > from ? sum / static_cast<double>(to - from) : 0.0;
+  };
+  const char* names[4] = {"wall_s", "iterations", "minor_faults", "involuntary_switches"};
+  for (int c = 0; c < 4; ++c) {
+    j["slowest_2pct"][names[c]] = mean(cut, d.size(), c);
+    j["rest"][names[c]] = mean(0, cut, c);
+  }
+  j["slowest_2pct"]["samples"] = d.size() - cut;
+  return j;
+}
+
+/// The levers of issue 12 on the warm N = 20 trapezoidal SuiteSparse solve, each measured with
+/// and without in one alternating run; the MUMPS path without K_mpc (the Ipopt + MUMPS part of
+/// the filing-time path, whose K_mpc came on top); the tail of the fastest path.
+Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State>& states,
+                   double leg_m, int samples, std::ostream& err, double* mumps_without_kmpc_s) {
+  mpc::MpcOptions o;
+  o.transcription.horizon_intervals = 20;
+  o.transcription.scheme = mpc::CollocationScheme::kTrapezoidal;
+  o.deadline_s = std::numeric_limits<double>::infinity();
+  o.solve_period_s = 0.01;
+  o.linear_solver = optim::LinearSolver::kSuiteSparse;
+  const auto nothing = [](int) {};
+  Json list = Json::array();
+  Json tail;
+  {
+    err << "bench: lever ipopt_timers ..." << std::flush;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, o}, [](int v) {
+      optim::SetIpoptTimers(v == 0 ? optim::IpoptTimers::kWallClock : optim::IpoptTimers::kLibrary);
+    });
+    list.push_back(LeverJson("ipopt_timers", "CpuTime = steady clock, SysTime = 0",
+                             "libipopt's getrusage timers", l));
+    tail = TailJson(l);
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
+    err << "bench: lever reoptimize ..." << std::flush;
+    mpc::MpcOptions off = o;
+    off.reoptimize = false;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, off}, nothing);
+    list.push_back(LeverJson("reoptimize", "ReOptimizeTNLP after the first solve",
+                             "OptimizeTNLP every solve", l));
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
+    err << "bench: MUMPS with and without K_mpc ..." << std::flush;
+    mpc::MpcOptions with = o, without = o;
+    with.linear_solver = without.linear_solver = optim::LinearSolver::kMumps;
+    without.compute_sensitivity = false;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {with, without}, nothing);
+    list.push_back(LeverJson("mumps_kmpc", "MUMPS path with K_mpc (active-set refinement)",
+                             "MUMPS path without K_mpc (compute_sensitivity off)", l));
+    *mumps_without_kmpc_s = StatsOf(l.runs[1].wall_s).median_s;
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  Json j;
+  j["configuration"] = "warm N=20 trapezoidal, suitesparse unless named";
+  j["levers"] = list;
+  j["tail_suitesparse_warm_N20"] = tail;
   return j;
 }
 
@@ -559,11 +729,6 @@ std::vector<std::string> WritePlots(const fs::path& dir, const std::vector<Distr
 
 // --- the command ------------------------------------------------------------------------------
 
-std::string Ms(double s) {
-  std::ostringstream os;
-  os << std::fixed << std::setprecision(s < 1e-3 ? 4 : 3) << 1e3 * s;
-  return os.str();
-}
 std::string Us(double s) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(s < 1e-6 ? 3 : 2) << 1e6 * s;
@@ -659,6 +824,10 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
     }
   }
 
+  double mumps_without_kmpc_n20 = 0.0;
+  const Json levers =
+      MeasureLevers(robot, states, leg_m, counts.mpc_warm, err, &mumps_without_kmpc_n20);
+
   const fs::path tasks_dir = fs::path(robot_file).parent_path() / "tasks";
   const Json planner = MeasurePlanner(robot, tasks_dir, counts, err, &plots);
 
@@ -705,6 +874,10 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
                                 ? Json(mumps_n20 / fastest_n20)
                                 : Json(nullptr);
     j["speedup_warm_N20_fastest"] = fastest_name;
+    j["speedup_warm_N20_vs_mumps_without_kmpc"] = fastest_n20 > 0.0 && std::isfinite(fastest_n20)
+                                                      ? Json(mumps_without_kmpc_n20 / fastest_n20)
+                                                      : Json(nullptr);
+    j["levers"] = levers;
     j["planner"] = planner;
     j["loop_step_median_s"] = loop_median ? Json(*loop_median) : Json(nullptr);
     j["loop_step"] = loop;
@@ -739,7 +912,18 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
         << std::setw(4) << Pct(sh["other"].get<double>()) << std::setw(4) << r.fallbacks << "\n";
   }
   out << std::setprecision(2) << "speedup warm N=20 trapezoidal (MUMPS median / fastest median): "
-      << (mumps_n20 / fastest_n20) << " (fastest: " << fastest_name << ")\n\n";
+      << (mumps_n20 / fastest_n20) << " (fastest: " << fastest_name << ")\n"
+      << "  against the MUMPS path without K_mpc (a lower bound for the filing-time path): "
+      << (mumps_without_kmpc_n20 / fastest_n20) << "\n\n";
+  out << "levers (warm N=20 trapezoidal, alternating)   with [ms] median/p99   without [ms]\n";
+  for (const Json& l : levers["levers"]) {
+    out << "  " << std::left << std::setw(44) << l["lever"].get<std::string>() << std::right
+        << std::setw(8) << Ms(l["with"]["median_s"].get<double>()) << std::setw(8)
+        << Ms(l["with"]["p99_s"].get<double>()) << std::setw(10)
+        << Ms(l["without"]["median_s"].get<double>()) << std::setw(8)
+        << Ms(l["without"]["p99_s"].get<double>()) << "\n";
+  }
+  out << "\n";
   out << "planner [ms]              solver       cold median  warm median  iters cold/warm\n";
   for (const Json& p : planner) {
     out << "  " << std::left << std::setw(32) << p["task"].get<std::string>() << std::setw(12)

@@ -261,17 +261,25 @@ int RunPlan(Args args, std::ostream& out, std::ostream& err) {
         "", false},
        {"csv", "FILE", "the plan as CSV, one row per node", "", false},
        {"plot", "FILE", "PNG: silhouette along the motion and curves (gnuplot)", "", false},
-       {"linear-solver", "NAME", "mumps|suitesparse", "mumps", false},
+       {"linear-solver", "NAME",
+        "mumps|suitesparse (overrides the robot file's control.planner.linear_solver)",
+        "robot file, else mumps", false},
        {"time-limit-s", "SECONDS",
         "wall-clock limit of the solve (overrides the task's solver.time_limit_s)", "", false},
        {"json", "", "machine-readable summary on stdout", "", false}});
   if (!cl.Parse(args, out)) return 0;
-  const std::string ls_name = cl.GetOr("linear-solver", "mumps");
-  const std::optional<optim::LinearSolver> ls = optim::ParseLinearSolver(ls_name);
-  if (!ls) {
-    throw UsageError("--linear-solver = '" + ls_name + "': must be one of mumps|suitesparse");
+  const bool ls_flag = cl.Has("linear-solver");
+  const std::string ls_flag_name = cl.GetOr("linear-solver", "");
+  if (ls_flag && !optim::ParseLinearSolver(ls_flag_name)) {
+    throw UsageError("--linear-solver = '" + ls_flag_name + "': must be one of mumps|suitesparse");
   }
   const robot::RobotConfig robot = robot::LoadRobotConfig(cl.Get("robot"));
+  // The flag, else the robot file's control.planner.linear_solver (checked by the loader).
+  const std::string ls_name = ls_flag ? ls_flag_name : robot.control.planner_linear_solver;
+  const std::optional<optim::LinearSolver> ls = optim::ParseLinearSolver(ls_name);
+  if (!ls) throw UsageError("linear solver '" + ls_name + "': must be one of mumps|suitesparse");
+  err << "plan: linear solver " << ls_name
+      << (ls_flag ? " (--linear-solver)" : " (robot file control.planner.linear_solver)") << "\n";
   planner::JumpTask task = planner::JumpTask::FromFile(cl.Get("task"));
   if (cl.Has("time-limit-s")) {
     task.time_limit_s = cl.Number("time-limit-s", common::Range::Positive(3600.0));

@@ -1,12 +1,17 @@
 #include "wheelleg/optim/ipopt_solver.hpp"
 
+#include <dlfcn.h>
+
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
+#include <IpUtils.hpp>
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -534,3 +539,59 @@ bool IpoptSolver::SolveWithLastKktFactor(std::span<double> rhs) const {
 int IpoptSolver::linear_solver_fallbacks() const { return impl_->linear_solver_fallbacks; }
 
 }  // namespace wheelleg::optim
+
+namespace wheelleg::optim {
+namespace {
+std::atomic<bool> g_library_timers{false};
+std::atomic<std::uint64_t> g_timer_calls{0};
+
+using TimerFn = Ipopt::Number (*)();
+// libipopt's own definition of `symbol` (the next one after the executable's).
+TimerFn LibraryTimer(const char* symbol) {
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): dlsym returns void*
+  const auto fn = reinterpret_cast<TimerFn>(dlsym(RTLD_NEXT, symbol));
+  if (fn == nullptr) {
+    std::fprintf(stderr, "wheelleg optim: %s not found in libipopt\n", symbol);
+    std::abort();
+  }
+  return fn;
+}
+Ipopt::Number SteadySeconds() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+void SetIpoptTimers(IpoptTimers timers) {
+  g_library_timers.store(timers == IpoptTimers::kLibrary, std::memory_order_relaxed);
+}
+IpoptTimers GetIpoptTimers() {
+  return g_library_timers.load(std::memory_order_relaxed) ? IpoptTimers::kLibrary
+                                                          : IpoptTimers::kWallClock;
+}
+std::uint64_t IpoptTimerCalls() { return g_timer_calls.load(std::memory_order_relaxed); }
+
+}  // namespace wheelleg::optim
+
+// Ipopt 3.11's CPU and system time (IpUtils.hpp), called by its TimedTask around every timed
+// task; see IpoptTimers in the header. Ipopt calls them through its PLT: these definitions in the
+// executable take the place of libipopt's.
+namespace Ipopt {
+Number CpuTime() {
+  using namespace wheelleg::optim;
+  g_timer_calls.fetch_add(1, std::memory_order_relaxed);
+  if (g_library_timers.load(std::memory_order_relaxed)) {
+    static const TimerFn library = LibraryTimer("_ZN5Ipopt7CpuTimeEv");
+    return library();
+  }
+  return SteadySeconds();
+}
+Number SysTime() {
+  using namespace wheelleg::optim;
+  g_timer_calls.fetch_add(1, std::memory_order_relaxed);
+  if (g_library_timers.load(std::memory_order_relaxed)) {
+    static const TimerFn library = LibraryTimer("_ZN5Ipopt7SysTimeEv");
+    return library();
+  }
+  return 0.0;
+}
+}  // namespace Ipopt

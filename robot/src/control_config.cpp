@@ -133,6 +133,11 @@ ControlConfig ControlConfigFromSection(const ConfigSection& s, const dynamics::W
         m->StringOr("linear_solver", c.mpc_linear_solver, {"mumps", "suitesparse"});
     m->Finish();
   }
+  if (const auto p = s.OptionalSection("planner")) {
+    c.planner_linear_solver =
+        p->StringOr("linear_solver", c.planner_linear_solver, {"mumps", "suitesparse"});
+    p->Finish();
+  }
   if (const auto m = s.OptionalSection("modes")) ReadModes(*m, &c.modes);
   s.Finish();
   return c;

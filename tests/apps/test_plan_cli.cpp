@@ -112,4 +112,55 @@ TEST(PlanCli, BadFlagsAndFilesAreNamed) {
   fs::remove(bad_task);
 }
 
+/// config/dm_balance.yaml with `planner_line` inserted into its control: section, written to a
+/// temporary file (its path returned).
+fs::path RobotWithPlannerLine(const std::string& name, const std::string& planner_line) {
+  std::ifstream in("config/dm_balance.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = "\ncontrol:\n";
+  const std::size_t at = text.find(key);
+  EXPECT_NE(at, std::string::npos);
+  text.insert(at + key.size(), planner_line);
+  const fs::path file = fs::temp_directory_path() /
+                        ("wheelleg_plan_" + name + "_" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(file) << text;
+  return file;
+}
+
+// control.planner.linear_solver chooses the planner's linear solver, --linear-solver overrides
+// it, and a bad value is refused naming the key. (A 10 ms time limit: only the choice, printed
+// before the solve, is checked here; the solvers' plans are compared in tests/planner.)
+TEST(PlanCli, TheRobotFileChoosesTheLinearSolverAndTheFlagOverridesIt) {
+  const std::string task = " --task config/tasks/vertical_jump_dm_balance.yaml --time-limit-s 0.01";
+  const fs::path ss = RobotWithPlannerLine("ss", "  planner: {linear_solver: suitesparse}\n");
+  const fs::path bad = RobotWithPlannerLine("bad", "  planner: {linear_solver: ma57}\n");
+  {
+    const auto r = RunCli("plan --robot config/dm_balance.yaml" + task);
+    EXPECT_NE(r.err.find("plan: linear solver mumps (robot file control.planner.linear_solver)"),
+              std::string::npos)
+        << r.err;
+  }
+  {
+    const auto r = RunCli("plan --robot " + ss.string() + task);
+    EXPECT_NE(
+        r.err.find("plan: linear solver suitesparse (robot file control.planner.linear_solver)"),
+        std::string::npos)
+        << r.err;
+  }
+  {
+    const auto r = RunCli("plan --robot " + ss.string() + task + " --linear-solver mumps");
+    EXPECT_NE(r.err.find("plan: linear solver mumps (--linear-solver)"), std::string::npos)
+        << r.err;
+  }
+  {
+    const auto r = RunCli("plan --robot " + bad.string() + task);
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.err.find("control.planner.linear_solver"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("ma57"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("plan: linear solver"), std::string::npos) << r.err;
+  }
+  fs::remove(ss);
+  fs::remove(bad);
+}
+
 }  // namespace

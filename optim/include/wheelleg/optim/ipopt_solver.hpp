@@ -60,6 +60,7 @@
 /// whether delta_x was 0.
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
@@ -182,6 +183,21 @@ class IpoptSolveSlot {
  private:
   bool acquired_;
 };
+
+/// Ipopt 3.11's own timers. Its TimingStatistics time about 25 tasks per iteration, each with
+/// Ipopt::CpuTime() and Ipopt::SysTime() at start and end: two getrusage(RUSAGE_SELF) system
+/// calls each (about 300 per warm N = 20 MPC solve, 2.2 us each on the 2-core VM: 0.6 ms).
+/// optim defines both functions (ipopt_solver.cpp; libipopt calls them through its PLT, so the
+/// executable's definitions take their place): in the default mode kWallClock CpuTime() returns
+/// steady_clock seconds (vDSO, no system call) and SysTime() 0; kLibrary forwards to libipopt's
+/// (getrusage). wheelleg uses neither value (no max_cpu_time, no timing printout): only Ipopt's
+/// statistics change meaning. Process-wide; for measurements (wheelleg bench's lever table).
+enum class IpoptTimers { kWallClock, kLibrary };
+void SetIpoptTimers(IpoptTimers timers);
+[[nodiscard]] IpoptTimers GetIpoptTimers();
+/// Calls of Ipopt::CpuTime() and Ipopt::SysTime() that reached optim's definitions since the
+/// process started (a test checks that Ipopt's calls come here).
+[[nodiscard]] std::uint64_t IpoptTimerCalls();
 
 class IpoptSolver {
  public:

@@ -23,6 +23,7 @@
 ///     damping_nm_per_radps: derived     # fallen / safe-stop damping per motor
 ///     stand_up: {tolerance_m: 0.005, settle_s: 0.3}
 ///     mpc: {max_age_s: 0.05, blend_s: 0.02, linear_solver: mumps}  # mumps | suitesparse
+///     planner: {linear_solver: mumps}  # mumps | suitesparse: the jump planner's (`wheelleg plan`)
 ///     modes: {fall_pitch_rad, fall_leg_angle_rad, fall_roll_rad, motor_max_age_s, imu_max_age_s,
 ///             operator_max_age_s, stand_up_timeout_s, recover_timeout_s, zero_torque_s}
 
@@ -108,6 +109,10 @@ struct ControlConfig {
   /// Ipopt's linear solver for the MPC: "mumps" | "suitesparse" (optim::ParseLinearSolver's
   /// spelling; `wheelleg mpc --linear-solver` overrides it).
   std::string mpc_linear_solver = "mumps";
+  /// Ipopt's linear solver for the offline jump planner (`wheelleg plan`; its --linear-solver
+  /// overrides it): "mumps" | "suitesparse". MUMPS by default: it is faster on the planner's
+  /// larger KKT systems (docs/bench.md, "planner").
+  std::string planner_linear_solver = "mumps";
   ModeThresholds modes;
 };
 
