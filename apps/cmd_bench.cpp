@@ -50,8 +50,7 @@
 #include "wheelleg/robot/robot_config.hpp"
 #include "wheelleg/runtime/runtime.hpp"
 #ifdef WHEELLEG_HAVE_SIM
-#include "wheelleg/sim/mujoco_plant.hpp"
-#include "wheelleg/sim/sil_bridge.hpp"
+#include "wheelleg/sim/sil_rig.hpp"
 #endif
 
 namespace wheelleg::apps {
@@ -484,74 +483,18 @@ Json MeasurePlanner(const robot::RobotConfig& robot, const fs::path& tasks_dir,
 // --- loop step --------------------------------------------------------------------------------
 
 #ifdef WHEELLEG_HAVE_SIM
-/// A live operator: deadman held, one stand-up request (as bench/runtime_step_bench.cpp).
-class LiveOperator final : public runtime::OperatorSource {
- public:
-  bool Poll(double now_s, runtime::OperatorCommand* c) noexcept override {
-    command.stamp_s = now_s;
-    *c = command;
-    command.request = runtime::ModeRequest::kNone;
-    return true;
-  }
-  runtime::OperatorCommand command;
-};
-
-/// Runtime::Step on the MuJoCo SIL with the robot standing up and balancing: only Step is timed
-/// (the plant, the emulators and the virtual bus run outside). Throws on a plant failure.
+/// Runtime::Step on the MuJoCo SIL with the robot standing up and balancing (sim::SilLoopRig, the
+/// rig of bench/runtime_step_bench.cpp): only Step is timed. Throws on a plant failure.
 Json MeasureLoopStep(const robot::RobotConfig& robot, int steps, std::vector<double>* samples) {
-  sim::MujocoPlant plant = sim::MujocoPlant::Generated(robot);
-  sim::SilBridge bridge(&plant, robot.can, sim::MotorJointMapOf(robot));
-  std::vector<std::unique_ptr<drivers::MotorBus>> buses;
-  for (const auto& b : robot.can.buses) {
-    buses.push_back(std::make_unique<drivers::MotorBus>(b.name, robot.can.MotorsOnBus(b.name),
-                                                        &bridge.port(b.name)));
-  }
-  if (plant.Reset(sim::InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0}) !=
-      sim::SimStatus::kOk) {
-    throw std::runtime_error("loop step: the SIL plant did not reset");
-  }
-  auto plain_steps = [&](int count) {
-    for (int i = 0; i < count; ++i) {
-      (void)bridge.BeginStep();
-      if (bridge.IsCycleStep()) {
-        for (auto& b : buses) (void)b->Cycle(bridge.CycleDeadlineNs());
-      }
-      (void)bridge.EndStep();
-    }
-  };
-  for (auto& b : buses) b->ConfigureAll();
-  plain_steps(40);
-  for (auto& b : buses) (void)b->ActivateAll();
-  plain_steps(10);
-  LiveOperator op;
-  op.command.deadman = true;
-  op.command.request = runtime::ModeRequest::kStandUp;
-  runtime::RuntimeIo io;
-  for (auto& b : buses) io.buses.push_back(b.get());
-  io.imu = &bridge.imu();
-  io.operator_source = &op;
-  runtime::Runtime rt(robot, io);
-  // One plant step up to the next CAN cycle, then one Step (returned: its wall time).
-  auto cycle = [&]() {
-    for (;;) {
-      if (bridge.BeginStep() != sim::SimStatus::kOk) {
-        throw std::runtime_error("loop step: the SIL plant failed");
-      }
-      if (bridge.IsCycleStep()) {
-        const Clock::time_point t0 = Clock::now();
-        (void)rt.Step(bridge.now_ns(), bridge.CycleDeadlineNs());
-        const Clock::time_point t1 = Clock::now();
-        (void)bridge.EndStep();
-        return Seconds(t0, t1);
-      }
-      (void)bridge.EndStep();
-    }
-  };
+  sim::SilLoopRig rig(robot);
+  const runtime::Runtime& rt = rig.runtime();
   // Untimed until the robot balances (at most 3000 cycles), so the samples are the running loop.
   int settle = 0;
-  for (; settle < 3000 && rt.modes().mode() != runtime::Mode::kBalance; ++settle) (void)cycle();
+  for (; settle < 3000 && rt.modes().mode() != runtime::Mode::kBalance; ++settle) {
+    (void)rig.Cycle();
+  }
   const std::string mode_at_start(runtime::ToString(rt.modes().mode()));
-  for (int i = 0; i < steps; ++i) samples->push_back(cycle());
+  for (int i = 0; i < steps; ++i) samples->push_back(rig.Cycle());
   Json j = ToJson(StatsOf(*samples));
   j["setup"] = "MuJoCo SIL, robot standing up then balancing; only Runtime::Step timed";
   j["settle_cycles"] = settle;

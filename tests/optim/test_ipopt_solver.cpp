@@ -124,6 +124,32 @@ TEST(IpoptSolver, SolvesHs071ToThePublishedSolution) {
   EXPECT_LT(b.zu[1], 1e-6);
 }
 
+// Ipopt's own timers (IpoptTimers): libipopt's calls of Ipopt::CpuTime / SysTime reach optim's
+// definitions (the counter moves only there, during the solve), and the timers change nothing in
+// the solve: the same iterate, bit for bit, with the steady clock and with libipopt's getrusage.
+TEST(IpoptSolver, IpoptTimersComeToOptimAndDoNotChangeTheSolve) {
+  ASSERT_EQ(GetIpoptTimers(), IpoptTimers::kWallClock);  // the default
+  std::array<Buffers, 2> b;
+  std::array<int, 2> iterations{};
+  for (int mode = 0; mode < 2; ++mode) {
+    SetIpoptTimers(mode == 0 ? IpoptTimers::kWallClock : IpoptTimers::kLibrary);
+    Hs071 nlp;
+    IpoptOptions o;
+    o.max_iterations = 100;
+    IpoptSolver solver(&nlp, o);
+    const std::uint64_t calls_before = IpoptTimerCalls();
+    const SolveResult r = solver.Solve({}, b[mode].iterate());
+    ASSERT_EQ(r.status, SolveStatus::kOptimal) << ToString(r.status);
+    // Ipopt times its tasks per iteration (TimedTask::Start/End: CpuTime and SysTime each).
+    EXPECT_GT(IpoptTimerCalls() - calls_before, static_cast<std::uint64_t>(4 * r.iterations));
+    iterations[mode] = r.iterations;
+  }
+  SetIpoptTimers(IpoptTimers::kWallClock);
+  EXPECT_EQ(iterations[0], iterations[1]);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b[0].x[i], b[1].x[i]) << i;
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(b[0].lambda[i], b[1].lambda[i]) << i;
+}
+
 TEST(IpoptSolver, ReadsTheStructureOnceAndWarmStartsFromTheIterate) {
   Hs071 nlp;
   IpoptOptions o;
