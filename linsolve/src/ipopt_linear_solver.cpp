@@ -30,6 +30,12 @@ using Clock = std::chrono::steady_clock;
 constexpr int kMagicKeep = 0x4c444c4b;  // "LDLK": IKEEP written by Analyse
 constexpr int kMagicIw = 0x4c444c57;    // "LDLW": IW header written by a successful Factor
 constexpr std::size_t kMaxPatterns = 32;
+// A pattern whose LDL' failed in both orders this many times in a row goes straight to MUMPS
+// (the two unpivoted attempts only cost time: the planner's KKT matrices, whose primal block has
+// variables without a Hessian diagonal, fail every time), with an LDL' attempt again after every
+// kLdlRetryEvery such direct factorizations (the values may have become factorizable).
+constexpr int kMumpsDirectAfter = 2;
+constexpr int kLdlRetryEvery = 16;
 
 // One analysed sparsity pattern: its two orderings and the current factor's identity.
 struct Entry {
@@ -40,6 +46,10 @@ struct Entry {
   SparseLdlSolver camd, amd;
   bool amd_analysed = false;
   std::unique_ptr<internal::MumpsFallback> mumps;  // created on the first fallback
+  // Consecutive factorizations whose LDL' failed in both orders, and the factorizations sent
+  // straight to MUMPS since the last LDL' attempt (see kMumpsDirectAfter).
+  int ldl_failures_in_a_row = 0;
+  int direct_since_ldl_try = 0;
   int active = -1;          // solver holding the current factor: 0 camd, 1 amd, 2 mumps, -1 none
   std::uint64_t stamp = 0;  // identity of the current factor (written into IW)
   SparseLdlSolver& solver(int which) { return which == 1 ? amd : camd; }
@@ -273,9 +283,20 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
   if (quality_request) ++reg.stats.quality_requests;
   LdlFactorResult r;
   r.status = LdlStatus::kNonFinite;
-  if (!quality_request) r = e->camd.Factor(values);
+  const bool direct = !quality_request && !reg.force_mumps &&
+                      e->ldl_failures_in_a_row >= kMumpsDirectAfter &&
+                      e->direct_since_ldl_try < kLdlRetryEvery;
+  if (direct) {
+    ++e->direct_since_ldl_try;
+    ++reg.stats.mumps_direct;
+  }
+  const bool try_ldl = !quality_request && !direct;
+  if (try_ldl) {
+    e->direct_since_ldl_try = 0;
+    r = e->camd.Factor(values);
+  }
   int which = 0;
-  if (!quality_request && (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite)) {
+  if (try_ldl && (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite)) {
     ++reg.stats.amd_retries;
     if (!e->amd_analysed) {
       e->amd_analysed =
@@ -292,6 +313,7 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
       }
     }
   }
+  if (try_ldl) e->ldl_failures_in_a_row = r.ok() ? 0 : e->ldl_failures_in_a_row + 1;
   if (!r.ok() || reg.force_mumps || quality_request) {
     // Both unpivoted orderings met a zero / non-finite pivot (which does not prove K singular:
     // [0 1; 1 0] has no 1x1 pivot order): MUMPS with pivoting decides.

@@ -8,6 +8,7 @@ namespace wheelleg::linsolve::internal {
 namespace {
 constexpr int kUseCommWorld =
     -987654;  // MUMPS's USE_COMM_WORLD (its examples; sequential MPI stub)
+constexpr double kPivotTolerance = 1e-6;
 }  // namespace
 
 struct MumpsFallback::Impl {
@@ -59,6 +60,9 @@ MumpsFallback::Result MumpsFallback::Factor(std::span<const double> values,
   m.id.icntl[9] = 0;    // ICNTL(10): no iterative refinement
   m.id.icntl[12] = 1;   // ICNTL(13): as Ipopt, for a reliable inertia
   m.id.icntl[13] = 50;  // ICNTL(14): workspace margin, percent
+  // CNTL(1): relative pivot threshold, Ipopt's mumps_pivtol default 1e-6 (MUMPS's own 0.01 for a
+  // symmetric matrix delays many more pivots: the planner's factorizations took 2x Ipopt's).
+  m.id.cntl[0] = kPivotTolerance;
   if (!m.analysed) {
     m.id.job = 1;
     dmumps_c(&m.id);

@@ -129,7 +129,8 @@ fs::path RobotWithPlannerLine(const std::string& name, const std::string& planne
 
 // control.planner.linear_solver chooses the planner's linear solver, --linear-solver overrides
 // it, and a bad value is refused naming the key. (A 10 ms time limit: only the choice, printed
-// before the solve, is checked here; the solvers' plans are compared in tests/planner.)
+// before the solve, is checked here; the solvers' plans are compared in
+// tests/linsolve/test_ipopt_planner.cpp.)
 TEST(PlanCli, TheRobotFileChoosesTheLinearSolverAndTheFlagOverridesIt) {
   const std::string task = " --task config/tasks/vertical_jump_dm_balance.yaml --time-limit-s 0.01";
   const fs::path ss = RobotWithPlannerLine("ss", "  planner: {linear_solver: suitesparse}\n");

@@ -68,17 +68,20 @@ struct Ma27Statistics {
   std::uint64_t amd_retry_successes = 0;  ///< ... and the AMD factor succeeded
   std::uint64_t mumps_fallbacks = 0;      ///< both orderings failed, or quality request: to MUMPS
   std::uint64_t mumps_fallback_successes = 0;  ///< ... and MUMPS factorized it
-  std::uint64_t quality_requests = 0;          ///< CNTL(1) raised by Ipopt: MUMPS factorized
-  std::uint64_t singular = 0;                  ///< INFO(1) = -5 returned to Ipopt
-  std::uint64_t failures = 0;                  ///< fatal INFO(1) (non-finite factor, bad workspace)
-  std::uint64_t workspace_requests = 0;        ///< INFO(1) = -3 / -4 returned (LIW / LA too small)
-  std::uint64_t solves = 0;                    ///< ma27cd calls
-  std::uint64_t solve_refactorizations = 0;    ///< ma27cd found its factor replaced: re-factorized
-  std::uint64_t solve_failures = 0;            ///< ma27cd could not solve: RHS set to NaN
-  double factor_time_s = 0.0;                  ///< wall time inside ma27bd
-  double solve_time_s = 0.0;                   ///< wall time inside ma27cd
-  double analysis_time_s = 0.0;                ///< wall time inside ma27ad
-  int last_negative_eigenvalues = -1;          ///< INFO(15) of the last successful factorization
+  /// ... of the MUMPS factorizations, those sent straight to MUMPS without the two LDL' attempts:
+  /// the pattern's LDL' failed in both orders 2 times in a row (tried again every 16th).
+  std::uint64_t mumps_direct = 0;
+  std::uint64_t quality_requests = 0;        ///< CNTL(1) raised by Ipopt: MUMPS factorized
+  std::uint64_t singular = 0;                ///< INFO(1) = -5 returned to Ipopt
+  std::uint64_t failures = 0;                ///< fatal INFO(1) (non-finite factor, bad workspace)
+  std::uint64_t workspace_requests = 0;      ///< INFO(1) = -3 / -4 returned (LIW / LA too small)
+  std::uint64_t solves = 0;                  ///< ma27cd calls
+  std::uint64_t solve_refactorizations = 0;  ///< ma27cd found its factor replaced: re-factorized
+  std::uint64_t solve_failures = 0;          ///< ma27cd could not solve: RHS set to NaN
+  double factor_time_s = 0.0;                ///< wall time inside ma27bd
+  double solve_time_s = 0.0;                 ///< wall time inside ma27cd
+  double analysis_time_s = 0.0;              ///< wall time inside ma27ad
+  int last_negative_eigenvalues = -1;        ///< INFO(15) of the last successful factorization
 };
 [[nodiscard]] Ma27Statistics GetMa27Statistics();
 void ResetMa27Statistics();
