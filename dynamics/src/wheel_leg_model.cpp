@@ -1,7 +1,10 @@
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
 
+#include <array>
 #include <cmath>
 #include <string>
+
+#include "wheelleg/dynamics/jet2.hpp"
 
 namespace wheelleg::dynamics {
 
@@ -167,8 +170,31 @@ void WheelLegModel::WeightedHessian(const WheelLegState& x, const WheelLegInput&
                                     double leg_length_m, const WheelLegState& weights,
                                     WheelLegZMatrix* hessian) const {
   const WheelLegPhysical p = PhysicalAt(leg_length_m);
-  auto f = [&p](const auto* xs, const auto* us, auto* out) { Evaluate(p, xs, us, out); };
-  EvalWeightedHessian<6, 2, 6>(f, x, u, kActive, weights, hessian);
+  // One evaluation in second-order jets over the 6 active entries of z (jet2.hpp; the nested
+  // duals of Hessians() give the same derivatives at about 1.7x the cost), then the weighted sum.
+  using J = Jet2<6>;
+  std::array<J, 8> z;
+  for (int i = 0; i < 6; ++i) z[i] = J(x[i]);
+  for (int j = 0; j < 2; ++j) z[6 + j] = J(u[j]);
+  for (int k = 0; k < 6; ++k) {
+    const int i = kActive[k];
+    z[i] = J(i < 6 ? x[i] : u[i - 6], k);
+  }
+  std::array<J, 6> out;
+  Evaluate(p, z.data(), z.data() + 6, out.data());
+  std::array<double, J::kHessianEntries> sum{};
+  for (int r = 0; r < 6; ++r) {
+    if (weights[r] == 0.0) continue;
+    for (int e = 0; e < J::kHessianEntries; ++e) sum[e] += weights[r] * out[r].h[e];
+  }
+  hessian->setZero();
+  for (int a = 0; a < 6; ++a) {
+    for (int b = a; b < 6; ++b) {
+      const double v = sum[J::Index(a, b)];
+      (*hessian)(kActive[a], kActive[b]) = v;
+      (*hessian)(kActive[b], kActive[a]) = v;
+    }
+  }
 }
 
 void WheelLegModel::Linearize(double leg_length_m, WheelLegStateMatrix* a,

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "wheelleg/dynamics/dual.hpp"
+#include "wheelleg/dynamics/jet2.hpp"
 
 namespace wheelleg::dynamics {
 namespace {
@@ -15,6 +16,28 @@ TEST(Dual, ProductQuotientAndTrigonometryByHand) {
   EXPECT_NEAR(f.v, 2 * std::sin(0.5) / 1.25, 1e-15);
   EXPECT_NEAR(f.d[0], 2 * (std::cos(0.5) * 1.25 - 1.0 * std::sin(0.5)) / 1.5625, 1e-14);
   EXPECT_NEAR(f.d[1], std::sin(0.5) / 1.25, 1e-15);
+}
+
+TEST(Jet2, SecondDerivativesByHand) {
+  // f(a, b) = a^2 b / (1 + b) + cos(a) b - 3 at a = 0.7, b = 2 (hand calculation):
+  //   f_a  = 2 a b / (1 + b) - sin(a) b,          f_b  = a^2 / (1 + b)^2 + cos(a),
+  //   f_aa = 2 b / (1 + b) - cos(a) b,            f_ab = 2 a / (1 + b)^2 - sin(a),
+  //   f_bb = -2 a^2 / (1 + b)^3.
+  using J = Jet2<2>;
+  const double av = 0.7, bv = 2.0;
+  const J a(av, 0), b(bv, 1);
+  const J f = a * a * b / (1.0 + b) + cos(a) * b - 3.0;
+  EXPECT_NEAR(f.v, av * av * bv / 3.0 + std::cos(av) * bv - 3.0, 1e-15);
+  EXPECT_NEAR(f.g[0], 2 * av * bv / 3.0 - std::sin(av) * bv, 1e-15);
+  EXPECT_NEAR(f.g[1], av * av / 9.0 + std::cos(av), 1e-15);
+  EXPECT_NEAR(f.h[J::Index(0, 0)], 2 * bv / 3.0 - std::cos(av) * bv, 1e-15);
+  EXPECT_NEAR(f.h[J::Index(0, 1)], 2 * av / 9.0 - std::sin(av), 1e-15);
+  EXPECT_NEAR(f.h[J::Index(1, 1)], -2 * av * av / 27.0, 1e-15);
+  // 1 / (a b) - sin(b) / 2: (1/x)'' = 2 / x^3 through the chain rule; f_ab = 1 / (a^2 b^2).
+  const J g = 1.0 / (a * b) - sin(b) / 2.0;
+  EXPECT_NEAR(g.h[J::Index(0, 1)], 1.0 / (av * av * bv * bv), 1e-14);
+  EXPECT_NEAR(g.h[J::Index(1, 1)], 2.0 / (av * bv * bv * bv) + std::sin(bv) / 2.0, 1e-14);
+  EXPECT_NEAR(g.h[J::Index(0, 0)], 2.0 / (av * av * av * bv), 1e-14);
 }
 
 TEST(Dual, NestedGivesSecondDerivative) {
