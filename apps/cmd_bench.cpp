@@ -382,6 +382,26 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }
   {
+    err << "bench: lever fast_step_computation ..." << std::flush;
+    mpc::MpcOptions on = o;
+    on.fast_step_computation = true;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, o}, nothing);
+    list.push_back(LeverJson("fast_step_computation", "fast_step_computation yes",
+                             "no (Ipopt's default: residual check of each KKT solve)", l));
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
+    err << "bench: lever max_soc 0 ..." << std::flush;
+    mpc::MpcOptions on = o;
+    on.max_second_order_corrections = 0;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, o}, nothing);
+    list.push_back(LeverJson("max_soc_0", "max_soc 0 (no second-order corrections)",
+                             "max_soc 4 (Ipopt's default)", l));
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
     err << "bench: MUMPS with and without K_mpc ..." << std::flush;
     mpc::MpcOptions with = o, without = o;
     with.linear_solver = without.linear_solver = optim::LinearSolver::kMumps;

@@ -21,6 +21,8 @@ optim::IpoptOptions SolverOptions(const MpcOptions& options) {
   optim::IpoptOptions o;
   o.linear_solver = options.linear_solver;
   o.reoptimize = options.reoptimize;
+  o.fast_step_computation = options.fast_step_computation;
+  o.max_second_order_corrections = options.max_second_order_corrections;
   o.max_iterations = options.max_iterations;
   o.tolerance = options.tolerance;
   o.acceptable_tolerance = options.acceptable_tolerance;

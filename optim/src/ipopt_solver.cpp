@@ -260,6 +260,9 @@ void CheckOptions(const IpoptOptions& o) {
   Require(
       o.bound_relax_factor >= 0.0 && std::isfinite(o.bound_relax_factor),
       "bound_relax_factor = " + std::to_string(o.bound_relax_factor) + ", must be finite and >= 0");
+  Require(o.max_second_order_corrections >= 0,
+          "max_second_order_corrections = " + std::to_string(o.max_second_order_corrections) +
+              ", must be >= 0");
   Require(o.print_level >= 0 && o.print_level <= 12,
           "print_level = " + std::to_string(o.print_level) + ", must be in 0..12");
 }
@@ -355,6 +358,8 @@ bool Configure(const IpoptOptions& options, LinearSolver solver, Ipopt::IpoptApp
   o.SetIntegerValue("max_iter", options.max_iterations);
   o.SetNumericValue("bound_relax_factor", options.bound_relax_factor);
   if (options.start_with_restoration) o.SetStringValue("start_with_resto", "yes");
+  o.SetStringValue("fast_step_computation", options.fast_step_computation ? "yes" : "no");
+  o.SetIntegerValue("max_soc", options.max_second_order_corrections);
   IpoptOptions with_solver = options;
   with_solver.linear_solver = solver;
   const bool ready = ApplyLinearSolver(with_solver, &o);

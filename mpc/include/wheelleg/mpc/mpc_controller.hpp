@@ -137,6 +137,10 @@ struct MpcOptions {
   SensitivityMethod sensitivity = SensitivityMethod::kAuto;
   /// optim::IpoptOptions::reoptimize (benchmarks of the lever; true in use).
   bool reoptimize = true;
+  /// optim::IpoptOptions::fast_step_computation and max_second_order_corrections (levers of
+  /// `wheelleg bench`; docs/bench.md).
+  bool fast_step_computation = false;
+  int max_second_order_corrections = 4;
 };
 
 /// Result of one Solve. Horizon-sized members are allocated once by the controller.

@@ -124,6 +124,11 @@ struct IpoptOptions {
   bool reoptimize = true;
   /// Ipopt's start_with_resto (tests of the restoration phase; false in use).
   bool start_with_restoration = false;
+  /// fast_step_computation: Ipopt takes each search direction as solved (no residual check of
+  /// the KKT solve, no iterative refinement). Off by default (Ipopt's); the MPC's lever.
+  bool fast_step_computation = false;
+  /// max_soc (>= 0): second-order corrections per rejected trial step (Ipopt's default 4).
+  int max_second_order_corrections = 4;
   int print_level = 0;  ///< print_level 0..12 (0: silent)
   /// bound_relax_factor (>= 0; Ipopt's default 1e-8). 0: the iterate never leaves the bounds, so
   /// the returned point needs no projection (the planner's acceptance re-evaluates the defects at
