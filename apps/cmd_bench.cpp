@@ -347,10 +347,12 @@ Json TailJson(const LeverRun& l) {
 }
 
 /// The levers of issue 12 on the warm N = 20 trapezoidal SuiteSparse solve, each measured with
-/// and without in one alternating run; the MUMPS path without K_mpc (the Ipopt + MUMPS part of
-/// the filing-time path, whose K_mpc came on top); the tail of the fastest path.
+/// and without in one alternating run; the SuiteSparse path against the MUMPS path without K_mpc
+/// (the Ipopt + MUMPS part of the filing-time path, whose K_mpc came on top), alternating; the
+/// tail of the SuiteSparse path.
 Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State>& states,
-                   double leg_m, int samples, std::ostream& err, double* mumps_without_kmpc_s) {
+                   double leg_m, int samples, std::ostream& err, double* mumps_without_kmpc_s,
+                   double* fastest_in_lever_s) {
   mpc::MpcOptions o;
   o.transcription.horizon_intervals = 20;
   o.transcription.scheme = mpc::CollocationScheme::kTrapezoidal;
@@ -402,13 +404,15 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }
   {
-    err << "bench: MUMPS with and without K_mpc ..." << std::flush;
-    mpc::MpcOptions with = o, without = o;
-    with.linear_solver = without.linear_solver = optim::LinearSolver::kMumps;
+    err << "bench: SuiteSparse path against MUMPS without K_mpc ..." << std::flush;
+    mpc::MpcOptions without = o;
+    without.linear_solver = optim::LinearSolver::kMumps;
     without.compute_sensitivity = false;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {with, without}, nothing);
-    list.push_back(LeverJson("mumps_kmpc", "MUMPS path with K_mpc (active-set refinement)",
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, without}, nothing);
+    list.push_back(LeverJson("suitesparse_vs_mumps_without_kmpc",
+                             "SuiteSparse path (K_mpc from Ipopt's factor)",
                              "MUMPS path without K_mpc (compute_sensitivity off)", l));
+    *fastest_in_lever_s = StatsOf(l.runs[0].wall_s).median_s;
     *mumps_without_kmpc_s = StatsOf(l.runs[1].wall_s).median_s;
     err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
@@ -787,9 +791,9 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
     }
   }
 
-  double mumps_without_kmpc_n20 = 0.0;
-  const Json levers =
-      MeasureLevers(robot, states, leg_m, counts.mpc_warm, err, &mumps_without_kmpc_n20);
+  double mumps_without_kmpc_n20 = 0.0, suitesparse_in_lever_n20 = 0.0;
+  const Json levers = MeasureLevers(robot, states, leg_m, counts.mpc_warm, err,
+                                    &mumps_without_kmpc_n20, &suitesparse_in_lever_n20);
 
   const fs::path tasks_dir = fs::path(robot_file).parent_path() / "tasks";
   const Json planner = MeasurePlanner(robot, tasks_dir, counts, err, &plots);
@@ -837,9 +841,9 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
                                 ? Json(mumps_n20 / fastest_n20)
                                 : Json(nullptr);
     j["speedup_warm_N20_fastest"] = fastest_name;
-    j["speedup_warm_N20_vs_mumps_without_kmpc"] = fastest_n20 > 0.0 && std::isfinite(fastest_n20)
-                                                      ? Json(mumps_without_kmpc_n20 / fastest_n20)
-                                                      : Json(nullptr);
+    j["speedup_warm_N20_vs_mumps_without_kmpc"] =
+        suitesparse_in_lever_n20 > 0.0 ? Json(mumps_without_kmpc_n20 / suitesparse_in_lever_n20)
+                                       : Json(nullptr);
     j["levers"] = levers;
     j["planner"] = planner;
     j["loop_step_median_s"] = loop_median ? Json(*loop_median) : Json(nullptr);
@@ -877,7 +881,7 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
   out << std::setprecision(2) << "speedup warm N=20 trapezoidal (MUMPS median / fastest median): "
       << (mumps_n20 / fastest_n20) << " (fastest: " << fastest_name << ")\n"
       << "  against the MUMPS path without K_mpc (a lower bound for the filing-time path): "
-      << (mumps_without_kmpc_n20 / fastest_n20) << "\n\n";
+      << (mumps_without_kmpc_n20 / suitesparse_in_lever_n20) << "\n\n";
   out << "levers (warm N=20 trapezoidal, alternating)   with [ms] median/p99   without [ms]\n";
   for (const Json& l : levers["levers"]) {
     out << "  " << std::left << std::setw(44) << l["lever"].get<std::string>() << std::right

@@ -137,11 +137,9 @@ struct MpcOptions {
   SensitivityMethod sensitivity = SensitivityMethod::kAuto;
   /// optim::IpoptOptions::reoptimize (benchmarks of the lever; true in use).
   bool reoptimize = true;
-  /// optim::IpoptOptions::fast_step_computation (on: no residual check and no iterative
-  /// refinement of Ipopt's KKT solves, 0.1 ms of a warm N = 20 solve; same iterations and the
-  /// MPC's tests unchanged) and max_second_order_corrections (Ipopt's 4; a lever of `wheelleg
-  /// bench` that gave nothing). docs/bench.md.
-  bool fast_step_computation = true;
+  /// optim::IpoptOptions::fast_step_computation and max_second_order_corrections: levers of
+  /// `wheelleg bench` that gave nothing measurable (docs/bench.md); Ipopt's defaults.
+  bool fast_step_computation = false;
   int max_second_order_corrections = 4;
 };
 
