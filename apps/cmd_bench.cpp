@@ -385,9 +385,10 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
   }
   {
     err << "bench: lever fast_step_computation ..." << std::flush;
-    mpc::MpcOptions on = o;
+    mpc::MpcOptions on = o, off = o;
     on.fast_step_computation = true;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, o}, nothing);
+    off.fast_step_computation = false;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, nothing);
     list.push_back(LeverJson("fast_step_computation", "fast_step_computation yes",
                              "no (Ipopt's default: residual check of each KKT solve)", l));
     err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "

@@ -32,7 +32,7 @@ void BM_RuntimeStep(benchmark::State& state, const char* preset) {
   }
   std::vector<double> samples_us;
   samples_us.reserve(1 << 20);
-  for (auto _ : state) {
+  for ([[maybe_unused]] auto _ : state) {
     double elapsed = 0.0;
     try {
       elapsed = rig->Cycle();  // plant steps up to the next CAN cycle (untimed), one Step (timed)

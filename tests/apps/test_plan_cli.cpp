@@ -121,8 +121,8 @@ fs::path RobotWithPlannerLine(const std::string& name, const std::string& planne
   const std::size_t at = text.find(key);
   EXPECT_NE(at, std::string::npos);
   text.insert(at + key.size(), planner_line);
-  const fs::path file = fs::temp_directory_path() /
-                        ("wheelleg_plan_" + name + "_" + std::to_string(::getpid()) + ".yaml");
+  fs::path file = fs::temp_directory_path() /
+                  ("wheelleg_plan_" + name + "_" + std::to_string(::getpid()) + ".yaml");
   std::ofstream(file) << text;
   return file;
 }

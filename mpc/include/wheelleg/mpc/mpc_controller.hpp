@@ -137,9 +137,11 @@ struct MpcOptions {
   SensitivityMethod sensitivity = SensitivityMethod::kAuto;
   /// optim::IpoptOptions::reoptimize (benchmarks of the lever; true in use).
   bool reoptimize = true;
-  /// optim::IpoptOptions::fast_step_computation and max_second_order_corrections: levers of
-  /// `wheelleg bench` that gave nothing measurable (docs/bench.md); Ipopt's defaults.
-  bool fast_step_computation = false;
+  /// optim::IpoptOptions::fast_step_computation (on: no residual check and no iterative
+  /// refinement of Ipopt's KKT solves; 0.11-0.17 ms of a warm N = 20 SuiteSparse solve in two
+  /// runs, same iterations, the MPC's tests unchanged) and max_second_order_corrections (Ipopt's
+  /// 4; a lever that gave 0.02-0.06 ms, left at the default). docs/bench.md.
+  bool fast_step_computation = true;
   int max_second_order_corrections = 4;
 };
 
