@@ -248,37 +248,49 @@ TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
 // the LDL' again every 16th; once the values are factorizable the LDL' takes over again. Counts:
 // factorizations 1-2 try both orders; 3-18 go direct; 19 tries again (fails); 20 direct.
 TEST(Ma27Contract, PatternsThatKeepFailingGoStraightToMumps) {
-  Kkt k;  // [0 1; 1 0]: no 1x1 pivot in any order (previous test)
-  k.n = 2;
+  // Two [0 1; 1 0] blocks (no 1x1 pivot in any order, previous test), a pattern of its own: the
+  // analysis cache is process-wide and keyed by pattern, so the 2 x 2 of the previous test
+  // (same process without ctest) would carry its failure count into this one.
+  Kkt k;
+  k.n = 4;
   k.Add(0, 0, 0.0);
   k.Add(1, 0, 1.0);
   k.Add(1, 1, 0.0);
+  k.Add(2, 2, 0.0);
+  k.Add(3, 2, 1.0);
+  k.Add(3, 3, 0.0);
   Ma27Caller c;
   ASSERT_EQ(c.Analyse(k), 0);
   const Ma27Statistics before = GetMa27Statistics();
   for (int f = 1; f <= 20; ++f) {
     ASSERT_EQ(c.Factor(k), 0) << f;
-    EXPECT_EQ(c.info[14], 1) << f;
-    std::vector<double> rhs = {1.0, 2.0};
-    c.Solve(&rhs);  // x1 = 1, x0 = 2
+    EXPECT_EQ(c.info[14], 2) << f;
+    std::vector<double> rhs = {1.0, 2.0, 3.0, 4.0};
+    c.Solve(&rhs);  // x1 = 1, x0 = 2, x3 = 3, x2 = 4
     EXPECT_NEAR(rhs[0], 2.0, 1e-15) << f;
     EXPECT_NEAR(rhs[1], 1.0, 1e-15) << f;
+    EXPECT_NEAR(rhs[2], 4.0, 1e-15) << f;
+    EXPECT_NEAR(rhs[3], 3.0, 1e-15) << f;
   }
   const Ma27Statistics mid = GetMa27Statistics();
   EXPECT_EQ(mid.amd_retries - before.amd_retries, 3u);
   EXPECT_EQ(mid.mumps_direct - before.mumps_direct, 17u);
   EXPECT_EQ(mid.mumps_fallbacks - before.mumps_fallbacks, 20u);
-  // Factorizable values on the same pattern, [2 1; 1 0] (det -1, inertia 1 negative: hand
-  // calculation): 15 more direct (21-35), then the LDL' attempt at 36 succeeds, and 37 stays LDL'.
+  // Factorizable values on the same pattern, blocks [2 1; 1 0] (det -1 each: one negative
+  // eigenvalue per block, hand calculation): 15 more direct (21-35), then the LDL' attempt at 36
+  // succeeds, and 37 stays LDL'.
   Kkt good = k;
   good.a[0] = 2.0;
+  good.a[3] = 2.0;
   for (int f = 21; f <= 37; ++f) {
     ASSERT_EQ(c.Factor(good), 0) << f;
-    EXPECT_EQ(c.info[14], 1) << f;
-    std::vector<double> rhs = {1.0, 2.0};
-    c.Solve(&rhs);  // 2 x0 + x1 = 1, x0 = 2 -> x = (2, -3)
+    EXPECT_EQ(c.info[14], 2) << f;
+    std::vector<double> rhs = {1.0, 2.0, 3.0, 4.0};
+    c.Solve(&rhs);  // 2 x0 + x1 = 1, x0 = 2; 2 x2 + x3 = 3, x2 = 4 -> x = (2, -3, 4, -5)
     EXPECT_NEAR(rhs[0], 2.0, 1e-14) << f;
     EXPECT_NEAR(rhs[1], -3.0, 1e-14) << f;
+    EXPECT_NEAR(rhs[2], 4.0, 1e-14) << f;
+    EXPECT_NEAR(rhs[3], -5.0, 1e-14) << f;
   }
   const Ma27Statistics after = GetMa27Statistics();
   EXPECT_EQ(after.mumps_direct - mid.mumps_direct, 15u);
