@@ -60,6 +60,7 @@
 /// whether delta_x was 0.
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
@@ -123,6 +124,11 @@ struct IpoptOptions {
   bool reoptimize = true;
   /// Ipopt's start_with_resto (tests of the restoration phase; false in use).
   bool start_with_restoration = false;
+  /// fast_step_computation: Ipopt takes each search direction as solved (no residual check of
+  /// the KKT solve, no iterative refinement). Off by default (Ipopt's); the MPC's lever.
+  bool fast_step_computation = false;
+  /// max_soc (>= 0): second-order corrections per rejected trial step (Ipopt's default 4).
+  int max_second_order_corrections = 4;
   int print_level = 0;  ///< print_level 0..12 (0: silent)
   /// bound_relax_factor (>= 0; Ipopt's default 1e-8). 0: the iterate never leaves the bounds, so
   /// the returned point needs no projection (the planner's acceptance re-evaluates the defects at
@@ -182,6 +188,21 @@ class IpoptSolveSlot {
  private:
   bool acquired_;
 };
+
+/// Ipopt 3.11's own timers. Its TimingStatistics time about 25 tasks per iteration, each with
+/// Ipopt::CpuTime() and Ipopt::SysTime() at start and end: two getrusage(RUSAGE_SELF) system
+/// calls each (about 300 per warm N = 20 MPC solve, 2.2 us each on the 2-core VM: 0.6 ms).
+/// optim defines both functions (ipopt_solver.cpp; libipopt calls them through its PLT, so the
+/// executable's definitions take their place): in the default mode kWallClock CpuTime() returns
+/// steady_clock seconds (vDSO, no system call) and SysTime() 0; kLibrary forwards to libipopt's
+/// (getrusage). wheelleg uses neither value (no max_cpu_time, no timing printout): only Ipopt's
+/// statistics change meaning. Process-wide; for measurements (wheelleg bench's lever table).
+enum class IpoptTimers { kWallClock, kLibrary };
+void SetIpoptTimers(IpoptTimers timers);
+[[nodiscard]] IpoptTimers GetIpoptTimers();
+/// Calls of Ipopt::CpuTime() and Ipopt::SysTime() that reached optim's definitions since the
+/// process started (a test checks that Ipopt's calls come here).
+[[nodiscard]] std::uint64_t IpoptTimerCalls();
 
 class IpoptSolver {
  public:
