@@ -469,21 +469,30 @@ TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
   EXPECT_TRUE(r.success) << r.failure;
 }
 
-// DISABLED: the planner does not solve config/tasks/highest_jump_*.yaml on this branch
-// (docs/planner.md "Not done": restoration_failed / max_iterations, up to its 60 s time limit),
-// so RunScenario refuses scenarios/highest_jump.yaml with the planner's status
-// ("planner.task ...: the plan was not accepted"). Enable when the highest jump solves.
-TEST(HighestJumpScenario, DISABLED_ShippedHighestJumpReaches90PercentOfThePlannedApex) {
-  for (const Preset& p : kJumpPresets) {
-    const robot::RobotConfig robot = robot::LoadRobotConfig(p.robot);
-    SCOPED_TRACE(robot.name);
-    const Scenario sc = LoadScenario("scenarios/highest_jump.yaml", robot);
-    const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
-    std::printf("scenario highest_jump %s: %s; CoM rise planned %.4f executed %.4f m\n",
-                robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
-                r.jump_executed_rise_m);
-    EXPECT_TRUE(r.success) << r.failure;
-  }
+// The highest jump executed (issue 11: at least 90 % of the planned apex,
+// scenarios/highest_jump.yaml checks min_apex_fraction on MuJoCo's truth against the plan).
+ScenarioResult RunHighestJump(const std::string& robot_file) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
+  const Scenario sc = LoadScenario("scenarios/highest_jump.yaml", robot);
+  const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+  std::printf("scenario highest_jump %s: %s; CoM rise planned %.4f executed %.4f m\n",
+              robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
+              r.jump_executed_rise_m);
+  return r;
+}
+
+TEST(HighestJumpScenario, RmInfantryReaches90PercentOfThePlannedApex) {
+  const ScenarioResult r = RunHighestJump("config/rm_infantry.yaml");
+  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GE(r.jump_executed_rise_m, 0.9 * r.jump_planned_rise_m);
+}
+
+// DISABLED: dm_balance's highest jump is planned and executed but reaches 82 % of the planned CoM
+// rise (measured at the merge: executed 0.1091 m of the planned 0.1336 m; needed 90 %).
+// Enable when it passes.
+TEST(HighestJumpScenario, DISABLED_DmBalanceReaches90PercentOfThePlannedApex) {
+  const ScenarioResult r = RunHighestJump("config/dm_balance.yaml");
+  EXPECT_TRUE(r.success) << r.failure;
 }
 
 }  // namespace
