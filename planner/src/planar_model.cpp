@@ -103,12 +103,11 @@ void PlanarModel::WeightedHessian(Phase phase, const double* z, const double* we
 }
 
 namespace {
-/// value, gradient and Hessian over s of a scalar function of the CoM [x, z, dx, dz].
-template <typename Fn>
-double ComFunction(const PlanarParams& p, const double* s, double* gradient, double* hessian,
-                   const Fn& fn) {
-  using D1 = dynamics::Dual<double, kNs>;
-  using D2 = dynamics::Dual<D1, kNs>;
+using D1 = dynamics::Dual<double, kNs>;
+using D2 = dynamics::Dual<D1, kNs>;
+
+/// The state s[0..kNs) as nested duals: value s, first and second derivative seeds per entry.
+std::array<D2, kNs> SecondOrderSeed(const double* s) {
   std::array<D2, kNs> sd;
   for (int k = 0; k < kNs; ++k) {
     D2 si;
@@ -117,6 +116,14 @@ double ComFunction(const PlanarParams& p, const double* s, double* gradient, dou
     si.d[k] = D1(1.0);
     sd[k] = si;
   }
+  return sd;
+}
+
+/// value, gradient and Hessian over s of a scalar function of the CoM [x, z, dx, dz].
+template <typename Fn>
+double ComFunction(const PlanarParams& p, const double* s, double* gradient, double* hessian,
+                   const Fn& fn) {
+  const std::array<D2, kNs> sd = SecondOrderSeed(s);
   std::array<D2, 4> c;
   PlanarModel::CenterOfMassOf(p, sd.data(), c.data());
   const D2 value = fn(c);
@@ -148,16 +155,7 @@ void PlanarModel::FlightInvariants(const double* s, double* value, double* jacob
 
 void PlanarModel::FlightInvariantsHessian(const double* s, const double* weights,
                                           double* hessian) const {
-  using D1 = dynamics::Dual<double, kNs>;
-  using D2 = dynamics::Dual<D1, kNs>;
-  std::array<D2, kNs> sd;
-  for (int k = 0; k < kNs; ++k) {
-    D2 si;
-    si.v = D1(s[k], k);
-    si.d.fill(D1(0.0));
-    si.d[k] = D1(1.0);
-    sd[k] = si;
-  }
+  const std::array<D2, kNs> sd = SecondOrderSeed(s);
   std::array<D2, 5> o;
   FlightInvariantsOf(p_, sd.data(), o.data());
   for (int i = 0; i < kNs * kNs; ++i) hessian[i] = 0.0;

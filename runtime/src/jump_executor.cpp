@@ -93,16 +93,20 @@ void JumpExecutor::Load(planner::JumpTracking tracking, const JumpExecutorConfig
   model_ = model;
 }
 
+void JumpExecutor::SetMeasured(const JumpMeasurement& m, planner::PlanarState* s) const noexcept {
+  (*s)(PlanarIndex::kX) = m.x_m + x_offset_m_;
+  (*s)(PlanarIndex::kXDot) = m.dx_mps;
+  (*s)(PlanarIndex::kTheta) = m.theta_rad;
+  (*s)(PlanarIndex::kThetaDot) = m.dtheta_radps;
+  (*s)(PlanarIndex::kLegLength) = m.leg_length_m;
+  (*s)(PlanarIndex::kLegLengthDot) = m.leg_length_rate_mps;
+  (*s)(PlanarIndex::kPhi) = m.phi_rad;
+  (*s)(PlanarIndex::kPhiDot) = m.dphi_radps;
+}
+
 planner::PlanarState JumpExecutor::Measured(const JumpMeasurement& m) const noexcept {
   planner::PlanarState s = planner::PlanarState::Zero();
-  s(PlanarIndex::kX) = m.x_m + x_offset_m_;
-  s(PlanarIndex::kXDot) = m.dx_mps;
-  s(PlanarIndex::kTheta) = m.theta_rad;
-  s(PlanarIndex::kThetaDot) = m.dtheta_radps;
-  s(PlanarIndex::kLegLength) = m.leg_length_m;
-  s(PlanarIndex::kLegLengthDot) = m.leg_length_rate_mps;
-  s(PlanarIndex::kPhi) = m.phi_rad;
-  s(PlanarIndex::kPhiDot) = m.dphi_radps;
+  SetMeasured(m, &s);
   return s;
 }
 
@@ -237,14 +241,7 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
   sample_ = tracking_.Sample(p, phase_time_s_);
   planner::PlanarState& s = state_;
   s = sample_.state_ref;  // z, dz: not measured (see the file comment)
-  s(PlanarIndex::kX) = m.x_m + x_offset_m_;
-  s(PlanarIndex::kXDot) = m.dx_mps;
-  s(PlanarIndex::kTheta) = m.theta_rad;
-  s(PlanarIndex::kThetaDot) = m.dtheta_radps;
-  s(PlanarIndex::kLegLength) = m.leg_length_m;
-  s(PlanarIndex::kLegLengthDot) = m.leg_length_rate_mps;
-  s(PlanarIndex::kPhi) = m.phi_rad;
-  s(PlanarIndex::kPhiDot) = m.dphi_radps;
+  SetMeasured(m, &s);
   const bool late_flight = p == 1 && phase_time_s_ > tracking_.phase_duration_s(1);
   planner::PlanarInput u = late_flight ? planner::PlanarInput::Zero() : sample_.input_ref;
   u += sample_.gain * (s - sample_.state_ref);

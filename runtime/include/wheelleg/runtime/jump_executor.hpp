@@ -153,6 +153,8 @@ class JumpExecutor {
   void StartFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
   void UpdateFlightEstimate(double now_s, const JumpMeasurement& m) noexcept;
   [[nodiscard]] planner::PlanarState Measured(const JumpMeasurement& m) const noexcept;
+  /// The measured entries of `s` (all but z, dz) from `m`, in the plan's x frame.
+  void SetMeasured(const JumpMeasurement& m, planner::PlanarState* s) const noexcept;
 
   planner::JumpTracking tracking_;
   JumpExecutorConfig config_;
