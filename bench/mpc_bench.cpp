@@ -37,6 +37,16 @@ using wheelleg::bench::MidLeg;
 using wheelleg::bench::Trajectory;
 
 /// The options both solve benchmarks share: horizon n, the scheme, warm start, no deadline.
+/// Sorts the per-solve wall times [s] and sets the counters median_ms, p99_ms and max_ms.
+void SetTimeCounters(benchmark::State& st, std::vector<double>* times) {
+  std::sort(times->begin(), times->end());
+  const std::size_t n = times->size();
+  st.counters["median_ms"] = 1e3 * (*times)[n / 2];
+  st.counters["p99_ms"] =
+      1e3 * (*times)[std::min(n - 1, static_cast<std::size_t>(0.99 * static_cast<double>(n)))];
+  st.counters["max_ms"] = 1e3 * times->back();
+}
+
 mpc::MpcOptions SolveOptions(int n, bool hermite, bool warm) {
   mpc::MpcOptions o;
   o.transcription.horizon_intervals = n;
@@ -75,12 +85,8 @@ void BM_MpcSolve(benchmark::State& st) {
     kkt += s.kkt_time_s;
     failures += s.fallback ? 1 : 0;
   }
-  std::sort(times.begin(), times.end());
   const double count = static_cast<double>(times.size());
-  st.counters["median_ms"] = 1e3 * times[times.size() / 2];
-  st.counters["p99_ms"] =
-      1e3 * times[std::min(times.size() - 1, static_cast<std::size_t>(0.99 * count))];
-  st.counters["max_ms"] = 1e3 * times.back();
+  SetTimeCounters(st, &times);
   st.counters["iters"] = iterations / count;
   st.counters["callback_share"] = callbacks / total;
   st.counters["ipopt_mumps_share"] = ipopt / total;
@@ -127,12 +133,8 @@ void BM_MpcSolveSolver(benchmark::State& st) {
     total += s.solve_time_s;
     failures += s.fallback ? 1 : 0;
   }
-  std::sort(times.begin(), times.end());
   const double count = static_cast<double>(times.size());
-  st.counters["median_ms"] = 1e3 * times[times.size() / 2];
-  st.counters["p99_ms"] =
-      1e3 * times[std::min(times.size() - 1, static_cast<std::size_t>(0.99 * count))];
-  st.counters["max_ms"] = 1e3 * times.back();
+  SetTimeCounters(st, &times);
   st.counters["iters"] = iterations / count;
   st.counters["us_per_iter"] = 1e6 * total / iterations;
   st.counters["callback_share"] = callbacks / total;
@@ -178,13 +180,8 @@ void BM_MpcSolveDeadline(benchmark::State& st) {
     max_outside_ipopt = std::max(max_outside_ipopt, s.solve_time_s - s.ipopt_time_s);
     max_ipopt = std::max(max_ipopt, s.ipopt_time_s);
   }
-  std::sort(times.begin(), times.end());
-  const double count = static_cast<double>(times.size());
   st.counters["deadline_ms"] = 1e3 * o.deadline_s;
-  st.counters["median_ms"] = 1e3 * times[times.size() / 2];
-  st.counters["p99_ms"] =
-      1e3 * times[std::min(times.size() - 1, static_cast<std::size_t>(0.99 * count))];
-  st.counters["max_ms"] = 1e3 * times.back();
+  SetTimeCounters(st, &times);
   st.counters["over_deadline"] = over;
   st.counters["ipopt_stopped"] = deadline_stops;
   st.counters["kkt_skipped"] = kkt_skipped;
