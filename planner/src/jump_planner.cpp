@@ -1103,59 +1103,63 @@ void JumpPlanner::SetApexRise(double apex_rise_m) {
 // and far from the knee singularities a cold guess can cross). Both stages' iterations and time
 // are counted; the time limit holds for the whole.
 JumpPlan JumpPlanner::Solve() {
-  if (task_.apex != ApexMode::kMaximise) return SolveHomotopy();
+  const Deadline deadline = DeadlineOfTask();
+  if (task_.apex != ApexMode::kMaximise) return SolveHomotopy(deadline);
   // Highest jump (docs/planner.md): the homotopy above at a fixed apex target first (apex
   // start_rise_m), then the apex row free and the apex maximised, warm from it.
-  const double limit = task_.time_limit_s;
   problem_->maximise_start = true;
-  JumpPlan first = SolveHomotopy();
+  JumpPlan first = SolveHomotopy(deadline);
   problem_->maximise_start = false;
   if (!first.accepted) return first;
-  task_.time_limit_s = std::max(0.1, limit - first.solve_time_s);
-  JumpPlan second = Run(true);
-  task_.time_limit_s = limit;
+  JumpPlan second = Run(true, deadline);
   second.iterations += first.iterations;
   second.solve_time_s += first.solve_time_s;
-  return Polished(std::move(second));
+  return Polished(std::move(second), deadline);
 }
 
-JumpPlan JumpPlanner::SolveHomotopy() {
-  if (!problem_->joints) return Polished(Run(false));
+JumpPlan JumpPlanner::SolveHomotopy(Deadline deadline) {
+  if (!problem_->joints) return Polished(Run(false, deadline), deadline);
   problem_->joint_bounds_on = false;
-  const double limit = task_.time_limit_s;
-  JumpPlan first = Run(false);
+  JumpPlan first = Run(false, deadline);
   problem_->joint_bounds_on = true;
   if (!optim::Succeeded(first.status)) return first;  // even the lumped problem has no solution
-  task_.time_limit_s = std::max(0.1, limit - first.solve_time_s);
-  JumpPlan second = Run(true);
+  JumpPlan second = Run(true, deadline);
   double spent = first.solve_time_s + second.solve_time_s;
   int iterations = first.iterations + second.iterations;
-  if (!second.accepted && limit - spent > 0.5) {  // e.g. a lumped optimum the leg cannot reach
-    task_.time_limit_s = limit - spent;
-    second = Run(false);
+  const auto left = std::chrono::duration<double>(deadline - std::chrono::steady_clock::now());
+  if (!second.accepted && left.count() > 0.5) {  // e.g. a lumped optimum the leg cannot reach
+    second = Run(false, deadline);
     spent += second.solve_time_s;
     iterations += second.iterations;
   }
-  task_.time_limit_s = limit;
   second.iterations = iterations;
   second.solve_time_s = spent;
-  return Polished(std::move(second));
+  return Polished(std::move(second), deadline);
 }
-JumpPlan JumpPlanner::SolveWarm() { return Polished(Run(have_solution_)); }
+JumpPlan JumpPlanner::SolveWarm() {
+  const Deadline deadline = DeadlineOfTask();
+  return Polished(Run(have_solution_, deadline), deadline);
+}
+
+JumpPlanner::Deadline JumpPlanner::DeadlineOfTask() const {
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+             std::chrono::duration<double>(task_.time_limit_s));
+}
 
 // Ipopt returns its iterate projected onto the bounds (honor_original_bounds); where the motion
 // sits on a bound at a sensitive state (the shortest leg at high rates) the projection alone can
 // move a defect by a few 1e-6. A solve that succeeded but misses max_defect is therefore polished
 // once by a warm solve from that point (counted in iterations and time).
-JumpPlan JumpPlanner::Polished(JumpPlan plan) {
+JumpPlan JumpPlanner::Polished(JumpPlan plan, Deadline deadline) {
   if (plan.accepted || !optim::Succeeded(plan.status) || plan.time_s.empty()) return plan;
-  JumpPlan polished = Run(true);
+  JumpPlan polished = Run(true, deadline);
   polished.iterations += plan.iterations;
   polished.solve_time_s += plan.solve_time_s;
   return polished;
 }
 
-JumpPlan JumpPlanner::Run(bool warm) {
+JumpPlan JumpPlanner::Run(bool warm, Deadline deadline) {
   Problem& pb = *problem_;
   if (!warm) {
     pb.ColdGuess(x_.data());
@@ -1167,8 +1171,9 @@ JumpPlan JumpPlanner::Run(bool warm) {
   control.warm_start = warm;
   control.mu_init = warm ? 1e-6 : 0.1;
   const auto t0 = std::chrono::steady_clock::now();
-  control.deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double>(task_.time_limit_s));
+  // Every stage gets at least 0.1 s, even past the task's deadline (a stage started just
+  // before it still ends with a report).
+  control.deadline = std::max(deadline, t0 + std::chrono::milliseconds(100));
   const optim::SolveResult r =
       solver_->Solve(control, {x_.data(), zl_.data(), zu_.data(), lambda_.data()});
   JumpPlan plan;

@@ -51,6 +51,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <chrono>
 #include <limits>
 #include <memory>
 #include <string>
@@ -209,9 +210,13 @@ class JumpPlanner {
   std::unique_ptr<optim::IpoptSolver> solver_;
   std::vector<double> x_, zl_, zu_, lambda_;
   bool have_solution_ = false;
-  JumpPlan Run(bool warm);
-  JumpPlan SolveHomotopy();
-  JumpPlan Polished(JumpPlan plan);
+  /// The end of the task's time limit (time_limit_s from now): every stage of one Solve() or
+  /// SolveWarm() (homotopy stages, the maximisation, the polish) ends by the same deadline.
+  using Deadline = std::chrono::steady_clock::time_point;
+  [[nodiscard]] Deadline DeadlineOfTask() const;
+  JumpPlan Run(bool warm, Deadline deadline);
+  JumpPlan SolveHomotopy(Deadline deadline);
+  JumpPlan Polished(JumpPlan plan, Deadline deadline);
 };
 
 }  // namespace wheelleg::planner
