@@ -13,23 +13,9 @@ namespace wheelleg::kinematics {
 namespace {
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
-/// Slack of the joint-limit test [rad] (IK round trips land on a limit to within rounding).
-constexpr double kLimitSlack = 1e-12;
+constexpr double kLimitSlack = generic::kJointLimitSlackRad;
 
 bool Finite(double v) { return std::isfinite(v); }
-
-/// The representative a + 2*pi*k inside [lo, hi] if one exists, else the one nearest to it.
-double IntoWindow(double a, double lo, double hi) {
-  const double mid = 0.5 * (lo + hi);
-  const double k = std::round((mid - a) / kTwoPi);
-  double best = a + k * kTwoPi;
-  for (double cand : {best - kTwoPi, best + kTwoPi}) {
-    const bool cand_in = cand >= lo - kLimitSlack && cand <= hi + kLimitSlack;
-    const bool best_in = best >= lo - kLimitSlack && best <= hi + kLimitSlack;
-    if (cand_in && !best_in) best = cand;
-  }
-  return best;
-}
 
 void Require(bool ok, const std::string& key, double value, const std::string& problem) {
   if (!ok) {
@@ -142,8 +128,8 @@ FiveBarStatus FiveBar::Inverse(double leg_length_m, double phi0_rad,
     return FiveBarStatus::kUnreachable;
   }
   const auto& l = params_.limits;
-  const JointVector q(IntoWindow(phi1, l.phi1_min_rad, l.phi1_max_rad),
-                      IntoWindow(phi4, l.phi4_min_rad, l.phi4_max_rad));
+  const JointVector q(phi1 + generic::JointWindowShiftRad(phi1, l.phi1_min_rad, l.phi1_max_rad),
+                      phi4 + generic::JointWindowShiftRad(phi4, l.phi4_min_rad, l.phi4_max_rad));
   // The wheel must hang below B->D (the FK branch); otherwise this target needs the other
   // assembly and is unreachable in ours.
   FiveBarPose pose;

@@ -1,7 +1,6 @@
 #include "wheelleg/planner/joint_constraints.hpp"
 
 #include <cmath>
-#include <numbers>
 #include <string>
 
 #include "wheelleg/common/config_section.hpp"
@@ -42,14 +41,6 @@ std::array<double, kNy> ReducedValues(const double* z) {
   return y;
 }
 
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
-
-/// The multiple of 2 pi that moves angle a nearest to the middle of [lo, hi] (the window
-/// FiveBar::Inverse puts its joint angles in; the same for ranges narrower than 2 pi).
-double WindowShift(double a, double lo, double hi) {
-  return std::round((0.5 * (lo + hi) - a) / kTwoPi) * kTwoPi;
-}
-
 /// tau = J^T (F/2, Tp/2), w = J^-1 (dL0, dphi0) and q = (phi1, phi4) (IK, in the window of the
 /// joint limits) of one leg, generic in the scalar type.
 template <typename S>
@@ -61,8 +52,8 @@ bool Mapping(const kinematics::FiveBarParams& p, const S* y, S* tau, S* w, S* q)
   }
   const auto& lim = p.limits;
   // A constant shift by whole turns: the derivatives are those of the closed form.
-  phi1 = phi1 + WindowShift(kg::ValueOf(phi1), lim.phi1_min_rad, lim.phi1_max_rad);
-  phi4 = phi4 + WindowShift(kg::ValueOf(phi4), lim.phi4_min_rad, lim.phi4_max_rad);
+  phi1 = phi1 + kg::JointWindowShiftRad(kg::ValueOf(phi1), lim.phi1_min_rad, lim.phi1_max_rad);
+  phi4 = phi4 + kg::JointWindowShiftRad(kg::ValueOf(phi4), lim.phi4_min_rad, lim.phi4_max_rad);
   q[0] = phi1;
   q[1] = phi4;
   kg::Pose<S> pose;

@@ -18,11 +18,32 @@
 
 #include <cmath>
 #include <cstddef>
+#include <numbers>
 #include <type_traits>
 
 #include "wheelleg/kinematics/five_bar.hpp"
 
 namespace wheelleg::kinematics::generic {
+
+/// Slack of the joint-limit tests [rad] (IK round trips land on a limit to within rounding).
+inline constexpr double kJointLimitSlackRad = 1e-12;
+
+/// The whole-turn shift 2*pi*k [rad] that puts a joint angle into its limit window [lo, hi]:
+/// the representative angle + 2*pi*k inside the window (with kJointLimitSlackRad) if one exists,
+/// else the one nearest to the window's middle. The one owner of the joint angles' window (the
+/// IK of kinematics::FiveBar and the planner's joint rows); a constant, so adding it to a dual
+/// number keeps the derivatives of the closed form.
+inline double JointWindowShiftRad(double angle_rad, double lo_rad, double hi_rad) noexcept {
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  const auto inside = [&](double a) {
+    return a >= lo_rad - kJointLimitSlackRad && a <= hi_rad + kJointLimitSlackRad;
+  };
+  double shift = std::round((0.5 * (lo_rad + hi_rad) - angle_rad) / kTwoPi) * kTwoPi;
+  for (const double cand : {shift - kTwoPi, shift + kTwoPi}) {
+    if (inside(angle_rad + cand) && !inside(angle_rad + shift)) shift = cand;
+  }
+  return shift;
+}
 
 /// The value of a double or of a (nested) dual number.
 template <typename S>
