@@ -127,7 +127,7 @@ std::string_view ToString(ModeReason reason) noexcept {
     case R::kRecoverTimeout:
       return "recover timed out";
     case R::kRecoverNotPossible:
-      return "self-righting not possible: the hip motors cannot lever this robot up";
+      return "self-righting not possible: the motors cannot lift this robot (RecoverPlan)";
     case R::kRecoverNoProgress:
       return "self-righting made no progress within its phase time";
     case R::kEstop:

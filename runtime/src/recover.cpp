@@ -122,7 +122,15 @@ RecoverController::RecoverController(const robot::RobotConfig& robot)
     const Eigen::Vector2d t = pose.jacobian.transpose() * Eigen::Vector2d(0.0, p.hold_tp_nm);
     p.hold_joint_nm = t.cwiseAbs().maxCoeff();
   }
-  p.feasible = reachable && p.hold_joint_nm <= p.joint_limit_nm;
+  p.lever_feasible = reachable && p.hold_joint_nm <= p.joint_limit_nm;
+  // The catch: the wheels turn the legs (lying horizontal) up about the axles, lifting the hips.
+  const double wheel_limit_nm = std::min(robot.motor(sides[0], LegJoint::kWheel).torque_limit_nm,
+                                         robot.motor(sides[1], LegJoint::kWheel).torque_limit_nm);
+  p.lift_leg_length_m = lo;
+  p.lift_moment_nm = (dyn_.body_mass_kg * lo + dyn_.leg_mass_kg * 0.5 * lo) * g;
+  p.wheel_lift_nm = 2.0 * wheel_limit_nm;
+  p.catch_feasible = p.lift_moment_nm <= p.wheel_lift_nm;
+  p.feasible = p.lever_feasible && p.catch_feasible;
   // Joint PD: the limit at 0.3 rad of error; damping ratio 0.7 on the wheel (half its mass) at
   // L_tip as the inertia one hip moves (both hips share a leg's swing: half each).
   p.kp_nm_per_rad = p.joint_limit_nm / 0.3;
@@ -132,6 +140,13 @@ RecoverController::RecoverController(const robot::RobotConfig& robot)
 }
 
 std::string_view RecoverController::status() const noexcept {
+  if (phase_ == RecoverPhase::kFailed && failure_ == ModeReason::kRecoverNotPossible) {
+    return plan_.lever_feasible
+               ? "self-righting not possible: the wheel motors cannot lift the hips over the "
+                 "axles (RecoverPlan lift_moment_nm > wheel_lift_nm)"
+               : "self-righting not possible: the hip motors cannot lever this robot up "
+                 "(RecoverPlan hold_joint_nm > joint_limit_nm)";
+  }
   if (phase_ == RecoverPhase::kFailed) return ToString(failure_);
   if (phase_ == RecoverPhase::kWaitUpright) {
     return pose_ == FallenPose::kSide

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string_view>
 
 #include "wheelleg/robot/robot_config.hpp"
 #include "wheelleg/runtime/mode_machine.hpp"
@@ -54,8 +55,32 @@ TEST(RecoverPlan, HoldTorqueIsHalfTheWeightAtTheTipLengthAndWithinTheMotors) {
     EXPECT_LE(p.tip_leg_length_m, robot.control.leg_length_range_m[1]);
     EXPECT_NEAR(p.hold_tp_nm, c.half_mass_kg * c.g * p.tip_leg_length_m, 1e-9);
     EXPECT_GT(p.swing_reach_rad, 0.5);
-    EXPECT_TRUE(p.feasible);
+    EXPECT_TRUE(p.lever_feasible);
     EXPECT_LE(p.hold_joint_nm, p.joint_limit_nm);
+  }
+}
+
+// The catch bound, hand arithmetic from the robot files: the legs horizontal at the shortest
+// operating length L (control.leg_length_range_m[0]), body CoM at the hips, leg CoM at mid-leg:
+// the weight's moment about the axles (m_body L + m_legs L / 2) g against 2 x the wheel limit.
+// dm: (1.44 x 0.088 + 0.045 x 0.044) x 9.8 = 1.26126 N*m <= 2 x 1.0: possible.
+// rm: (10.6 x 0.158 + 1.2 x 0.079) x 9.81 = 17.359776 N*m > 2 x 5.0: not possible.
+TEST(RecoverPlan, CatchNeedsTheWheelsToLiftTheHipsOverTheAxles) {
+  struct Case {
+    const char* file;
+    double lift_nm, wheels_nm;
+    bool possible;
+  };
+  for (const Case& c : {Case{"config/dm_balance.yaml", 1.26126, 2.0, true},
+                        Case{"config/rm_infantry.yaml", 17.359776, 10.0, false}}) {
+    SCOPED_TRACE(c.file);
+    const robot::RobotConfig robot = robot::LoadRobotConfig(c.file);
+    const RecoverController rc(robot);
+    const RecoverPlan& p = rc.plan();
+    EXPECT_NEAR(p.lift_moment_nm, c.lift_nm, 1e-9);
+    EXPECT_NEAR(p.wheel_lift_nm, c.wheels_nm, 1e-12);
+    EXPECT_EQ(p.catch_feasible, c.possible);
+    EXPECT_EQ(p.feasible, c.possible);
   }
 }
 
@@ -81,8 +106,29 @@ TEST(RecoverPlan, TooWeakHipsRefuseFrontAndBackAtOnce) {
   rc.Start(Lying(kPi / 2, 0.0, 0.0));
   EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
   EXPECT_EQ(rc.failure(), ModeReason::kRecoverNotPossible);
+  EXPECT_NE(rc.status().find("hip motors"), std::string_view::npos) << rc.status();
   const RecoverOutput out = rc.Step(Lying(kPi / 2, 0.0, 0.002));
   EXPECT_TRUE(out.damping);
+  rc.Start(Lying(0.0, 1.3, 0.0));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kWaitUpright);
+}
+
+// rm_infantry's wheels cannot lift its hips (the catch bound above): front and back fail at the
+// first cycle, no torque, the status naming the wheels; its side pose still waits for a person.
+TEST(RecoverPlan, WeakWheelsRefuseFrontAndBackAtOnceNamingTheWheels) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/rm_infantry.yaml");
+  RecoverController rc(robot);
+  ASSERT_TRUE(rc.plan().lever_feasible);
+  for (const double pitch : {kPi / 2, -kPi / 2}) {
+    rc.Start(Lying(pitch, 0.0, 0.0));
+    EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
+    EXPECT_EQ(rc.failure(), ModeReason::kRecoverNotPossible);
+    EXPECT_NE(rc.status().find("wheel motors"), std::string_view::npos) << rc.status();
+    const RecoverOutput out = rc.Step(Lying(pitch, 0.0, 0.002));
+    EXPECT_TRUE(out.damping);
+    EXPECT_EQ(out.hip_torque_nm[0].cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ(out.hip_torque_nm[1].cwiseAbs().maxCoeff(), 0.0);
+  }
   rc.Start(Lying(0.0, 1.3, 0.0));
   EXPECT_EQ(rc.phase(), RecoverPhase::kWaitUpright);
 }

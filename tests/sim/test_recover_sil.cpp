@@ -44,6 +44,7 @@ struct Outcome {
   double peak_hip_nm = 0.0, peak_wheel_nm = 0.0;  ///< commanded, while in recover
   double hip_limit_nm = 0.0, wheel_limit_nm = 0.0;
   double max_wait_torque_nm = 0.0;  ///< any command while waiting to be set upright
+  int recover_cycles = 0;           ///< control cycles spent in kRecover
   runtime::FallenPose pose = runtime::FallenPose::kUpright;
   RecoverPhase first_phase = RecoverPhase::kInactive;
   runtime::ModeTransition last;
@@ -67,6 +68,7 @@ Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s) {
       o.first_phase = rc.phase();
     }
     if (m == Mode::kRecover) {
+      ++o.recover_cycles;
       for (const auto& side : sil->rt->commands()) {
         o.peak_hip_nm = std::max({o.peak_hip_nm, std::abs(side[0]), std::abs(side[1])});
         o.peak_wheel_nm = std::max(o.peak_wheel_nm, std::abs(side[2]));
@@ -106,8 +108,9 @@ class RecoverSil : public ::testing::TestWithParam<Param> {};
 
 // Expected per preset and pose (docs/runtime.md section 18 has the reasons):
 //   dm_balance front / back: self-rights (tip, lever, catch), stands up and balances;
-//   rm_infantry front / back: the catch rotates the body back over; recover stops (damping,
-//     "made no progress") and the robot is left fallen, never flailing (loop closed < 1 mm);
+//   rm_infantry front / back: its wheels cannot lift its hips over the axles (RecoverPlan's catch
+//     bound, 17.4 > 10 N*m): refused at the first cycle ("not possible", damping), left fallen;
+//     before that bound it tried for about 2 s and the catch turned the body back over;
 //   side (both; the model settles upside down): waits with zero torque, set upright at 2 s,
 //     stands up and balances.
 // The SIL bridge as the scenario runner has it (ideal IMU, SilBridgeOptions defaults).
@@ -143,7 +146,7 @@ TEST_P(RecoverSil, SelfRightsOrStopsWithItsReason) {
   }
   EXPECT_EQ(o.pose, pose == NamedPose::kLyingFront ? runtime::FallenPose::kFront
                                                    : runtime::FallenPose::kBack);
-  EXPECT_EQ(o.first_phase, RecoverPhase::kTip);
+  EXPECT_EQ(o.first_phase, preset == "dm_balance" ? RecoverPhase::kTip : RecoverPhase::kFailed);
   if (preset == "dm_balance") {
     EXPECT_GT(o.recover_complete_s, 0.0);
     EXPECT_GT(o.balance_s, 0.0);
@@ -152,7 +155,11 @@ TEST_P(RecoverSil, SelfRightsOrStopsWithItsReason) {
   } else {
     EXPECT_EQ(sil.mode(), Mode::kFallen);
     EXPECT_EQ(o.last.from, Mode::kRecover);
-    EXPECT_EQ(o.last.reason, ModeReason::kRecoverNoProgress);
+    // The catch bound (RecoverPlan): refused at the first cycle, no torque, no flailing.
+    EXPECT_EQ(o.last.reason, ModeReason::kRecoverNotPossible);
+    // One cycle in recover (the commands there are the runtime's joint damping), then fallen.
+    std::printf("%s: %d control cycle(s) in recover\n", preset.c_str(), o.recover_cycles);
+    EXPECT_LE(o.recover_cycles, 2);
   }
 }
 

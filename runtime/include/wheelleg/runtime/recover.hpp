@@ -29,10 +29,14 @@
 ///    sagittal plane only): kWaitUpright, damping on every joint, until a person sets the robot
 ///    upright: |phi_s| < 0.3 and |lat| < 0.3 with body rates < 0.5 rad/s for kUprightHold_s,
 ///    then done (-> stand_up). The overall recover timeout (ModeConfig) bounds the wait.
-/// 4. Feasibility (constructor, RecoverPlan): the hip torque to hold half the robot's weight at
-///    the tip length with the leg horizontal, mapped to the joints by J^T, against the motors'
-///    limits. A robot that cannot fails every front/back recover at once with
-///    kRecoverNotPossible (no flailing).
+/// 4. Feasibility (constructor, RecoverPlan), two static torque bounds, both necessary:
+///    the lever: the hip torque to hold half the robot's weight at the tip length with the leg
+///    horizontal, mapped to the joints by J^T, against the hip motors' limits; the catch: the
+///    moment of the body's and legs' weight about the wheel axles with the legs horizontal at
+///    the shortest operating length (body CoM at the hips, leg CoM at mid-leg: the smallest arm
+///    any catch can use), against both wheel motors' limits. A robot that fails either fails
+///    every front/back recover at once with kRecoverNotPossible (no flailing); status() names
+///    which bound.
 ///
 /// Real time: Start and Step are noexcept, allocate nothing and lock nothing.
 
@@ -81,13 +85,18 @@ struct Tilt {
 
 /// Derived at construction from the robot file (docs/runtime.md section 18 has the numbers).
 struct RecoverPlan {
-  double tip_leg_length_m = 0.0;  ///< L_tip: the operating length with the widest hip swing
-  double swing_reach_rad = 0.0;   ///< |phi0 - pi/2| reachable at L_tip within the joint limits
-  double hold_tp_nm = 0.0;        ///< per leg: half the robot's weight at L_tip (upper bound)
-  double hold_joint_nm = 0.0;     ///< the larger hip torque of J^T (0, hold_tp) at the tip pose
-  double joint_limit_nm = 0.0;    ///< the smaller hip motor torque_limit_nm
-  bool feasible = false;          ///< hold_joint_nm <= joint_limit_nm and the pose reachable
-  double kp_nm_per_rad = 0.0;     ///< joint PD
+  double tip_leg_length_m = 0.0;   ///< L_tip: the operating length with the widest hip swing
+  double swing_reach_rad = 0.0;    ///< |phi0 - pi/2| reachable at L_tip within the joint limits
+  double hold_tp_nm = 0.0;         ///< per leg: half the robot's weight at L_tip (upper bound)
+  double hold_joint_nm = 0.0;      ///< the larger hip torque of J^T (0, hold_tp) at the tip pose
+  double joint_limit_nm = 0.0;     ///< the smaller hip motor torque_limit_nm
+  bool lever_feasible = false;     ///< hold_joint_nm <= joint_limit_nm and the pose reachable
+  double lift_leg_length_m = 0.0;  ///< the shortest operating leg length (control range)
+  double lift_moment_nm = 0.0;     ///< (m_body L + m_legs L/2) g at lift_leg_length_m
+  double wheel_lift_nm = 0.0;      ///< 2 x the smaller wheel motor torque_limit_nm
+  bool catch_feasible = false;     ///< lift_moment_nm <= wheel_lift_nm
+  bool feasible = false;           ///< lever_feasible && catch_feasible
+  double kp_nm_per_rad = 0.0;      ///< joint PD
   double kd_nm_s_per_rad = 0.0;
 };
 
@@ -97,9 +106,13 @@ struct RecoverInput {
   bool imu_ok = false;  ///< fresh and finite
   double roll_rad = 0.0, pitch_rad = 0.0;
   double gyro_x_radps = 0.0, gyro_y_radps = 0.0;
-  bool joints_ok = false;                       ///< every hip motor fresh and finite
-  std::array<kinematics::JointVector, 2> q{};   ///< (phi1, phi4) per side [rad], joint sense
-  std::array<kinematics::JointVector, 2> dq{};  ///< rates [rad/s]
+  bool joints_ok = false;  ///< every hip motor fresh and finite
+  // Eigen vectors are not zeroed by {}: every array member is initialized explicitly.
+  std::array<kinematics::JointVector, 2> q{
+      kinematics::JointVector::Zero(),
+      kinematics::JointVector::Zero()};  ///< (phi1, phi4) per side [rad], joint sense
+  std::array<kinematics::JointVector, 2> dq{kinematics::JointVector::Zero(),
+                                            kinematics::JointVector::Zero()};  ///< rates [rad/s]
   // For kCatch's completion (from the runtime's estimate; valid false: not done).
   bool estimate_valid = false;
   double phi_rad = 0.0;
@@ -109,7 +122,9 @@ struct RecoverInput {
 };
 
 struct RecoverOutput {
-  std::array<kinematics::JointVector, 2> hip_torque_nm{};  ///< (T1, T2) per side
+  /// (T1, T2) per side; zero unless a phase commands them (Eigen vectors are not zeroed by {}).
+  std::array<kinematics::JointVector, 2> hip_torque_nm{kinematics::JointVector::Zero(),
+                                                       kinematics::JointVector::Zero()};
   bool use_balance = false;  ///< kCatch: the runtime's balance law commands instead
   bool damping = false;      ///< kFailed: the runtime's joint damping instead
   bool zero_torque = false;  ///< kWaitUpright: every torque zero
@@ -153,7 +168,8 @@ class RecoverController {
   double upright_since_s_ = -1.0;
   std::array<double, 2> theta_ref_{};  ///< kSwing: the ramped world leg angle per side
   std::array<double, 2> l_ref_{};      ///< kTip: the ramped leg length per side
-  std::array<kinematics::JointVector, 2> q_hold_{};
+  std::array<kinematics::JointVector, 2> q_hold_{kinematics::JointVector::Zero(),
+                                                 kinematics::JointVector::Zero()};
   double last_now_s_ = 0.0;
 };
 
