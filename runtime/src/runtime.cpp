@@ -835,6 +835,10 @@ void Runtime::FillRecord(std::int64_t now_ns) noexcept {
   r.mpc_fallbacks = counters_.mpc_plans_unusable;
   r.mode_policy = static_cast<std::uint64_t>(modes_.policy(now_s));
   r.mode_fault = static_cast<std::uint64_t>(modes_.safe_stop_reason());
+  // Enum codes: FallenPose, RecoverPhase (recover.hpp), JumpPhase (jump_executor.hpp).
+  r.recover_pose = static_cast<std::uint64_t>(recover_.pose());
+  r.recover_phase = static_cast<std::uint64_t>(recover_.phase());
+  r.jump_phase = static_cast<std::uint64_t>(jump_.phase());
   r.ctrl_source = static_cast<std::uint64_t>(source_);
   r.ctrl_blend = blend_;
   r.ctrl_t_nm = u_[0];

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <tuple>
@@ -45,6 +46,8 @@ struct Outcome {
   double hip_limit_nm = 0.0, wheel_limit_nm = 0.0;
   double max_wait_torque_nm = 0.0;  ///< any command while waiting to be set upright
   int recover_cycles = 0;           ///< control cycles spent in kRecover
+  int log_mismatches = 0;           ///< cycles whose log record disagrees with the controller
+  unsigned logged_phases = 0;       ///< bit i: RecoverPhase i seen in the cycle log
   runtime::FallenPose pose = runtime::FallenPose::kUpright;
   RecoverPhase first_phase = RecoverPhase::kInactive;
   runtime::ModeTransition last;
@@ -69,6 +72,13 @@ Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s) {
     }
     if (m == Mode::kRecover) {
       ++o.recover_cycles;
+      // The cycle log carries the recover's pose and phase (enum codes of recover.hpp).
+      const runtime::CycleRecord& rec = sil->rt->last_record();
+      if (rec.recover_phase != static_cast<std::uint64_t>(rc.phase()) ||
+          rec.recover_pose != static_cast<std::uint64_t>(rc.pose())) {
+        ++o.log_mismatches;
+      }
+      o.logged_phases |= 1u << rec.recover_phase;
       for (const auto& side : sil->rt->commands()) {
         o.peak_hip_nm = std::max({o.peak_hip_nm, std::abs(side[0]), std::abs(side[1])});
         o.peak_wheel_nm = std::max(o.peak_wheel_nm, std::abs(side[2]));
@@ -147,7 +157,12 @@ TEST_P(RecoverSil, SelfRightsOrStopsWithItsReason) {
   EXPECT_EQ(o.pose, pose == NamedPose::kLyingFront ? runtime::FallenPose::kFront
                                                    : runtime::FallenPose::kBack);
   EXPECT_EQ(o.first_phase, preset == "dm_balance" ? RecoverPhase::kTip : RecoverPhase::kFailed);
+  EXPECT_EQ(o.log_mismatches, 0);
   if (preset == "dm_balance") {
+    // Tip, lever (swing) and catch each logged (the phases the dm self-righting goes through).
+    for (const RecoverPhase ph : {RecoverPhase::kTip, RecoverPhase::kSwing, RecoverPhase::kCatch}) {
+      EXPECT_TRUE(o.logged_phases & (1u << static_cast<unsigned>(ph))) << ToString(ph);
+    }
     EXPECT_GT(o.recover_complete_s, 0.0);
     EXPECT_GT(o.balance_s, 0.0);
     EXPECT_LT(o.balance_s, 5.0);

@@ -102,7 +102,10 @@ namespace wheelleg::runtime {
   X(ref_leg_length_m, "m", f)        \
   X(pred_theta_rad, "rad", f)        \
   X(pred_dx_mps, "m/s", f)           \
-  X(pred_phi_rad, "rad", f)
+  X(pred_phi_rad, "rad", f)          \
+  X(recover_pose, "1", u)            \
+  X(recover_phase, "1", u)           \
+  X(jump_phase, "1", u)
 
 #define WHEELLEG_FIELD_TYPE_f double
 #define WHEELLEG_FIELD_TYPE_u std::uint64_t
