@@ -187,11 +187,14 @@ JumpCommand JumpExecutor::Step(double now_s, const JumpMeasurement& m) noexcept 
     // Or the legs have reached the plan's lift-off length while extending: the wheel leaves the
     // ground there in the plan; held longer, the last node's push force over-extends them.
     const planner::TrackingSample end = tracking_.Sample(0, planned);
-    const bool stretched = late && m.leg_length_rate_mps > 0.0 &&
-                           m.leg_length_m >= end.state_ref(PlanarIndex::kLegLength);
+    const bool at_length = m.leg_length_m >= end.state_ref(PlanarIndex::kLegLength);
+    const bool stretched = late && m.leg_length_rate_mps > 0.0 && at_length;
     const bool late_off = late && (force < config_.touch_down_above_n || stretched);
-    const bool off = finite ? (below_cycles_ >= config_.lift_off_cycles || late_off)
-                            : (!m.on_ground[0] && !m.on_ground[1]);
+    // Before the planned push end a force drop is a lift-off only with the legs at the plan's
+    // lift-off length: shorter, the push still presses the wheel down and the drop is the wheel
+    // bouncing (MuJoCo, dm_balance: 2 cycles off the floor at 0.148 of 0.1725 m) or noise.
+    const bool early_off = below_cycles_ >= config_.lift_off_cycles && (late || at_length);
+    const bool off = finite ? (early_off || late_off) : (!m.on_ground[0] && !m.on_ground[1]);
     if (off && t >= config_.min_push_fraction * planned) {
       events_.lift_off_s = below_cycles_ > 0 ? below_since_s_ : now_s;
       events_.lifted_off = true;

@@ -64,14 +64,18 @@ struct Trace {
   double flight_first_t = -1.0;  ///< phase_time_s() of the first flight cycle
 };
 
-/// Runs the executor from t = 0 with force(t) [N, summed] for up to 3 s of 2 ms cycles.
-Trace RunJump(JumpExecutor* ex, const std::function<double(double)>& force) {
+/// Runs the executor from t = 0 with force(t) [N, summed] for up to 3 s of 2 ms cycles; the
+/// other measured entries those of `m` (default: the plan's start).
+Trace RunJump(JumpExecutor* ex, const std::function<double(double)>& force,
+              const JumpMeasurement& m = OnPlan(0, 0.0, 40.0)) {
   Trace tr;
   ex->Start(0.0, OnPlan(0, 0.0, 40.0));
   JumpPhase last = JumpPhase::kPush;
   for (int i = 1; i < 1500; ++i) {
     const double now = i * kDt;
-    const JumpCommand c = ex->Step(now, OnPlan(0, 0.0, force(now)));
+    JumpMeasurement mi = m;
+    mi.normal_force_n[0] = mi.normal_force_n[1] = 0.5 * force(now);
+    const JumpCommand c = ex->Step(now, mi);
     if (c.phase != last) {
       if (c.phase == JumpPhase::kFlight) {
         tr.lift_off_s = now;
@@ -116,15 +120,22 @@ TEST(JumpExecutor, PhasesSwitchOnTheDetectedEventsAndTheClockIsReAnchored) {
 
 TEST(JumpExecutor, EarlyLiftOffStartsTheFlightEarlyAndAGlitchIsNotALiftOff) {
   const double push = Tracking().phase_duration_s(0);
+  // The legs at the plan's lift-off length (not extending: the kinematic lift-off after the
+  // planned push does not apply), so an early drop of the force is a lift-off.
+  JumpMeasurement at_length = OnPlan(0, push, 40.0);
+  at_length.leg_length_rate_mps = 0.0;
   JumpExecutor ex;
   ex.Load(Tracking(), Config());
   // One cycle below the threshold at 0.7 push (shorter than the 2-cycle hold), then a real lift-off
   // at 0.8 push.
   const double glitch = 0.7 * push, off = 0.8 * push;
-  const Trace tr = RunJump(&ex, [&](double t) {
-    if (std::abs(t - glitch) < 0.5 * kDt) return 0.0;
-    return t >= off && t < off + 0.15 ? 0.0 : 40.0;
-  });
+  const Trace tr = RunJump(
+      &ex,
+      [&](double t) {
+        if (std::abs(t - glitch) < 0.5 * kDt) return 0.0;
+        return t >= off && t < off + 0.15 ? 0.0 : 40.0;
+      },
+      at_length);
   // Before the planned push end: detected after the 2-cycle hold, the flight clock from the
   // first cycle below the threshold.
   EXPECT_NEAR(ex.events().lift_off_s, off + 0.5 * kDt, 0.5 * kDt + 1e-9);
@@ -135,10 +146,39 @@ TEST(JumpExecutor, EarlyLiftOffStartsTheFlightEarlyAndAGlitchIsNotALiftOff) {
   JumpExecutor ex2;
   ex2.Load(Tracking(), Config());
   const double early = 0.2 * push;
-  const Trace tr2 =
-      RunJump(&ex2, [&](double t) { return t >= early && t < early + 0.01 ? 0.0 : 40.0; });
+  const Trace tr2 = RunJump(
+      &ex2, [&](double t) { return t >= early && t < early + 0.01 ? 0.0 : 40.0; }, at_length);
   EXPECT_LT(tr2.lift_off_s, 0.0);  // never in flight: the 40 N after it end in the timeout
   EXPECT_EQ(tr2.outcome, JumpOutcome::kLiftOffTimeout);
+}
+
+TEST(JumpExecutor, AForceDropWithTheLegsShortOfTheLiftOffLengthIsABounceNotALiftOff) {
+  // Before the planned push end, with the legs shorter than the plan's lift-off length, the push
+  // still presses the wheel on the ground: a drop of the support force is the wheel bouncing (in
+  // MuJoCo dm_balance's wheel left the floor for 2 cycles at L0 = 0.148 m of the plan's
+  // 0.1725 m), not the lift-off. Legs at the length of 0.8 of the push, extending; the force 0 N
+  // for 5 cycles (longer than the 2-cycle hold) from 0.7 push, then 40 N until 10 ms after the
+  // planned push, then 0 N: the lift-off is the first cycle of the late drop (below the 20 N
+  // touch-down threshold after the planned push), not the early one.
+  const double push = Tracking().phase_duration_s(0);
+  const JumpMeasurement short_legs = OnPlan(0, 0.8 * push, 40.0);
+  ASSERT_LT(short_legs.leg_length_m, OnPlan(0, push, 40.0).leg_length_m);
+  ASSERT_GT(short_legs.leg_length_rate_mps, 0.0);
+  const double bounce = 0.7 * push, off = push + 0.01;
+  JumpExecutor ex;
+  ex.Load(Tracking(), Config());
+  const Trace tr = RunJump(
+      &ex,
+      [&](double t) {
+        if (t >= bounce && t < bounce + 5 * kDt) return 0.0;
+        return t >= off && t < off + 0.15 ? 0.0 : 40.0;
+      },
+      short_legs);
+  constexpr double kEps = 1e-9;
+  // The first 2 ms cycle at or after `off`, in flight the same cycle (late: no hold).
+  EXPECT_NEAR(ex.events().lift_off_s, off + 0.5 * kDt, 0.5 * kDt + kEps);
+  EXPECT_NEAR(tr.lift_off_s, ex.events().lift_off_s, kEps);
+  EXPECT_GT(tr.lift_off_s, push);
 }
 
 TEST(JumpExecutor, LegsAtThePlansLiftOffLengthAfterThePlannedPushAreALiftOff) {

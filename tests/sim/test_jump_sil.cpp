@@ -487,12 +487,13 @@ TEST(HighestJumpScenario, RmInfantryReaches90PercentOfThePlannedApex) {
   EXPECT_GE(r.jump_executed_rise_m, 0.9 * r.jump_planned_rise_m);
 }
 
-// DISABLED: dm_balance's highest jump is planned and executed but reaches 82 % of the planned CoM
-// rise (measured at the merge: executed 0.1091 m of the planned 0.1336 m; needed 90 %).
-// Enable when it passes.
-TEST(HighestJumpScenario, DISABLED_DmBalanceReaches90PercentOfThePlannedApex) {
+// Failed (82 %: executed 0.1091 m of the planned 0.1336 m) while a 2-cycle bounce of the wheel
+// at L0 = 0.148 m (the plan lifts off at 0.1725 m) was taken for the lift-off and cut the push;
+// since the early force lift-off needs the legs at the plan's lift-off length: 104 %.
+TEST(HighestJumpScenario, DmBalanceReaches90PercentOfThePlannedApex) {
   const ScenarioResult r = RunHighestJump("config/dm_balance.yaml");
   EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_GE(r.jump_executed_rise_m, 0.9 * r.jump_planned_rise_m);
 }
 
 }  // namespace

@@ -11,8 +11,13 @@
 ///           (estimation/support_force.hpp) below lift_off_below_n for lift_off_cycles cycles
 ///           (when that sum is not finite: both off-ground detectors off ground; the detectors
 ///           are not used otherwise, their 30 ms hold is a large part of a flight); accepted once t
-///           >= min_push_fraction of the planned push (earlier: estimate noise). Early lift-off:
-///           the flight starts early. From the planned push end on, the force below
+///           >= min_push_fraction of the planned push (earlier: estimate noise). Early lift-off
+///           (before the planned push end): the flight starts early, but only with the legs at
+///           least at the plan's lift-off length (the last push node's L0); shorter, the push
+///           still presses the wheel down and the force drop is a bounce of the wheel (measured
+///           in MuJoCo: dm_balance's wheel off the floor for 2 cycles at L0 = 0.148 m, the plan
+///           lifting off at 0.1725 m; taken for the lift-off it cut the push and the jump reached
+///           82 % of the planned CoM rise) or noise. From the planned push end on, the force below
 ///           touch_down_above_n for one cycle is a lift-off (the estimate lags the unloading by
 ///           its derivative filter; measured in MuJoCo, waiting for the 25 % threshold let the
 ///           legs over-extend by centimetres). Late (the force still above that): the last push
