@@ -2,8 +2,8 @@
 # length, and on `request: jump` the runtime executes the plan of config/tasks/highest_jump_{robot}
 # .yaml (apex maximised; re-planned here from and back to that leg length). Success: the CoM rise
 # (MuJoCo's truth) at least 90 % of the planned one, balanced again within 1 s of the touch-down.
-# On this branch the planner does not solve the highest-jump task (docs/planner.md "Not done"):
-# the run is refused with the planner's status ("planner.task ...: the plan was not accepted").
+# Measured (docs/sim.md "Highest jump"): rm_infantry 0.3859 of 0.3876 m (99.6 %), dm_balance
+# 0.1393 of 0.1336 m (104 %). A plan the planner does not accept refuses the run with its status.
 description: Stand up, squat to the shortest legs, jump the highest planned jump, balance again.
 duration_s: 7.0
 start:

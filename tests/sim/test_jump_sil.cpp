@@ -474,7 +474,7 @@ TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
 ScenarioResult RunHighestJump(const std::string& robot_file) {
   const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
   const Scenario sc = LoadScenario("scenarios/highest_jump.yaml", robot);
-  const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+  ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
   std::printf("scenario highest_jump %s: %s; CoM rise planned %.4f executed %.4f m\n",
               robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
               r.jump_executed_rise_m);
