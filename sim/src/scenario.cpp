@@ -423,9 +423,15 @@ std::string TerrainXml(const std::vector<ScenarioBump>& bumps) {
   std::ostringstream o;
   o.precision(std::numeric_limits<double>::max_digits10);
   for (const auto& b : bumps) {
-    const double hx = 0.5 * b.length_m, hz = 0.5 * b.height_m;
-    o << "    <geom name=\"bump_" << b.name << "\" type=\"box\" pos=\"" << b.x_m + hx << " 0 " << hz
-      << "\" size=\"" << hx << " 2 " << hz
+    // At least as deep as long, the part below the floor hidden: MuJoCo 2.2's cylinder-box
+    // contact (MPR) searches along the line between the geom centres; for a flat box (the 10 m x
+    // 0.08 m step) that line leaves through the end face once a wheel, d from that face, is
+    // pressed more than (hz + R)(d + R) / (hx + R) into the top (2.5 mm for dm_balance 6.6 cm past
+    // its step's face): the contact then pushes along x and its friction does not hold the wheel
+    // (docs/sim.md "Step-up"). With hz >= hx the bound is >= d + R: the top for any press < R.
+    const double hx = 0.5 * b.length_m, hz = std::max(0.5 * b.height_m, hx);
+    o << "    <geom name=\"bump_" << b.name << "\" type=\"box\" pos=\"" << b.x_m + hx << " 0 "
+      << b.height_m - hz << "\" size=\"" << hx << " 2 " << hz
       << "\" rgba=\"0.35 0.6 0.35 1\" contype=\"0\" conaffinity=\"1\" condim=\"3\"/>\n";
   }
   return o.str();

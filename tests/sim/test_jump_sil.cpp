@@ -460,13 +460,14 @@ TEST(StepUpScenario, ShippedStepUpScenarioPassesOnRmInfantry) {
   EXPECT_LE(r.jump_balanced_after_s, 1.0);
 }
 
-// DISABLED: dm_balance's step-up (0.08 m) is executed but does not pass (docs/sim.md
-// "Step-up"): its plan pitches the body +0.45 rad in the push and lands at -0.46 rad 4-5 cm past
-// the step's edge; executed, the wheel lands on the step top within 2 cm of the plan's touch-down
-// x, then the landing's braking rolls it back off the edge and it falls. Enable when it passes.
-TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
+// dm_balance onto its 0.08 m step, the same criteria. It failed before the terrain box was made
+// as deep as long (TerrainXml): on the flat 10 m box MuJoCo's cylinder-box contact flipped to the
+// face's normal after the landing (the wheel spun free at up to 350 rad/s and was pushed back
+// off the step top).
+TEST(StepUpScenario, ShippedStepUpScenarioPassesOnDmBalance) {
   const ScenarioResult r = RunStepUp("config/dm_balance.yaml");
   EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_LE(r.jump_balanced_after_s, 1.0);
 }
 
 // The highest jump executed (issue 11: at least 90 % of the planned apex,
@@ -474,7 +475,7 @@ TEST(StepUpScenario, DISABLED_ShippedStepUpScenarioPassesOnDmBalance) {
 ScenarioResult RunHighestJump(const std::string& robot_file) {
   const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
   const Scenario sc = LoadScenario("scenarios/highest_jump.yaml", robot);
-  const ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
+  ScenarioResult r = RunScenario(robot, sc, RuntimeControllerFactory());
   std::printf("scenario highest_jump %s: %s; CoM rise planned %.4f executed %.4f m\n",
               robot.name.c_str(), r.success ? "PASS" : r.failure.c_str(), r.jump_planned_rise_m,
               r.jump_executed_rise_m);

@@ -1,12 +1,15 @@
 // Scenario files (scenarios/*.yaml): strict parsing, robot-independent values, the terrain they
 // add to the model, the operator script, and the success criteria on hand-made samples.
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
 #include <cmath>
 #include <string>
 
 #include "sim_test_util.hpp"
 #include "wheelleg/common/config_section.hpp"
+#include "wheelleg/sim/mjcf_model.hpp"
+#include "wheelleg/sim/mujoco_plant.hpp"
 #include "wheelleg/sim/scenario.hpp"
 #include "wheelleg/sim/scenario_runner.hpp"
 
@@ -156,12 +159,48 @@ TEST(Scenario, FindScenarioFileTakesAPathOrAShippedNameAndListsTheNamesOtherwise
   EXPECT_THROW((void)FindScenarioFile("missing/x.yaml", {"scenarios"}), common::ConfigError);
 }
 
+// A wheel pressed into the top of a long step near its face gets the top's contact (normal up,
+// depth the press), not one toward the face. dm_balance (R = 0.0603 m) on a 10 m x 0.08 m step
+// (the step-up scenario's), the axle d = 0.066 m past the face, the tyre 4 mm into the top. MuJoCo
+// 2.2's cylinder-box contact (MPR) searches along the line between the geom centres; for the flat
+// box (half sizes hx = 5, hz = 0.04) that line leaves through the face beyond a press of
+// (hz + R)(d + R) / (hx + R) = 0.1003 * 0.1263 / 5.0603 = 2.5 mm (hand calculation), and the flat
+// box gave here a normal tilted 0.28 toward x (measured); the deep box's line leaves through the
+// top.
+TEST(Scenario, AWheelPressedIntoALongStepTopGetsTheTopsContact) {
+  const robot::RobotConfig& robot = Dm();
+  const double radius = robot.dynamics.wheel_radius_m;
+  ASSERT_DOUBLE_EQ(radius, 0.0603);
+  const ScenarioBump step{"step", 0.5, 10.0, 0.08};
+  MujocoPlant plant =
+      MujocoPlant::FromXml(AddTerrain(GenerateMjcf(robot), {step}, "generated"), robot, "t");
+  const double press_m = 0.004;
+  ASSERT_EQ(plant.Reset(InitialPose{0.12, 0.0, 0.0, 0.5 + 0.066, 0.08 - press_m}), SimStatus::kOk);
+  ASSERT_EQ(plant.Step1(), SimStatus::kOk);
+  const mjModel* m = plant.model();
+  const mjData* d = plant.data();
+  const int bump = mj_name2id(m, mjOBJ_GEOM, "bump_step");
+  ASSERT_GE(bump, 0);
+  int contacts = 0;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (c.geom1 != bump && c.geom2 != bump) continue;
+    ++contacts;
+    EXPECT_GT(std::abs(c.frame[2]), 0.99) << "normal " << c.frame[0] << " " << c.frame[2];
+    EXPECT_NEAR(c.dist, -press_m, 0.001);
+  }
+  EXPECT_EQ(contacts, 2);  // one per tyre
+}
+
 TEST(Scenario, BumpsBecomeBoxesOnTheGroundOfTheModel) {
   ScenarioBump b{"kerb", 0.6, 0.1, 0.01};
   const std::string xml = TerrainXml({b});
-  // Centre at x = 0.6 + 0.1 / 2, z = 0.01 / 2; half sizes 0.05, 2 (across the track), 0.005.
+  // Centre at x = 0.6 + 0.1 / 2; half sizes 0.05, 2 (across the track) and 0.05 deep (as deep as
+  // long): top at 0.01, centre at z = 0.01 - 0.05 = -0.04 (below the floor).
   EXPECT_NE(xml.find("name=\"bump_kerb\" type=\"box\" pos=\"0.65"), std::string::npos) << xml;
+  EXPECT_NE(xml.find(" 0 -0.04"), std::string::npos) << xml;
   EXPECT_NE(xml.find("size=\"0.05"), std::string::npos) << xml;
+  EXPECT_NE(xml.find(" 2 0.05"), std::string::npos) << xml;
   const std::string model = AddTerrain(GenerateMjcf(Dm()), {b}, "generated");
   const MujocoPlant plant = MujocoPlant::FromXml(model, Dm(), "generated");
   EXPECT_NE(plant.xml().find("bump_kerb"), std::string::npos);

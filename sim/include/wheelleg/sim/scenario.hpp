@@ -103,7 +103,8 @@ struct ScenarioCriteria {
 };
 
 /// A box on the ground (a bump to roll over): along x from x_m to x_m + length_m, height_m high,
-/// across the whole track. Added to the model (TerrainXml).
+/// across the whole track. Added to the model (TerrainXml; there it reaches below the floor, at
+/// least as deep as long, for a well-conditioned wheel contact).
 struct ScenarioBump {
   std::string name;
   double x_m = 0.0;
