@@ -100,6 +100,33 @@ Json PlanJson(const PlanRun& r) {
   return j;
 }
 
+/// What a reader of plan.json needs to execute it (sim/plan_file.hpp): the robot it was planned
+/// for and the task's geometry and start / end values.
+void AppendRobotAndTask(const robot::RobotConfig& robot, const std::string& task_file,
+                        const planner::JumpTask& t, Json* j) {
+  const auto& d = robot.dynamics;
+  (*j)["robot"] = {{"name", robot.name},
+                   {"file", robot.file},
+                   {"wheel_radius_m", d.wheel_radius_m},
+                   {"total_mass_kg", d.body_mass_kg + d.leg_mass_kg + d.wheel_mass_kg}};
+  const char* kind = t.obstacle == planner::ObstacleKind::kStep    ? "step"
+                     : t.obstacle == planner::ObstacleKind::kBar   ? "bar"
+                     : t.obstacle == planner::ObstacleKind::kLedge ? "ledge"
+                                                                   : "none";
+  (*j)["task_file"] = task_file;
+  (*j)["task_spec"] = {{"name", t.name},
+                       {"obstacle", kind},
+                       {"obstacle_x_m", t.obstacle_x_m},
+                       {"obstacle_height_m", t.obstacle_height_m},
+                       {"obstacle_depth_m", t.obstacle_depth_m},
+                       {"push_ground_m", t.push_ground_m},
+                       {"landing_ground_m", t.landing_ground_m},
+                       {"start_leg_length_m", t.start_leg_length_m},
+                       {"end_leg_length_m", t.end_leg_length_m},
+                       {"start_speed_mps", t.start_speed_mps},
+                       {"end_speed_mps", t.end_speed_mps}};
+}
+
 void WriteCsv(const std::string& path, const PlanRun& r) {
   const planner::JumpPlan& plan = *r.plan;
   std::ofstream f(path);
@@ -300,6 +327,7 @@ int RunPlan(Args args, std::ostream& out, std::ostream& err) {
     std::ofstream f(cl.Get("out"));
     if (!f) throw std::runtime_error("plan: cannot write --out " + cl.Get("out"));
     Json j = PlanJson(run);
+    AppendRobotAndTask(robot, cl.Get("task"), task, &j);
     AppendTrackingGains(planner.model(), plan, robot.limits, task.leg_force_max_n, &j);
     f << j.dump(1) << '\n';
   }

@@ -23,4 +23,6 @@ endif()
 # test (the onboard runtime) + cycle log, with the success criteria (docs/sim.md "Scenarios").
 wheelleg_add_module(sim_scenario
   SOURCES src/scenario.cpp src/scenario_eval.cpp src/scenario_runner.cpp src/scenario_runtime.cpp
-  PUBLIC_DEPS wheelleg::sim wheelleg::runtime wheelleg::common)
+          src/plan_file.cpp
+  PUBLIC_DEPS wheelleg::sim wheelleg::runtime wheelleg::common
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

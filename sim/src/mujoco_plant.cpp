@@ -789,4 +789,23 @@ double MujocoPlant::FloorNormalForce() const noexcept {
   return total;
 }
 
+double MujocoPlant::GeomNormalForce(int geom_id) const noexcept {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  if (geom_id < 0 || geom_id >= m->ngeom) return 0.0;
+  double total = 0.0;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (c.geom1 != geom_id && c.geom2 != geom_id) continue;
+    mjtNum f[6];
+    mj_contactForce(m, d, i, f);
+    total += f[0];
+  }
+  return total;
+}
+
+int MujocoPlant::GeomId(const std::string& name) const {
+  return mj_name2id(model_.get(), mjOBJ_GEOM, name.c_str());
+}
+
 }  // namespace wheelleg::sim

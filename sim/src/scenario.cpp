@@ -10,6 +10,7 @@
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/common/range.hpp"
 #include "wheelleg/planner/jump_planner.hpp"
+#include "wheelleg/sim/plan_file.hpp"
 
 namespace wheelleg::sim {
 namespace {
@@ -105,7 +106,17 @@ void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Sc
       }
       const bool start = c.String(k, {"start", "end"}) == "start";
       if (speed) {
-        cmd.forward_speed_mps = start ? plan->start_speed_mps : plan->end_speed_mps;
+        const double v = start ? plan->start_speed_mps : plan->end_speed_mps;
+        // The runtime clamps the operator's speed at its limit: the plan would start from (or
+        // balance take over at) a speed other than the plan's.
+        if (std::abs(v) > robot.control.max_speed_mps) {
+          c.Fail(k, c.String(k),
+                 "the task's " + std::string(start ? "start" : "end") + " speed " +
+                     common::FormatNumber(v) +
+                     " m/s is above the runtime's speed limit control.speed.max_mps " +
+                     common::FormatNumber(robot.control.max_speed_mps) + " m/s of " + robot.file);
+        }
+        cmd.forward_speed_mps = v;
       } else {
         const double l = start ? plan->start_leg_length_task_m : plan->end_leg_length_task_m;
         const auto& range = robot.control.leg_length_range_m;
@@ -227,6 +238,10 @@ void ReadCriteria(const ConfigSection& root, Scenario* sc) {
   if (s.Has("max_landed_height_error_m")) {
     c.max_landed_height_error_m = s.Number("max_landed_height_error_m", Range::Positive(1.0));
   }
+  c.no_bar_contact = s.BoolOr("no_bar_contact", false);
+  if (s.Has("min_bar_clearance_m")) {
+    c.min_bar_clearance_m = s.Number("min_bar_clearance_m", Range::Closed(-1.0, 1.0));
+  }
   if (c.fall_expected && c.final_mode && *c.final_mode != runtime::Mode::kFallen) {
     s.Fail("final_mode", std::string(runtime::ToString(*c.final_mode)),
            "must be fallen (or absent) when fall_expected is true");
@@ -249,6 +264,7 @@ namespace {
 /// (scenario.hpp ScenarioPlanner): the one place that turns task geometry into terrain.
 void PlaceTaskTerrain(const ConfigSection& root, const planner::JumpTask& task, Scenario* sc) {
   ScenarioPlanner& p = *sc->planner;
+  const std::string& source = p.plan_file.empty() ? p.task_file : p.plan_file;
   for (const auto& cmd : sc->commands) {
     if (cmd.request == runtime::ModeRequest::kJump && cmd.at_x_m) {
       p.origin_x_m = *cmd.at_x_m;
@@ -257,15 +273,16 @@ void PlaceTaskTerrain(const ConfigSection& root, const planner::JumpTask& task, 
   }
   if (task.obstacle == planner::ObstacleKind::kNone) return;
   if (task.push_ground_m != 0.0) {
-    root.Fail("planner", p.task_file, "the simulator's floor is the push ground: push_m must be 0");
+    root.Fail("planner", source, "the simulator's floor is the push ground: push_m must be 0");
   }
   if (std::isnan(p.origin_x_m)) {
     root.Fail("commands", "(no position-triggered jump)",
-              "the task " + p.task_file +
+              "the task " + source +
                   " has an obstacle placed relative to the jump's start: give the `request: "
                   "jump` command as at_x_m (the axle position where the plan starts)");
   }
-  constexpr double kStepLength_m = 10.0;  // the step top: long enough to roll on after landing
+  constexpr double kStepLength_m = 10.0;   // the step top: long enough to roll on after landing
+  constexpr double kBehindStart_m = 10.0;  // the ledge's platform behind the start (x = 0)
   ScenarioBump b;
   switch (task.obstacle) {
     case planner::ObstacleKind::kStep:
@@ -275,10 +292,29 @@ void PlaceTaskTerrain(const ConfigSection& root, const planner::JumpTask& task, 
       b = {"task_bar", p.origin_x_m + task.obstacle_x_m, task.obstacle_depth_m,
            task.obstacle_height_m};
       break;
-    case planner::ObstacleKind::kLedge:
+    case planner::ObstacleKind::kLedge: {
+      // The start platform (the push ground) down to the floor (the landing ground): the task's
+      // frame is raised by its height, the robot starts on it.
+      const double edge_x = p.origin_x_m + task.obstacle_x_m;
+      if (!(edge_x > 0.5)) {
+        root.Fail("commands", common::FormatNumber(p.origin_x_m),
+                  "the ledge's edge (jump at_x_m + the task's obstacle x_m = " +
+                      common::FormatNumber(edge_x) +
+                      " m) must be more than 0.5 m ahead of the start (x = 0): the robot starts "
+                      "on the platform");
+      }
+      if (IsLying(sc->start.pose) || sc->set_upright_at_s) {
+        root.Fail("start", "(ledge task)",
+                  "a ledge task starts standing or sitting on its platform (no lying pose, no "
+                  "set_upright_at_s)");
+      }
+      b = {"task_ledge", -kBehindStart_m, edge_x + kBehindStart_m, -task.landing_ground_m};
+      p.origin_z_m = -task.landing_ground_m;
+      sc->start.ground_height_m = p.origin_z_m;
+      break;
+    }
     case planner::ObstacleKind::kNone:
-      root.Fail("planner", p.task_file,
-                "a ledge task (a raised start platform) is not supported by the simulator yet");
+      return;
   }
   p.terrain.push_back(b);
   sc->bumps.push_back(b);
@@ -292,31 +328,59 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
   sc.name = std::filesystem::path(source_name).stem().string();
   if (const auto pl = root.OptionalSection("planner")) {
     ScenarioPlanner p;
-    std::string task = pl->String("task");
+    if (pl->Has("task") == pl->Has("plan")) {
+      pl->Fail(pl->Has("task") ? "plan" : "task", pl->Has("task") ? "(with task)" : "(missing)",
+               "give exactly one of task (a task file, planned at the start) or plan (a "
+               "plan.json written by `wheelleg plan --out`)");
+    }
+    const bool from_plan = pl->Has("plan");
+    const char* source_key = from_plan ? "plan" : "task";
+    std::string file = pl->String(source_key);
     const std::string key = "{robot}";
-    if (const auto at = task.find(key); at != std::string::npos)
-      task.replace(at, key.size(), robot.name);
+    if (const auto at = file.find(key); at != std::string::npos)
+      file.replace(at, key.size(), robot.name);
     std::error_code ec;
-    if (!std::filesystem::is_regular_file(task, ec)) {
+    if (!std::filesystem::is_regular_file(file, ec)) {
       // Relative to the scenario file's directory's parent (the source root for scenarios/).
-      const auto alt = std::filesystem::path(source_name).parent_path().parent_path() / task;
-      if (std::filesystem::path(task).is_relative() && std::filesystem::is_regular_file(alt, ec)) {
-        task = alt.string();
+      const auto alt = std::filesystem::path(source_name).parent_path().parent_path() / file;
+      if (std::filesystem::path(file).is_relative() && std::filesystem::is_regular_file(alt, ec)) {
+        file = alt.string();
       } else {
-        pl->Fail("task", task, "no such task file");
+        pl->Fail(source_key, file, from_plan ? "no such plan file" : "no such task file");
       }
     }
-    p.task_file = task;
     const auto& range = robot.control.leg_length_range_m;
     auto frac = [&](const char* k) -> std::optional<double> {
       if (!pl->Has(k)) return std::nullopt;
+      if (from_plan) {
+        pl->Fail(k, "(with plan)", "a plan file is executed as planned: no task overrides");
+      }
       return range[0] + pl->Number(k, Range::Closed(0.0, 1.0)) * (range[1] - range[0]);
     };
     p.start_leg_length_m = frac("start_leg_length_frac");
     p.end_leg_length_m = frac("end_leg_length_frac");
-    if (pl->Has("apex_rise_m")) p.apex_rise_m = pl->Number("apex_rise_m", Range::Positive(2.0));
+    if (pl->Has("apex_rise_m")) {
+      if (from_plan) {
+        pl->Fail("apex_rise_m", "(with plan)",
+                 "a plan file is executed as planned: no task overrides");
+      }
+      p.apex_rise_m = pl->Number("apex_rise_m", Range::Positive(2.0));
+    }
     pl->Finish();
-    const planner::JumpTask t = planner::JumpTask::FromFile(p.task_file);  // names its errors
+    planner::JumpTask t;
+    if (from_plan) {
+      p.plan_file = file;
+      try {
+        PlanFile pf = ReadPlanFile(file, robot);
+        t = pf.task;
+        p.plan = std::make_shared<const planner::JumpPlan>(std::move(pf.plan));
+      } catch (const ConfigError& e) {
+        throw ConfigError(source_name + ": planner.plan: " + e.what());
+      }
+    } else {
+      p.task_file = file;
+      t = planner::JumpTask::FromFile(p.task_file);  // names its errors
+    }
     p.start_leg_length_task_m = p.start_leg_length_m.value_or(t.start_leg_length_m);
     p.end_leg_length_task_m = p.end_leg_length_m.value_or(t.end_leg_length_m);
     p.start_speed_mps = t.start_speed_mps;
@@ -365,6 +429,11 @@ Scenario ParseRoot(const ConfigSection& root, const std::string& source_name,
               "max_landed_height_error_m need a planner: section");
   }
   if (jump_task) PlaceTaskTerrain(root, *jump_task, &sc);
+  if ((c.no_bar_contact || c.min_bar_clearance_m) &&
+      !(jump_task && jump_task->obstacle == planner::ObstacleKind::kBar)) {
+    root.Fail("success", c.no_bar_contact ? "no_bar_contact" : "min_bar_clearance_m",
+              "needs a planner: section with a bar task (obstacle kind bar)");
+  }
   root.Finish();
   return sc;
 }

@@ -297,8 +297,48 @@ ScenarioResult EvaluateScenario(const Scenario& sc, const std::vector<ScenarioSa
             : "touch-down " + Fmt(r.jump_landing_x_error_m) + " m from the plan's (bound " +
                   Fmt(*c.max_landing_x_error_m) + " m)");
   }
+  // Bar tasks: the robot's contact with the bar and the wheel's clearance over it (truth).
+  const ScenarioBump* bar = nullptr;
+  if (sc.planner) {
+    for (const auto& b : sc.planner->terrain) {
+      if (b.name == "task_bar") bar = &b;
+    }
+  }
+  if (bar != nullptr) {
+    r.jump_planned_clearance_m = planned.clearance_m;
+    bool started = false;
+    double force_max = 0.0, clearance = kNaN;
+    for (const auto& s : samples) {
+      force_max = std::max(force_max, s.bar_force_n);
+      started = started || s.mode == runtime::Mode::kJump;
+      if (!started) continue;
+      // Distance of the axle (x, z) to the box [x_m, x_m + length_m] x [0, height_m].
+      const double dx = std::max({bar->x_m - s.x_m, 0.0, s.x_m - (bar->x_m + bar->length_m)});
+      const double dz = std::max(s.axle_height_m - bar->height_m, 0.0);
+      const double d = std::hypot(dx, dz) - planned.wheel_radius_m;
+      clearance = std::isnan(clearance) ? d : std::min(clearance, d);
+    }
+    r.jump_bar_force_max_n = force_max;
+    r.jump_bar_clearance_m = clearance;
+    if (c.no_bar_contact) {
+      Add(&r, "no_bar_contact", force_max, 0.0, force_max <= 0.0,
+          force_max <= 0.0
+              ? "no contact with the bar"
+              : "the robot touched the bar (contact force up to " + Fmt(force_max) + " N)");
+    }
+    if (c.min_bar_clearance_m) {
+      const bool ok = !std::isnan(clearance) && clearance >= *c.min_bar_clearance_m;
+      Add(&r, "min_bar_clearance_m", clearance, *c.min_bar_clearance_m, ok,
+          std::isnan(clearance) ? "never entered jump"
+                                : "wheel clearance over the bar " + Fmt(clearance * 1e3) +
+                                      " mm (plan " + Fmt(planned.clearance_m * 1e3) +
+                                      " mm, bound " + Fmt(*c.min_bar_clearance_m * 1e3) + " mm)");
+    }
+  }
   if (sc.planner && c.max_landed_height_error_m) {
-    const double want = planned.wheel_radius_m + sc.planner->landing_ground_m;
+    // The landing ground in the world: the task's frame raised by origin_z_m (a ledge's platform).
+    const double want =
+        planned.wheel_radius_m + sc.planner->origin_z_m + sc.planner->landing_ground_m;
     const double e = std::abs(r.jump_final_axle_height_m - want);
     Add(&r, "max_landed_height_error_m", e, *c.max_landed_height_error_m,
         !std::isnan(e) && e <= *c.max_landed_height_error_m,

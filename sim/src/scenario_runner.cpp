@@ -112,12 +112,14 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
   InitialPose pose = plant.NamedInitialPose(sc.start.pose);
   pose.phi_rad += sc.start.pitch_rad;
   pose.theta_rad += sc.start.theta_rad;
+  pose.clearance_m += sc.start.ground_height_m;  // a ledge task's platform (scenario.hpp)
   const SimStatus placed =
       IsLying(sc.start.pose) ? plant.Reset(sc.start.pose) : plant.Reset(pose);  // lying: settled
   if (placed != SimStatus::kOk) {
     throw common::ConfigError(sc.file + ": start: pose not reachable on " + robot.file + ": " +
                               plant.status_message());
   }
+  const int bar_geom = plant.GeomId("bump_task_bar");  // -1: no bar task
   SilBridge bridge(&plant, robot.can, MotorJointMapOf(robot), o.bridge);
   std::vector<std::unique_ptr<drivers::MotorBus>> buses;
   SilIo io;
@@ -287,6 +289,7 @@ ScenarioResult RunScenario(const robot::RobotConfig& robot, const Scenario& sc,
       s.com_height_m = gt.com_height_m;
       s.floor_force_n = plant.FloorNormalForce();
       s.axle_height_m = gt.axle_height_m;
+      s.bar_force_n = plant.GeomNormalForce(bar_geom);
       const JointTorques& tq = bridge.applied_torques();
       for (const auto& leg : tq) {
         for (double v : {leg.hip_rear_nm, leg.hip_front_nm, leg.wheel_nm}) {

@@ -27,31 +27,43 @@ RuntimeController::RuntimeController(const robot::RobotConfig& robot, const SilI
 void RuntimeController::Prepare(const Scenario& scenario) {
   if (!scenario.planner) return;
   const ScenarioPlanner& p = *scenario.planner;
-  planner::JumpTask task = planner::JumpTask::FromFile(p.task_file);
-  if (p.start_leg_length_m) task.start_leg_length_m = *p.start_leg_length_m;
-  if (p.end_leg_length_m) task.end_leg_length_m = *p.end_leg_length_m;
-  if (p.apex_rise_m) task.apex_rise_m = *p.apex_rise_m;
   const robot::RobotConfig& robot = runtime_.robot();
-  // With the hip-motor rows (joint_constraints.hpp) as in the task tests: the plan the motors
-  // can execute.
-  planner::JumpPlanner jump(robot.dynamics, robot.limits, task, &robot.five_bar.params);
-  const planner::JumpPlan plan = jump.Solve();
-  if (!plan.accepted) {
-    throw common::ConfigError(scenario.file + ": planner.task " + p.task_file +
-                              ": the plan was not accepted (" + optim::ToString(plan.status) +
-                              ", max defect " + std::to_string(plan.max_defect) + ")");
+  const planner::PlanarModel model(robot.dynamics);
+  planner::JumpPlan solved;
+  const planner::JumpPlan* plan = p.plan.get();  // planner: {plan: FILE}, read at load
+  if (plan == nullptr) {
+    planner::JumpTask task = planner::JumpTask::FromFile(p.task_file);
+    if (p.start_leg_length_m) task.start_leg_length_m = *p.start_leg_length_m;
+    if (p.end_leg_length_m) task.end_leg_length_m = *p.end_leg_length_m;
+    if (p.apex_rise_m) task.apex_rise_m = *p.apex_rise_m;
+    // With the hip-motor rows (joint_constraints.hpp) as in the task tests: the plan the motors
+    // can execute.
+    planner::JumpPlanner jump(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+    solved = jump.Solve();
+    if (!solved.accepted) {
+      throw common::ConfigError(scenario.file + ": planner.task " + p.task_file +
+                                ": the plan was not accepted (" + optim::ToString(solved.status) +
+                                ", max defect " + std::to_string(solved.max_defect) + ")");
+    }
+    plan = &solved;
   }
-  runtime_.LoadJumpPlan(plan);
-  planned_.com_rise_m = plan.apex_height_m - jump.model().CenterOfMass(plan.states.col(0))(1);
-  for (std::size_t j = 0; j < plan.phase_index.size(); ++j) {
-    if (plan.phase_index[j] == 2) {
+  try {
+    runtime_.LoadJumpPlan(*plan);
+  } catch (const common::ConfigError& e) {
+    if (p.plan_file.empty()) throw;
+    throw common::ConfigError(scenario.file + ": planner.plan " + p.plan_file + ": " + e.what());
+  }
+  planned_.com_rise_m = plan->apex_height_m - model.CenterOfMass(plan->states.col(0))(1);
+  for (std::size_t j = 0; j < plan->phase_index.size(); ++j) {
+    if (plan->phase_index[j] == 2) {
       planned_.touch_down_dx_m =
-          plan.states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
-          plan.states(planner::PlanarIndex::kX, 0);
+          plan->states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
+          plan->states(planner::PlanarIndex::kX, 0);
       break;
     }
   }
   planned_.wheel_radius_m = robot.dynamics.wheel_radius_m;
+  planned_.clearance_m = plan->clearance_m;
 }
 
 void RuntimeController::Report(ScenarioResult* r) const {

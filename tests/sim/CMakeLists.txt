@@ -46,3 +46,11 @@ wheelleg_add_test(test_jump_sil
   DEPS wheelleg::sim wheelleg::sim_scenario wheelleg::runtime wheelleg::planner wheelleg::drivers
     wheelleg_cli
   LABELS "sim")
+# The bar and ledge tasks executed in MuJoCo, and a plan file (`wheelleg plan --out`) as a
+# scenario's planner: source (issue 11); runs the CLI to write the plan files.
+wheelleg_add_test(test_jump_terrain_sil
+  SOURCES test_jump_terrain_sil.cpp
+  DEPS wheelleg::sim wheelleg::sim_scenario wheelleg::runtime wheelleg::planner
+  LABELS "sim")
+target_compile_definitions(test_jump_terrain_sil PRIVATE WHEELLEG_CLI="$<TARGET_FILE:wheelleg>")
+add_dependencies(test_jump_terrain_sil wheelleg)

@@ -426,11 +426,12 @@ TEST(StepUpScenario, TerrainTasksNeedAPositionTriggeredJumpAndNameTheirErrors) {
   const std::string no_planner =
       error_of("description: x\nduration_s: 5\ncommands: {a: {at_s: 1.0, plan_speed: start}}\n");
   EXPECT_NE(no_planner.find("needs a planner"), std::string::npos) << no_planner;
+  // A ledge task is placed (tests/sim/test_jump_terrain_sil.cpp), but its edge must be ahead.
   const std::string ledge = error_of(
       "description: x\nduration_s: 5\nplanner: {task: \"config/tasks/ledge_{robot}.yaml\"}\n"
-      "commands: {j: {at_x_m: 1.0, request: jump}}\n");
+      "commands: {j: {at_x_m: -1.0, request: jump}}\n");
   EXPECT_NE(ledge.find("ledge"), std::string::npos) << ledge;
-  EXPECT_NE(ledge.find("not supported"), std::string::npos) << ledge;
+  EXPECT_NE(ledge.find("ahead of the start"), std::string::npos) << ledge;
   const std::string criteria =
       error_of("description: x\nduration_s: 5\nsuccess: {max_landed_height_error_m: 0.01}\n");
   EXPECT_NE(criteria.find("need a planner"), std::string::npos) << criteria;

@@ -227,6 +227,11 @@ class MujocoPlant {
   /// Sum of the normal forces of all contacts with the ground [N]: the floor and the terrain geoms
   /// on the world body (scenario bumps and steps). Valid after Step2.
   [[nodiscard]] double FloorNormalForce() const noexcept;
+  /// Sum of the normal forces of all contacts that involve the geom `geom_id` [N] (e.g. a
+  /// scenario's bar: any robot geom touching it); 0 for an id out of range. Valid after Step2.
+  [[nodiscard]] double GeomNormalForce(int geom_id) const noexcept;
+  /// The id of the geom named `name`; -1 if there is none. Configuration time.
+  [[nodiscard]] int GeomId(const std::string& name) const;
 
   [[nodiscard]] double time_s() const;
   [[nodiscard]] double timestep_s() const;

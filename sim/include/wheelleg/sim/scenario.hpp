@@ -17,10 +17,12 @@
 /// Configuration time only.
 
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "wheelleg/planner/jump_planner.hpp"
 #include "wheelleg/robot/robot_config.hpp"
 #include "wheelleg/runtime/mode_machine.hpp"
 #include "wheelleg/sim/mujoco_plant.hpp"
@@ -34,6 +36,9 @@ struct ScenarioStart {
   NamedPose pose = NamedPose::kStanding;
   double pitch_rad = 0.0;  ///< body pitch phi, > 0 nose up (added to the named pose)
   double theta_rad = 0.0;  ///< leg angle (dynamics convention)
+  /// World height of the ground under the start [m]: 0 (the floor) unless the planner's task is
+  /// a ledge, whose raised platform the robot starts on (ScenarioPlanner::origin_z_m). Not a key.
+  double ground_height_m = 0.0;
 };
 
 /// One timed operator command. Only the values present change; the others keep their previous
@@ -100,6 +105,13 @@ struct ScenarioCriteria {
   /// Jump onto terrain: |axle height at the end - (wheel radius + the task's landing ground)| [m]
   /// (on the step top, not fallen off it or back down).
   std::optional<double> max_landed_height_error_m;
+  /// Jump over a bar (needs a bar task): true: no contact of any robot geom with the bar's geom
+  /// in any control cycle (MuJoCo's contacts, ScenarioSample::bar_force_n).
+  bool no_bar_contact = false;
+  /// Jump over a bar: the wheel's clearance over the bar (MuJoCo truth: distance from the axle to
+  /// the bar's box in the x-z plane minus the wheel radius, the minimum after the request) at
+  /// least this [m].
+  std::optional<double> min_bar_clearance_m;
 };
 
 /// A box on the ground (a bump to roll over): along x from x_m to x_m + length_m, height_m high,
@@ -119,9 +131,20 @@ struct ScenarioBump {
 /// relative to the plan's start, x = 0 of the task = the `at_x_m` of the scenario's position-
 /// triggered `request: jump` command (the one owner of the placement; a jump onto terrain must be
 /// position-triggered). The geometry comes from the task file only (obstacle x_m / height_m /
-/// depth_m, ground landing_m): ScenarioPlanner::terrain, added to Scenario::bumps at load.
+/// depth_m, ground landing_m): ScenarioPlanner::terrain, added to Scenario::bumps at load. A
+/// step: a box from the face on, landing_m high; a bar: a box x_m .. x_m + depth_m, height_m
+/// high; a ledge: the start platform, a box -landing_m high from behind the robot's start to
+/// the edge (origin_x_m + obstacle x_m): the robot starts on it (ScenarioStart::ground_height_m)
+/// and the task's frame is raised by it (origin_z_m), the landing ground is the floor.
+///
+/// Source: `task: FILE` (planned by the controller's Prepare) or `plan: FILE`, a plan.json
+/// written by `wheelleg plan --out` (plan_file.hpp: read at load, checked against the robot, the
+/// same plan executed without solving; no *_leg_length_frac / apex_rise_m overrides with it).
 struct ScenarioPlanner {
   std::string task_file;  ///< resolved path (`{robot}` in the file's value: the robot's name)
+  std::string plan_file;  ///< resolved path of `plan:` ("" with `task:`)
+  /// The plan read from plan_file (nullptr with `task:`): shared, a Scenario is copied.
+  std::shared_ptr<const planner::JumpPlan> plan;
   std::optional<double> start_leg_length_m;  ///< task override (from *_leg_length_frac)
   std::optional<double> end_leg_length_m;
   std::optional<double> apex_rise_m;
@@ -133,6 +156,8 @@ struct ScenarioPlanner {
   double landing_ground_m = 0.0;  ///< the task's landing ground (+h onto a step)
   /// World x of the plan's start (the position-triggered jump's at_x_m); NaN: a jump in place.
   double origin_x_m = std::numeric_limits<double>::quiet_NaN();
+  /// World height of the task's push ground [m] (0; a ledge: its platform's top).
+  double origin_z_m = 0.0;
   std::vector<ScenarioBump> terrain;  ///< the task's obstacle in the world (also in bumps)
 };
 

@@ -61,6 +61,8 @@ struct PlannedJump {
   /// Axle x of the touch-down (the first landing node) relative to the plan's start [m].
   double touch_down_dx_m = std::numeric_limits<double>::quiet_NaN();
   double wheel_radius_m = std::numeric_limits<double>::quiet_NaN();  ///< for the landed height
+  /// The plan's wheel clearance over the obstacle (JumpPlan::clearance_m; NaN: no obstacle).
+  double clearance_m = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The controller under test. Step() runs one control cycle at the bridge clock now_ns: it reads
@@ -136,6 +138,8 @@ struct ScenarioSample {
   double com_height_m = 0.0;                  ///< whole-robot CoM above the ground (truth)
   double floor_force_n = 0.0;  ///< total ground (floor + terrain) contact normal force (truth)
   double axle_height_m = 0.0;  ///< mean axle height above z = 0 (truth)
+  /// Normal force of the contacts with the task's bar geom (bump_task_bar; 0 without one) [N].
+  double bar_force_n = 0.0;
 };
 
 struct CriterionResult {
@@ -203,6 +207,12 @@ struct ScenarioResult {  // NOLINT(clang-analyzer-optin.performance.Padding)
   double jump_landing_x_error_m = std::numeric_limits<double>::quiet_NaN();  ///< truth - plan
   double jump_final_axle_height_m = std::numeric_limits<double>::quiet_NaN();
   double jump_peak_torque_nm = std::numeric_limits<double>::quiet_NaN();  ///< any joint, in kJump
+  /// Bar tasks: the wheel's smallest clearance over the bar after the request (truth: distance of
+  /// the axle to the bar's box in x-z minus the wheel radius) [m], the plan's (PlannedJump), and
+  /// the largest contact force of the robot on the bar [N].
+  double jump_bar_clearance_m = std::numeric_limits<double>::quiet_NaN();
+  double jump_planned_clearance_m = std::numeric_limits<double>::quiet_NaN();
+  double jump_bar_force_max_n = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The criteria of `scenario` on the monitored samples of a run (pure: no simulation).
