@@ -107,15 +107,6 @@ void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Sc
       const bool start = c.String(k, {"start", "end"}) == "start";
       if (speed) {
         const double v = start ? plan->start_speed_mps : plan->end_speed_mps;
-        // The runtime clamps the operator's speed at its limit: the plan would start from (or
-        // balance take over at) a speed other than the plan's.
-        if (std::abs(v) > robot.control.max_speed_mps) {
-          c.Fail(k, c.String(k),
-                 "the task's " + std::string(start ? "start" : "end") + " speed " +
-                     common::FormatNumber(v) +
-                     " m/s is above the runtime's speed limit control.speed.max_mps " +
-                     common::FormatNumber(robot.control.max_speed_mps) + " m/s of " + robot.file);
-        }
         cmd.forward_speed_mps = v;
       } else {
         const double l = start ? plan->start_leg_length_task_m : plan->end_leg_length_task_m;

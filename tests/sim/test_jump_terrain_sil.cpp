@@ -60,7 +60,7 @@ std::string Replaced(std::string text, const std::string& from, const std::strin
 
 /// A scratch directory of this test process.
 fs::path Scratch() {
-  const fs::path dir = fs::temp_directory_path() / ("wheelleg_terrain_" + std::to_string(getpid()));
+  fs::path dir = fs::temp_directory_path() / ("wheelleg_terrain_" + std::to_string(getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -87,10 +87,8 @@ void Print(const char* what, const std::string& robot, const ScenarioResult& r) 
 
 TEST(BarScenario, TheTasksBarIsPlacedAndTheRobotsContactWithItIsMeasured) {
   // rm_infantry's task (config/tasks/bar_rm_infantry.yaml): front 0.8 m ahead, 0.12 m high,
-  // 0.05 m deep; the jump command at 3.0 m (scenarios/bar.yaml): the bar 3.8 .. 3.85 m. The
-  // speed limit raised to the task's 1.5 m/s approach (the preset's 1.0 is refused, see below).
-  robot::RobotConfig rm = robot::LoadRobotConfig(kRm);
-  rm.control.max_speed_mps = 1.6;
+  // 0.05 m deep; the jump command at 3.0 m (scenarios/bar.yaml): the bar 3.8 .. 3.85 m.
+  const robot::RobotConfig rm = robot::LoadRobotConfig(kRm);
   const Scenario sc = LoadScenario("scenarios/bar.yaml", rm);
   ASSERT_TRUE(sc.planner.has_value());
   ASSERT_EQ(sc.bumps.size(), 1u);
@@ -191,18 +189,20 @@ TEST(BarScenario, BarCriteriaNeedABarTaskAndTheApproachMustBeWithinTheSpeedLimit
   EXPECT_NE(no_planner.find("min_bar_clearance_m"), std::string::npos) << no_planner;
   // rm_infantry's bar task approaches at 1.5 m/s (jump-planning.md section 8, task 3 A); the
   // preset's runtime limits the speed to control.speed.max_mps = 1.0 m/s (config/rm_infantry.yaml):
-  // the shipped scenario is refused, naming the command, the speed and the limit.
+  // the shipped scenario loads (every shipped scenario parses on both presets) but its run is
+  // refused before the first cycle, naming the task, the speed and the limit.
   const robot::RobotConfig rm = robot::LoadRobotConfig(kRm);
-  std::string too_fast;
+  const Scenario sc = LoadScenario("scenarios/bar.yaml", rm);
+  std::string too_fast = "no error";
   try {
-    (void)LoadScenario("scenarios/bar.yaml", rm);
-    too_fast = "no error";
+    (void)RunScenario(rm, sc, RuntimeControllerFactory());
   } catch (const common::ConfigError& e) {
     too_fast = e.what();
   }
-  EXPECT_NE(too_fast.find("commands.approach.plan_speed"), std::string::npos) << too_fast;
-  EXPECT_NE(too_fast.find("1.5"), std::string::npos) << too_fast;
-  EXPECT_NE(too_fast.find("control.speed.max_mps"), std::string::npos) << too_fast;
+  EXPECT_NE(too_fast.find("planner.task config/tasks/bar_rm_infantry.yaml"), std::string::npos)
+      << too_fast;
+  EXPECT_NE(too_fast.find("start speed 1.5 m/s"), std::string::npos) << too_fast;
+  EXPECT_NE(too_fast.find("control.speed.max_mps 1 m/s"), std::string::npos) << too_fast;
 }
 
 TEST(BarScenario, ShippedBarScenarioPassesOnDmBalance) {
@@ -216,8 +216,8 @@ TEST(BarScenario, ShippedBarScenarioPassesOnDmBalance) {
 }
 
 // rm_infantry's bar task needs a 1.5 m/s approach, above the preset's speed limit (1.0 m/s, the
-// shipped scenario is refused: test above). Measured with the shipped limit and the check
-// removed: the robot approaches at 1.04 m/s, the wheel hits the bar (702 N) and touches down
+// shipped scenario's run is refused: test above). Measured with the shipped limit and without the
+// check: the robot approaches at 1.04 m/s, the wheel hits the bar (702 N) and touches down
 // 0.30 m short of the plan's. With the runtime's limit raised to 1.6 m/s (only here, in memory)
 // the same scenario passes: executed as planned when the approach speed is the plan's.
 TEST(BarScenario, BarScenarioPassesOnRmInfantryWithItsSpeedLimitRaisedTo1p6) {
@@ -313,7 +313,7 @@ std::string DmJumpTaskAtShortestLegs(const fs::path& dir) {
   std::string task = ReadText("config/tasks/vertical_jump_dm_balance.yaml");
   task = Replaced(task, "start: {leg_length_m: 0.08}", "start: {leg_length_m: 0.088}");
   task = Replaced(task, "end: {leg_length_m: 0.08}", "end: {leg_length_m: 0.088}");
-  const std::string path = (dir / "vertical_jump_dm_088.yaml").string();
+  std::string path = (dir / "vertical_jump_dm_088.yaml").string();
   WriteText(path, task);
   return path;
 }
