@@ -106,8 +106,7 @@ void ReadCommands(const ConfigSection& root, const robot::RobotConfig& robot, Sc
       }
       const bool start = c.String(k, {"start", "end"}) == "start";
       if (speed) {
-        const double v = start ? plan->start_speed_mps : plan->end_speed_mps;
-        cmd.forward_speed_mps = v;
+        cmd.forward_speed_mps = start ? plan->start_speed_mps : plan->end_speed_mps;
       } else {
         const double l = start ? plan->start_leg_length_task_m : plan->end_leg_length_task_m;
         const auto& range = robot.control.leg_length_range_m;

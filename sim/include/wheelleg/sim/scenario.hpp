@@ -12,8 +12,9 @@
 /// are accepted too.
 ///
 /// Parsing is strict (common::ConfigSection): an unknown key, a missing required key, a value out
-/// of range, events out of the run's time, a `planner:` task file that does not exist, or jump
-/// criteria without `planner:` throws common::ConfigError naming the file and the dotted key.
+/// of range, events out of the run's time, a `planner:` task or plan file that does not exist (or
+/// a plan file that is malformed or of another robot: plan_file.hpp), or jump criteria without
+/// `planner:` throws common::ConfigError naming the file and the dotted key.
 /// Configuration time only.
 
 #include <limits>
