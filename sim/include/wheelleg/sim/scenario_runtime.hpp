@@ -29,9 +29,11 @@ class RuntimeController final : public SilController {
     return &runtime_.mpc_plans();
   }
   void Report(ScenarioResult* result) const override;
-  /// `planner:`: the task file (with the scenario's overrides) planned by
-  /// planner::VerticalJumpPlanner and loaded with Runtime::LoadJumpPlan. Throws
-  /// common::ConfigError naming the task when it cannot be read or its plan is not accepted.
+  /// `planner:`: the task file (with the scenario's overrides) planned by planner::JumpPlanner,
+  /// or the plan read from the scenario's plan file, loaded with Runtime::LoadJumpPlan. Throws
+  /// common::ConfigError naming the task / plan file when it cannot be read, its plan is not
+  /// accepted or not loadable, or its start or end speed is above control.speed.max_mps (the
+  /// runtime could not approach at the plan's speed).
   void Prepare(const Scenario& scenario) override;
   [[nodiscard]] PlannedJump Planned() const override { return planned_; }
   [[nodiscard]] const runtime::Runtime& runtime() const { return runtime_; }
