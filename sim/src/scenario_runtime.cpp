@@ -1,7 +1,9 @@
 #include "wheelleg/sim/scenario_runtime.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
+#include <utility>
 
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/planner/jump_planner.hpp"
@@ -27,31 +29,58 @@ RuntimeController::RuntimeController(const robot::RobotConfig& robot, const SilI
 void RuntimeController::Prepare(const Scenario& scenario) {
   if (!scenario.planner) return;
   const ScenarioPlanner& p = *scenario.planner;
-  planner::JumpTask task = planner::JumpTask::FromFile(p.task_file);
-  if (p.start_leg_length_m) task.start_leg_length_m = *p.start_leg_length_m;
-  if (p.end_leg_length_m) task.end_leg_length_m = *p.end_leg_length_m;
-  if (p.apex_rise_m) task.apex_rise_m = *p.apex_rise_m;
   const robot::RobotConfig& robot = runtime_.robot();
-  // With the hip-motor rows (joint_constraints.hpp) as in the task tests: the plan the motors
-  // can execute.
-  planner::JumpPlanner jump(robot.dynamics, robot.limits, task, &robot.five_bar.params);
-  const planner::JumpPlan plan = jump.Solve();
-  if (!plan.accepted) {
-    throw common::ConfigError(scenario.file + ": planner.task " + p.task_file +
-                              ": the plan was not accepted (" + optim::ToString(plan.status) +
-                              ", max defect " + std::to_string(plan.max_defect) + ")");
+  // The runtime clamps the operator's speed at its limit: a plan that starts (or ends) faster
+  // cannot be executed as planned (the approach would reach the plan's x = 0 slower).
+  const std::pair<const char*, double> speeds[] = {{"start", p.start_speed_mps},
+                                                   {"end", p.end_speed_mps}};
+  for (const auto& [which, v] : speeds) {
+    if (std::abs(v) > robot.control.max_speed_mps) {
+      const std::string source =
+          p.plan_file.empty() ? "planner.task " + p.task_file : "planner.plan " + p.plan_file;
+      throw common::ConfigError(scenario.file + ": " + source + ": the plan's " + which +
+                                " speed " + common::FormatNumber(v) +
+                                " m/s is above the runtime's speed limit control.speed.max_mps " +
+                                common::FormatNumber(robot.control.max_speed_mps) + " m/s of " +
+                                robot.file + ": it cannot be executed as planned");
+    }
   }
-  runtime_.LoadJumpPlan(plan);
-  planned_.com_rise_m = plan.apex_height_m - jump.model().CenterOfMass(plan.states.col(0))(1);
-  for (std::size_t j = 0; j < plan.phase_index.size(); ++j) {
-    if (plan.phase_index[j] == 2) {
+  const planner::PlanarModel model(robot.dynamics);
+  planner::JumpPlan solved;
+  const planner::JumpPlan* plan = p.plan.get();  // planner: {plan: FILE}, read at load
+  if (plan == nullptr) {
+    planner::JumpTask task = planner::JumpTask::FromFile(p.task_file);
+    if (p.start_leg_length_m) task.start_leg_length_m = *p.start_leg_length_m;
+    if (p.end_leg_length_m) task.end_leg_length_m = *p.end_leg_length_m;
+    if (p.apex_rise_m) task.apex_rise_m = *p.apex_rise_m;
+    // With the hip-motor rows (joint_constraints.hpp) as in the task tests: the plan the motors
+    // can execute.
+    planner::JumpPlanner jump(robot.dynamics, robot.limits, task, &robot.five_bar.params);
+    solved = jump.Solve();
+    if (!solved.accepted) {
+      throw common::ConfigError(scenario.file + ": planner.task " + p.task_file +
+                                ": the plan was not accepted (" + optim::ToString(solved.status) +
+                                ", max defect " + std::to_string(solved.max_defect) + ")");
+    }
+    plan = &solved;
+  }
+  try {
+    runtime_.LoadJumpPlan(*plan);
+  } catch (const common::ConfigError& e) {
+    if (p.plan_file.empty()) throw;
+    throw common::ConfigError(scenario.file + ": planner.plan " + p.plan_file + ": " + e.what());
+  }
+  planned_.com_rise_m = plan->apex_height_m - model.CenterOfMass(plan->states.col(0))(1);
+  for (std::size_t j = 0; j < plan->phase_index.size(); ++j) {
+    if (plan->phase_index[j] == 2) {
       planned_.touch_down_dx_m =
-          plan.states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
-          plan.states(planner::PlanarIndex::kX, 0);
+          plan->states(planner::PlanarIndex::kX, static_cast<Eigen::Index>(j)) -
+          plan->states(planner::PlanarIndex::kX, 0);
       break;
     }
   }
   planned_.wheel_radius_m = robot.dynamics.wheel_radius_m;
+  planned_.clearance_m = plan->clearance_m;
 }
 
 void RuntimeController::Report(ScenarioResult* r) const {
