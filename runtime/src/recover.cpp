@@ -159,6 +159,7 @@ std::string_view RecoverController::status() const noexcept {
 void RecoverController::Enter(RecoverPhase p, double now_s) noexcept {
   phase_ = p;
   phase_since_s_ = now_s;
+  lifted_since_s_ = -1.0;
 }
 
 void RecoverController::Fail(ModeReason why, double now_s) noexcept {
@@ -264,8 +265,11 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
           phi0 = kPi / 2 + theta_ref_[s];
           kinematics::FiveBarPose fk;
           if (kinematics::HasResult(five_bar_.Forward(in.q[s], &fk))) {
+            // And the body levered up: the legs' world angle at or below the horizontal (with
+            // the body still nose down the hips reach their target with the legs in the air).
+            const double theta_world = fk.phi0_rad - kPi / 2 - t.phi_s_rad;
             swung = swung && std::abs(theta_ref_[s] - target) < 1e-9 &&
-                    std::abs(fk.phi0_rad - phi0) < 0.1;
+                    std::abs(fk.phi0_rad - phi0) < 0.1 && std::abs(theta_world) < kPi / 2;
           } else {
             swung = false;
           }
@@ -291,8 +295,17 @@ RecoverOutput RecoverController::Step(const RecoverInput& in) noexcept {
       const bool caught = in.estimate_valid && std::abs(in.phi_rad) < 0.2 &&
                           std::abs(in.theta_rad[0]) < 0.3 && std::abs(in.theta_rad[1]) < 0.3 &&
                           std::abs(in.phi_rate_radps) < 1.0 && std::abs(in.theta_rate_radps) < 1.0;
+      // Lifted: the body off its edge and the legs under it (the classification's upright test).
+      const bool lifted = in.estimate_valid && std::abs(in.phi_rad) < 0.3 &&
+                          std::abs(in.theta_rad[0]) < 0.5 && std::abs(in.theta_rad[1]) < 0.5;
+      if (lifted && lifted_since_s_ < 0.0) lifted_since_s_ = in.now_s;
+      // Two limits: the lift within kCatchTime_s of the catch start, then the settle test within
+      // kCatchSettleTime_s of the lift (the balance law's leg swing decays over about 1 s).
+      const bool over_time = lifted_since_s_ < 0.0
+                                 ? in_phase > kCatchTime_s
+                                 : in.now_s - lifted_since_s_ > kCatchSettleTime_s;
       if (!caught) upright_since_s_ = -1.0;
-      if (lost || (!caught && in_phase > kCatchTime_s)) {
+      if (lost || (!caught && over_time)) {
         Fail(ModeReason::kRecoverNoProgress, in.now_s);
         out.use_balance = false;
         out.damping = true;

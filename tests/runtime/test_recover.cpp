@@ -7,6 +7,7 @@
 #include <numbers>
 #include <string_view>
 
+#include "wheelleg/kinematics/five_bar.hpp"
 #include "wheelleg/robot/robot_config.hpp"
 #include "wheelleg/runtime/mode_machine.hpp"
 #include "wheelleg/runtime/recover.hpp"
@@ -151,6 +152,99 @@ TEST(RecoverPhases, TipWithoutProgressFailsAfterItsTime) {
   (void)rc.Step(Lying(kPi / 2, 0.0, kTipTime_s + 0.01));
   EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
   EXPECT_EQ(rc.failure(), ModeReason::kRecoverNoProgress);
+}
+
+// The lever's end needs the body levered up, not only the hips at their swing target: the legs'
+// world angle theta = phi0 - pi/2 - phi_s (recover.hpp) at or below the horizontal,
+// |theta| < pi/2. Hand values (front, the legs at the swing target phi0 - pi/2 = reach - 0.05):
+// body still nose down at phi_s = -1.2: theta = (reach - 0.05) + 1.2 (1.98 for dm's reach 0.83)
+// > pi/2, the legs up in the air: keep swinging (the SIL's failed front start caught from here);
+// body levered to phi_s = -0.7: theta = (reach - 0.05) + 0.7 (1.48) < pi/2: catch.
+TEST(RecoverPhases, LeverEndsOnlyWhenTheBodyIsLeveredUp) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  RecoverController rc(robot);
+  const double swing = rc.plan().swing_reach_rad - 0.05;
+  ASSERT_NEAR(rc.plan().swing_reach_rad, 0.83, 0.005);  // docs/runtime.md section 18 table
+  kinematics::FiveBar fb(robot.five_bar.params);
+  kinematics::JointVector q_target;
+  ASSERT_TRUE(
+      kinematics::HasResult(fb.Inverse(rc.plan().tip_leg_length_m, kPi / 2 + swing, &q_target)));
+  auto at = [&](double pitch_rad, double t_s) {
+    RecoverInput in = Lying(pitch_rad, 0.0, t_s);
+    in.q = {q_target, q_target};
+    return in;
+  };
+  // REP-103 pitch +1.2 (nose down): phi_s = -1.2, within pi/2 - 0.35 = 1.22: the lever at once.
+  rc.Start(at(1.2, 0.0));
+  ASSERT_EQ(rc.pose(), FallenPose::kFront);
+  ASSERT_EQ(rc.phase(), RecoverPhase::kSwing);
+  ASSERT_GT(swing + 1.2, kPi / 2);
+  EXPECT_FALSE(rc.Step(at(1.2, 0.002)).use_balance);
+  EXPECT_EQ(rc.phase(), RecoverPhase::kSwing);
+  ASSERT_LT(swing + 0.7, kPi / 2);
+  EXPECT_TRUE(rc.Step(at(0.7, 0.004)).use_balance);
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+  // Back (pitch -1.2, phi_s +1.2), the legs at -(reach - 0.05): theta = -1.98, the same guard.
+  ASSERT_TRUE(
+      kinematics::HasResult(fb.Inverse(rc.plan().tip_leg_length_m, kPi / 2 - swing, &q_target)));
+  rc.Start(at(-1.2, 0.0));
+  ASSERT_EQ(rc.pose(), FallenPose::kBack);
+  (void)rc.Step(at(-1.2, 0.002));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kSwing);
+  (void)rc.Step(at(-0.7, 0.004));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+}
+
+// The catch's two limits. Entered directly (upright body, legs out: theta 1.0 > 0.5). Lift
+// (|phi| < 0.3 and both |theta| < 0.5) is due within kCatchTime_s (2 s) of the catch start; once
+// lifted, the settle test (|phi| < 0.2, |theta| < 0.3, rates < 1 rad/s, for kCaughtHold_s 0.2 s)
+// is due within kCatchSettleTime_s (2 s) of the lift. Hand timeline: lift at 1.5 s, the leg
+// still swinging (dtheta 1.3 rad/s, the SIL's measured front catch): still catching at 2.1 s
+// (the single 2 s limit failed here), at 3.49 s too (1.99 s after the lift), failed at 3.51 s.
+RecoverInput Catching(double t_s, double phi_rad, double theta_rad, double dtheta_radps) {
+  RecoverInput in = Lying(0.0, 0.0, t_s);
+  in.estimate_valid = true;
+  in.phi_rad = phi_rad;
+  in.theta_rad = {theta_rad, theta_rad};
+  in.theta_rate_radps = dtheta_radps;
+  return in;
+}
+
+TEST(RecoverPhases, CatchHasALiftLimitThenASettleLimitFromTheLift) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  RecoverController rc(robot);
+  rc.Start(Catching(0.0, 0.0, 1.0, 0.0));
+  ASSERT_EQ(rc.phase(), RecoverPhase::kCatch);
+  EXPECT_TRUE(rc.Step(Catching(1.0, -0.4, 1.0, 0.0)).use_balance);  // not lifted yet
+  EXPECT_TRUE(rc.Step(Catching(1.5, 0.1, 0.4, 1.3)).use_balance);   // lifted: 0.1 < 0.3, 0.4 < 0.5
+  EXPECT_TRUE(rc.Step(Catching(2.1, 0.0, 0.25, 1.3)).use_balance);  // swinging: not settled
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+  EXPECT_TRUE(rc.Step(Catching(3.49, 0.0, -0.25, 1.3)).use_balance);
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+  const RecoverOutput out = rc.Step(Catching(3.51, 0.0, 0.25, 1.3));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
+  EXPECT_EQ(rc.failure(), ModeReason::kRecoverNoProgress);
+  EXPECT_TRUE(out.damping);
+}
+
+TEST(RecoverPhases, CatchThatNeverLiftsFailsAtItsTimeAndOneThatSettlesIsDone) {
+  const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  RecoverController rc(robot);
+  rc.Start(Catching(0.0, 0.0, 1.0, 0.0));
+  ASSERT_EQ(rc.phase(), RecoverPhase::kCatch);
+  (void)rc.Step(Catching(1.99, 0.0, 0.6, 0.0));  // theta 0.6 > 0.5: not lifted
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+  (void)rc.Step(Catching(2.01, 0.0, 0.6, 0.0));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kFailed);
+  EXPECT_EQ(rc.failure(), ModeReason::kRecoverNoProgress);
+  // Lifted at 1.9 s, settled from 2.5 s: done after kCaughtHold_s (0.2 s) at 2.7 s.
+  rc.Start(Catching(0.0, 0.0, 1.0, 0.0));
+  (void)rc.Step(Catching(1.9, 0.0, 0.4, 1.3));
+  (void)rc.Step(Catching(2.5, 0.0, 0.1, 0.5));
+  (void)rc.Step(Catching(2.69, 0.0, 0.1, 0.5));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kCatch);
+  (void)rc.Step(Catching(2.71, 0.0, 0.1, 0.5));
+  EXPECT_EQ(rc.phase(), RecoverPhase::kDone);
 }
 
 // Side: zero torque while lying; upright within 0.3 rad with rates < 1 rad/s for kUprightHold_s

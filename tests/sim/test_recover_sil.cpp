@@ -42,6 +42,7 @@ bool StartLying(RuntimeSil* sil, NamedPose pose) {
 struct Outcome {
   double recover_complete_s = -1.0;  ///< transition recover -> stand_up
   double balance_s = -1.0;
+  double catch_start_s = -1.0;                    ///< first cycle in kCatch
   double peak_hip_nm = 0.0, peak_wheel_nm = 0.0;  ///< commanded, while in recover
   double hip_limit_nm = 0.0, wheel_limit_nm = 0.0;
   double max_wait_torque_nm = 0.0;  ///< any command while waiting to be set upright
@@ -53,8 +54,8 @@ struct Outcome {
   runtime::ModeTransition last;
 };
 
-/// Recover requested at 0.2 s; optionally set upright at upright_s; runs until `end_s`.
-Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s) {
+/// Recover requested at request_s; optionally set upright at upright_s; runs until `end_s`.
+Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s, double request_s = 0.2) {
   Outcome o;
   const auto& robot = sil->rig.robot;
   o.hip_limit_nm =
@@ -71,6 +72,9 @@ Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s) {
       o.first_phase = rc.phase();
     }
     if (m == Mode::kRecover) {
+      if (rc.phase() == RecoverPhase::kCatch && o.catch_start_s < 0.0) {
+        o.catch_start_s = sil->now_s();
+      }
       ++o.recover_cycles;
       // The cycle log carries the recover's pose and phase (enum codes of recover.hpp).
       const runtime::CycleRecord& rec = sil->rt->last_record();
@@ -95,7 +99,7 @@ Outcome RunRecover(RuntimeSil* sil, double end_s, double upright_s) {
   const int n = static_cast<int>(std::lround(end_s / sil->rig.plant.timestep_s()));
   for (int i = 0; i < n; ++i) {
     const double t = sil->now_s() - t0;
-    if (!requested && t >= 0.2) {
+    if (!requested && t >= request_s) {
       sil->op.command.request = runtime::ModeRequest::kRecover;
       requested = true;
     }
@@ -185,28 +189,48 @@ std::string Name(const ::testing::TestParamInfo<Param>& info) {
                                                                  : "_side");
 }
 
-// dm_balance front is not in this list: see DISABLED_FrontSelfRightingIsFragile.
 INSTANTIATE_TEST_SUITE_P(PresetsAndPoses, RecoverSil,
-                         ::testing::Values(Param{"dm_balance", NamedPose::kLyingBack},
+                         ::testing::Values(Param{"dm_balance", NamedPose::kLyingFront},
+                                           Param{"dm_balance", NamedPose::kLyingBack},
                                            Param{"dm_balance", NamedPose::kLyingSide},
                                            Param{"rm_infantry", NamedPose::kLyingFront},
                                            Param{"rm_infantry", NamedPose::kLyingBack},
                                            Param{"rm_infantry", NamedPose::kLyingSide}),
                          Name);
 
-// Known defect, disabled with what it exposes: dm_balance's front self-righting is fragile. The
-// scenario runner's run of scenarios/recover_front.yaml self-rights (balance at 2.8 s, the
-// ScenarioSil ctest), but this rig (its own bring-up, so a few ms different start) fails: the
-// catch does not lift the body, recover stops with "no progress", and the five-bar loop opens to
-// 7 mm in the attempt. The back pose self-rights in both.
-TEST(RecoverSil, DISABLED_FrontSelfRightingIsFragile) {
+// dm_balance front over a family of starts: the recover request at 0.15 to 0.4 s after the
+// bring-up (the robot lies longer with idle motors first), with the ideal IMU of the scenario
+// runner and with the realistic one (noise, bias, one step of delay). Each self-rights, stands up
+// and balances, with the five-bar loop closed (< 1 mm) and every command within its motor's limit.
+// This replaces DISABLED_FrontSelfRightingIsFragile (docs/runtime.md section 18 "Front
+// self-righting, robustness"): of these 12 starts, the realistic-IMU one at 0.269 s failed with
+// the catch's former single 2 s limit (body up, the leg still swinging at 1.2-1.4 rad/s).
+TEST(RecoverSil, FrontSelfRightsFromAFamilyOfStarts) {
   const robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
-  RuntimeSil sil(robot, SilBridgeOptions{});
-  ASSERT_TRUE(StartLying(&sil, NamedPose::kLyingFront));
-  const Outcome o = RunRecover(&sil, 8.0, -1.0);
-  EXPECT_EQ(sil.mode(), Mode::kBalance);
-  EXPECT_LT(sil.rig.plant.max_loop_error_m(), 1e-3);
-  EXPECT_GT(o.balance_s, 0.0);
+  for (const bool realistic_imu : {false, true}) {
+    for (const double request_s : {0.15, 0.2, 0.25, 0.269, 0.3, 0.4}) {
+      SCOPED_TRACE(::testing::Message() << (realistic_imu ? "realistic" : "ideal")
+                                        << " IMU, request at " << request_s << " s");
+      RuntimeSil sil(robot, realistic_imu ? testing::RealisticSil() : SilBridgeOptions{});
+      ASSERT_TRUE(StartLying(&sil, NamedPose::kLyingFront));
+      const Outcome o = RunRecover(&sil, 8.0, -1.0, request_s);
+      std::printf(
+          "front, %s IMU, request %.3f s: catch from %.3f s, recover complete %.3f s, balance "
+          "%.3f s, loop %.2f mm, peak hip %.2f wheel %.2f N*m, last %s\n",
+          realistic_imu ? "realistic" : "ideal", request_s, o.catch_start_s, o.recover_complete_s,
+          o.balance_s, 1e3 * sil.rig.plant.max_loop_error_m(), o.peak_hip_nm, o.peak_wheel_nm,
+          std::string(ToString(o.last.reason)).c_str());
+      EXPECT_EQ(sil.rig.plant.status(), SimStatus::kOk) << sil.rig.plant.status_message();
+      EXPECT_EQ(o.pose, runtime::FallenPose::kFront);
+      EXPECT_GT(o.catch_start_s, 0.0);
+      EXPECT_GT(o.recover_complete_s, o.catch_start_s);
+      EXPECT_GT(o.balance_s, 0.0);
+      EXPECT_EQ(sil.mode(), Mode::kBalance);
+      EXPECT_LT(sil.rig.plant.max_loop_error_m(), 1e-3);
+      EXPECT_LE(o.peak_hip_nm, o.hip_limit_nm + 1e-9);
+      EXPECT_LE(o.peak_wheel_nm, o.wheel_limit_nm + 1e-9);
+    }
+  }
 }
 
 // The deadman released in the middle of the self-righting (tip or swing phase): safe stop

@@ -20,10 +20,15 @@
 ///              |phi_s| has dropped by kTippedRad; limit kTipTime_s.
 ///      kSwing  the legs' world angle theta (= phi0 - pi/2 - phi_s) ramps to 0 at kSwingRate: the
 ///              wheels roll under the hips, the body is levered up about its edge. Done when
-///              theta is within 0.25 rad of 0 on both legs; limit kSwingTime_s.
+///              the relative angle phi0 - pi/2 has reached its target +-(reach - 0.05), the
+///              measured phi0 within 0.1 rad of it, and the body levered up: both legs' world
+///              angle |phi0 - pi/2 - phi_s| < pi/2 (at or below the horizontal); limit
+///              kSwingTime_s.
 ///      kCatch  the runtime's balance law (LQR schedule, leg reference held at L_tip) lifts the
-///              body off its edge. Done (recover complete -> stand_up) when |phi| < 0.3 and both
-///              |theta| < 0.5; limit kCatchTime_s.
+///              body off its edge. Lifted when |phi| < 0.3 and both |theta| < 0.5; done
+///              (recover complete -> stand_up) when |phi| < 0.2, both |theta| < 0.3 and both
+///              rates < 1 rad/s for kCaughtHold_s. Limits: the lift within kCatchTime_s of the
+///              catch start, then done within kCatchSettleTime_s of the lift.
 ///    A phase over its limit fails with kRecoverNoProgress (-> fallen).
 /// 3. Side / inverted: not self-rightable with planar legs (the hips turn the legs in the
 ///    sagittal plane only): kWaitUpright, damping on every joint, until a person sets the robot
@@ -70,6 +75,7 @@ inline constexpr double kTipTime_s = 2.0;
 inline constexpr double kSwingRateRadps = 1.0;
 inline constexpr double kSwingTime_s = 3.0;
 inline constexpr double kCatchTime_s = 2.0;
+inline constexpr double kCatchSettleTime_s = 2.0;
 inline constexpr double kCatchLossRad = 0.3;
 inline constexpr double kUprightHold_s = 0.1;
 inline constexpr double kCaughtHold_s = 0.2;
@@ -166,6 +172,7 @@ class RecoverController {
   double phase_since_s_ = 0.0;
   double phi_s_start_ = 0.0;
   double upright_since_s_ = -1.0;
+  double lifted_since_s_ = -1.0;       ///< kCatch: first cycle lifted, -1 before
   std::array<double, 2> theta_ref_{};  ///< kSwing: the ramped world leg angle per side
   std::array<double, 2> l_ref_{};      ///< kTip: the ramped leg length per side
   std::array<kinematics::JointVector, 2> q_hold_{kinematics::JointVector::Zero(),
