@@ -10,6 +10,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "command_line.hpp"
@@ -52,7 +53,23 @@ Json Summary(const PlanRun& r) {
   s["variables"] = p.variables;
   s["constraints"] = p.constraints;
   s["apex_height_m"] = Number(p.apex_height_m);
+  // Dense check (planner/clearance.hpp): the minimum over the parts, each part, and where.
   s["clearance_m"] = Number(p.clearance_m);  // null: no obstacle
+  s["clearance_wheel_m"] = Number(p.clearance.wheel.clearance_m);
+  s["clearance_leg_m"] = Number(p.clearance.leg.clearance_m);
+  s["clearance_body_m"] = Number(p.clearance.body.clearance_m);
+  Json where;
+  static constexpr const char* kPhases[] = {"push", "flight", "landing"};
+  for (const auto& [name, m] :
+       {std::pair<const char*, const planner::PartMinimum*>{"wheel", &p.clearance.wheel},
+        {"leg", &p.clearance.leg},
+        {"body", &p.clearance.body}}) {
+    if (m->phase_index < 0) continue;
+    where[name] = {{"time_s", m->time_s}, {"phase", kPhases[m->phase_index]}};
+  }
+  s["clearance_at"] = where.is_null() ? Json(nullptr) : where;
+  s["corner_clearance_m"] = Number(p.corner_clearance_m);
+  s["collision"] = p.clearance.collision.empty() ? Json(nullptr) : Json(p.clearance.collision);
   s["peak_joint_torque_nm"] = r.loads.peak_joint_torque_nm;
   s["peak_joint_speed_radps"] = r.loads.peak_joint_speed_radps;
   s["landing_impulse_ns"] = p.landing_impulse_ns;
@@ -317,7 +334,9 @@ int RunPlan(Args args, std::ostream& out, std::ostream& err) {
         << plan.constraints << " constraints\n"
         << "apex " << plan.apex_rise_m << " m above the CoM standing at the longest leg; phases "
         << plan.durations_s[0] << " / " << plan.durations_s[1] << " / " << plan.durations_s[2]
-        << " s; clearance " << plan.clearance_m << " m; landing impulse " << plan.landing_impulse_ns
+        << " s; clearance " << plan.clearance_m << " m (wheel " << plan.clearance.wheel.clearance_m
+        << ", leg " << plan.clearance.leg.clearance_m << ", body "
+        << plan.clearance.body.clearance_m << "); landing impulse " << plan.landing_impulse_ns
         << " N*s\nmax defect " << plan.max_defect << ", max violation " << plan.max_violation
         << "; peak joint torque " << run.loads.peak_joint_torque_nm << " N*m (limit "
         << run.joint_torque_max_nm << "), peak joint speed " << run.loads.peak_joint_speed_radps
@@ -328,7 +347,10 @@ int RunPlan(Args args, std::ostream& out, std::ostream& err) {
           << " (t = " << b.worst_time_s << " s)\n";
     }
   }
-  if (!plan.accepted) err << "plan: not accepted (" << optim::ToString(plan.status) << ")\n";
+  if (!plan.accepted) {
+    err << "plan: not accepted (" << optim::ToString(plan.status)
+        << (plan.clearance.collision.empty() ? "" : "; " + plan.clearance.collision) << ")\n";
+  }
   return plan.accepted ? 0 : 1;
 }
 

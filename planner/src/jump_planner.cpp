@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/planner/joint_constraints.hpp"
@@ -1031,7 +1033,11 @@ JumpPlanner::JumpPlanner(const dynamics::WheelLegParams& params,
                          const dynamics::WheelLegLimits& limits, const JumpTask& task,
                          const kinematics::FiveBarParams* five_bar,
                          optim::LinearSolver linear_solver)
-    : model_(params), params_(params), task_(task) {
+    : model_(params),
+      params_(params),
+      task_(task),
+      body_box_(
+          SimBodyBox(params.wheel_radius_m, five_bar != nullptr ? five_bar->geometry.l5_m : 0.0)) {
   auto require_leg = [&](const char* name, double v) {
     Require(v >= params.leg_length_min_m && v <= params.leg_length_max_m,
             std::string(name) + " = " + Num(v) + " m, outside the robot's leg range [" +
@@ -1102,7 +1108,9 @@ void JumpPlanner::SetApexRise(double apex_rise_m) {
 // warm from it with their bounds (a homotopy: the lumped optimum is close to a motor-feasible one
 // and far from the knee singularities a cold guess can cross). Both stages' iterations and time
 // are counted; the time limit holds for the whole.
-JumpPlan JumpPlanner::Solve() {
+JumpPlan JumpPlanner::Solve() { return Verified(SolveStages()); }
+
+JumpPlan JumpPlanner::SolveStages() {
   const Deadline deadline = DeadlineOfTask();
   if (task_.apex != ApexMode::kMaximise) return SolveHomotopy(deadline);
   // Highest jump (docs/planner.md): the homotopy above at a fixed apex target first (apex
@@ -1138,7 +1146,7 @@ JumpPlan JumpPlanner::SolveHomotopy(Deadline deadline) {
 }
 JumpPlan JumpPlanner::SolveWarm() {
   const Deadline deadline = DeadlineOfTask();
-  return Polished(Run(have_solution_, deadline), deadline);
+  return Verified(Polished(Run(have_solution_, deadline), deadline));
 }
 
 JumpPlanner::Deadline JumpPlanner::DeadlineOfTask() const {
@@ -1276,7 +1284,7 @@ JumpPlan JumpPlanner::Run(bool warm, Deadline deadline) {
   plan.inputs.resize(kNi, pb.num_nodes);
   plan.contact_forces.resize(2, pb.num_nodes);
   plan.min_normal_force_n = std::numeric_limits<double>::infinity();
-  plan.clearance_m = pb.corners.empty() ? kNaN : std::numeric_limits<double>::infinity();
+  plan.corner_clearance_m = pb.corners.empty() ? kNaN : std::numeric_limits<double>::infinity();
   double t_offset = 0.0;
   for (int j = 0; j < pb.num_nodes; ++j) {
     const int p = pb.node_phase[j];
@@ -1296,7 +1304,7 @@ JumpPlan JumpPlanner::Run(bool warm, Deadline deadline) {
     } else {
       for (const Eigen::Vector2d& c : pb.corners) {
         const double d = std::hypot(plan.states(I::kX, j) - c(0), plan.states(I::kZ, j) - c(1));
-        plan.clearance_m = std::min(plan.clearance_m, d - params_.wheel_radius_m);
+        plan.corner_clearance_m = std::min(plan.corner_clearance_m, d - params_.wheel_radius_m);
       }
     }
     if (p == 2) {
@@ -1315,30 +1323,98 @@ JumpPlan JumpPlanner::Run(bool warm, Deadline deadline) {
   return plan;
 }
 
+namespace {
+/// The RK4 sub-steps of one interval (Rk4Errors, DenseClearance): from node j, kSub steps with
+/// the trapezoid's linear input; visit(i, s) after each step i = 1..kSub.
+constexpr int kRk4Sub = 20;
+template <typename Visit>
+void Rk4Interval(const PlanarModel& model, const JumpPlan& plan, int j, Visit&& visit) {
+  const Phase ph = plan.phase[j];
+  const double h = plan.time_s[j + 1] - plan.time_s[j], ds = h / kRk4Sub;
+  const PlanarInput ua = plan.inputs.col(j), ub = plan.inputs.col(j + 1);
+  auto u_at = [&](double tau) { return PlanarInput(ua + (ub - ua) * (tau / h)); };
+  PlanarState s = plan.states.col(j);
+  for (int i = 0; i < kRk4Sub; ++i) {
+    const double t = i * ds;
+    PlanarState k1, k2, k3, k4;
+    model.Dynamics(ph, s, u_at(t), &k1);
+    model.Dynamics(ph, s + 0.5 * ds * k1, u_at(t + 0.5 * ds), &k2);
+    model.Dynamics(ph, s + 0.5 * ds * k2, u_at(t + 0.5 * ds), &k3);
+    model.Dynamics(ph, s + ds * k3, u_at(t + ds), &k4);
+    s += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    visit(i + 1, s);
+  }
+}
+}  // namespace
+
 PlanarState JumpPlanner::Rk4Errors(const JumpPlan& plan, int phase_index) const {
   PlanarState worst = PlanarState::Zero();
   const int nodes = static_cast<int>(plan.time_s.size());
-  constexpr int kSub = 20;
   for (int j = 0; j + 1 < nodes; ++j) {
     if (plan.phase_index[j] != plan.phase_index[j + 1]) continue;
     if (phase_index >= 0 && plan.phase_index[j] != phase_index) continue;
-    const Phase ph = plan.phase[j];
-    const double h = plan.time_s[j + 1] - plan.time_s[j], ds = h / kSub;
-    const PlanarInput ua = plan.inputs.col(j), ub = plan.inputs.col(j + 1);
-    auto u_at = [&](double tau) { return PlanarInput(ua + (ub - ua) * (tau / h)); };
     PlanarState s = plan.states.col(j);
-    for (int i = 0; i < kSub; ++i) {
-      const double t = i * ds;
-      PlanarState k1, k2, k3, k4;
-      model_.Dynamics(ph, s, u_at(t), &k1);
-      model_.Dynamics(ph, s + 0.5 * ds * k1, u_at(t + 0.5 * ds), &k2);
-      model_.Dynamics(ph, s + 0.5 * ds * k2, u_at(t + 0.5 * ds), &k3);
-      model_.Dynamics(ph, s + ds * k3, u_at(t + ds), &k4);
-      s += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
+    Rk4Interval(model_, plan, j, [&s](int /*i*/, const PlanarState& si) { s = si; });
     worst = worst.cwiseMax((s - plan.states.col(j + 1)).cwiseAbs());
   }
   return worst;
+}
+
+ClearanceReport JumpPlanner::DenseClearance(const JumpPlan& plan) const {
+  ClearanceReport rep;
+  const ObstacleShape obstacle = ObstacleOf(task_);
+  if (obstacle.solid.empty() || plan.time_s.empty()) return rep;
+  const double r = params_.wheel_radius_m, l = params_.body_com_offset_m;
+  auto keep = [](PartMinimum* m, double c, double t, int p) {
+    if (!(m->clearance_m <= c)) *m = {c, t, p};  // NaN (first sample) or smaller
+  };
+  auto sample = [&](const PlanarState& s, double t, int p, bool flight) {
+    const PartClearances c = ClearancesAt(s, r, l, body_box_, obstacle);
+    if (flight) keep(&rep.wheel, c.wheel_m, t, p);
+    keep(&rep.leg, c.leg_m, t, p);
+    keep(&rep.body, c.body_m, t, p);
+    ++rep.samples;
+  };
+  const int nodes = static_cast<int>(plan.time_s.size());
+  for (int j = 0; j < nodes; ++j) {
+    const int p = plan.phase_index[j];
+    const bool flight = plan.phase[j] == Phase::kFlight;
+    sample(plan.states.col(j), plan.time_s[j], p, flight);
+    if (j + 1 >= nodes || plan.phase_index[j + 1] != p) continue;
+    const double ds = (plan.time_s[j + 1] - plan.time_s[j]) / kRk4Sub;
+    Rk4Interval(model_, plan, j, [&](int i, const PlanarState& s) {
+      if (i < kRk4Sub) sample(s, plan.time_s[j] + i * ds, p, flight);  // kRk4Sub: node j+1
+    });
+  }
+  static constexpr const char* kPhaseNames[] = {"push", "flight", "landing"};
+  for (const auto& [name, m] : {std::pair<const char*, const PartMinimum*>{"wheel", &rep.wheel},
+                                {"leg", &rep.leg},
+                                {"body", &rep.body}}) {
+    if (std::isnan(m->clearance_m) || (!std::isnan(rep.min_m) && rep.min_m <= m->clearance_m)) {
+      continue;
+    }
+    rep.min_m = m->clearance_m;
+    rep.worst_part = name;
+  }
+  if (rep.min_m < 0.0) {
+    const PartMinimum& w = rep.worst_part == "wheel" ? rep.wheel
+                           : rep.worst_part == "leg" ? rep.leg
+                                                     : rep.body;
+    char text[160];
+    std::snprintf(
+        text, sizeof(text), "collision: %s with the obstacle at t = %.3f s (%s), clearance %.4f m",
+        rep.worst_part.c_str(), w.time_s,
+        w.phase_index >= 0 && w.phase_index < 3 ? kPhaseNames[w.phase_index] : "?", w.clearance_m);
+    rep.collision = text;
+  }
+  return rep;
+}
+
+JumpPlan JumpPlanner::Verified(JumpPlan plan) const {
+  plan.clearance = DenseClearance(plan);
+  plan.clearance_m = plan.clearance.min_m;
+  if (!plan.clearance.collision.empty()) plan.accepted = false;
+  return plan;
 }
 
 }  // namespace wheelleg::planner

@@ -1,5 +1,5 @@
 wheelleg_add_test(test_planner SOURCES test_planar_model.cpp test_vertical_jump.cpp
-  test_joint_constraints.cpp test_joint_angle_rows.cpp test_jump_tasks.cpp DEPS wheelleg::planner wheelleg::robot)
+  test_joint_constraints.cpp test_joint_angle_rows.cpp test_jump_tasks.cpp test_clearance.cpp DEPS wheelleg::planner wheelleg::robot)
 
 # wheelleg plan, as the user runs it (from the source root).
 wheelleg_cli_test(plan_cli_vertical_jump_json

@@ -184,7 +184,7 @@ TEST_P(JumpTasks, TaskFileIsSolvedAndEveryConstraintHolds) {
     EXPECT_LE(std::abs(plan.inputs(I::kLegForce, j)), task.leg_force_max_n + kTol);
   }
   if (task.obstacle != ObstacleKind::kNone) {
-    EXPECT_GE(plan.clearance_m, task.clearance_margin_m - kTol);
+    EXPECT_GE(plan.corner_clearance_m, task.clearance_margin_m - kTol);
   }
   ExpectBallisticFlight(planner, plan, robot.dynamics.gravity_mps2);
   // Hip motors (the rows of joint_constraints.hpp, re-evaluated by the report): within the

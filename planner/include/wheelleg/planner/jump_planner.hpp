@@ -60,6 +60,7 @@
 #include "wheelleg/dynamics/wheel_leg_model.hpp"
 #include "wheelleg/kinematics/five_bar.hpp"
 #include "wheelleg/optim/ipopt_solver.hpp"
+#include "wheelleg/planner/clearance.hpp"
 #include "wheelleg/planner/planar_model.hpp"
 
 namespace wheelleg::planner {
@@ -148,7 +149,15 @@ struct JumpPlan {
   double max_violation = 0.0;  ///< max violation of the inequalities and bounds
   double apex_height_m = 0.0;  ///< CoM apex (ballistic from lift-off), absolute
   double apex_rise_m = 0.0;    ///< apex minus the CoM standing upright at the longest leg
-  double clearance_m = 0.0;    ///< min over flight nodes of |axle - corner| - R (NaN: no obstacle)
+  /// The dense check's minimum over the wheel, the leg and the body (clearance.min_m; NaN: no
+  /// obstacle). Before: the wheel at the flight nodes only, now corner_clearance_m.
+  double clearance_m = 0.0;
+  /// min over flight nodes and corners of |axle - corner| - R (the NLP's clearance rows; >=
+  /// clearance_margin_m when accepted; NaN: no obstacle).
+  double corner_clearance_m = 0.0;
+  /// Wheel, leg and body against the obstacle over the dense trajectory (DenseClearance): a
+  /// negative part (a collision) makes the plan not accepted, clearance.collision says which.
+  ClearanceReport clearance;
   double landing_impulse_ns = 0.0;     ///< m |dz_com(touch-down)|: vertical momentum absorbed
   double peak_landing_force_mg = 0.0;  ///< max landing-phase Fn / (m g)
   std::array<double, 3> durations_s{};
@@ -192,6 +201,14 @@ class JumpPlanner {
   /// phase; the largest |difference| per state entry over all intervals (phase_index 0, 1, 2:
   /// over that phase's intervals only; -1: all).
   [[nodiscard]] PlanarState Rk4Errors(const JumpPlan& plan, int phase_index = -1) const;
+  /// The geometric check between the nodes (clearance.hpp): at every node and at the 19 inner
+  /// sub-steps of the RK4 re-integration of Rk4Errors (from each node, 20 per interval), the
+  /// wheel (flight samples), the leg and the body (all samples) against the task's obstacle.
+  /// Solve() and SolveWarm() store it in JumpPlan::clearance and reject a collision.
+  [[nodiscard]] ClearanceReport DenseClearance(const JumpPlan& plan) const;
+  /// The body's outline for DenseClearance; default SimBodyBox(R, the five-bar's l5 or 0).
+  void SetBodyBox(const BodyBox& box) { body_box_ = box; }
+  [[nodiscard]] const BodyBox& body_box() const { return body_box_; }
 
   [[nodiscard]] const PlanarModel& model() const { return model_; }
   [[nodiscard]] const JumpTask& task() const { return task_; }
@@ -210,11 +227,15 @@ class JumpPlanner {
   std::unique_ptr<optim::IpoptSolver> solver_;
   std::vector<double> x_, zl_, zu_, lambda_;
   bool have_solution_ = false;
+  BodyBox body_box_;
   /// The end of the task's time limit (time_limit_s from now): every stage of one Solve() or
   /// SolveWarm() (homotopy stages, the maximisation, the polish) ends by the same deadline.
   using Deadline = std::chrono::steady_clock::time_point;
   [[nodiscard]] Deadline DeadlineOfTask() const;
   JumpPlan Run(bool warm, Deadline deadline);
+  JumpPlan SolveStages();
+  /// The plan with its dense clearance check (not accepted on a collision).
+  JumpPlan Verified(JumpPlan plan) const;
   JumpPlan SolveHomotopy(Deadline deadline);
   JumpPlan Polished(JumpPlan plan, Deadline deadline);
 };
