@@ -6,6 +6,11 @@ wheelleg_cli_test(plan_cli_vertical_jump_json
   "\"status\": \"optimal\",.*\"apex_height_m\": 0\\.[0-9]+,.*\"max_defect\": [0-9.e-]+" plan
   --robot config/rm_infantry.yaml --task config/tasks/vertical_jump_rm_infantry.yaml --json
   --time-limit-s 3600)
+# The dense clearance keys (planner/clearance.hpp): every part clear of the step, no collision.
+wheelleg_cli_test(plan_cli_step_up_clearance_json
+  "\"clearance_m\": 0\\.[0-9]+,.*\"clearance_wheel_m\": 0\\.[0-9]+,.*\"clearance_leg_m\": 0\\.[0-9]+,.*\"clearance_body_m\": 0\\.[0-9]+,.*\"collision\": null"
+  plan --robot config/dm_balance.yaml --task config/tasks/step_up_dm_balance.yaml --json
+  --time-limit-s 3600)
 wheelleg_cli_exit_test(plan_cli_missing_task_exits_2 2 plan --robot config/rm_infantry.yaml)
 wheelleg_cli_test(plan_cli_bad_task_names_the_key "nonexistent_task.yaml" plan
   --robot config/rm_infantry.yaml --task nonexistent_task.yaml)
