@@ -1,7 +1,7 @@
 // The planner's dense clearance check (planner/clearance.hpp): the geometry against hand-computed
-// distances, the shipped step-up and bar plans of both presets clear of their obstacle with every
-// part between the nodes, and a plan with a body too tall for the bar reported as a collision of
-// the body (not accepted).
+// distances, the shipped step-up, bar and ledge plans of both presets clear of their obstacle with
+// every part between the nodes, and a plan with a body too tall for the bar reported as a collision
+// of the body (not accepted).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -128,10 +128,12 @@ TEST_P(ShippedPlans, EveryPartClearsTheObstacleBetweenTheNodes) {
   EXPECT_EQ(r.wheel.phase_index, 1);  // the wheel is checked in flight only
 }
 
-INSTANTIATE_TEST_SUITE_P(StepAndBar, ShippedPlans,
+INSTANTIATE_TEST_SUITE_P(ObstacleTasks, ShippedPlans,
                          ::testing::Values(Case{"step_up", "rm_infantry"},
                                            Case{"step_up", "dm_balance"},
-                                           Case{"bar", "rm_infantry"}, Case{"bar", "dm_balance"}),
+                                           Case{"bar", "rm_infantry"}, Case{"bar", "dm_balance"},
+                                           Case{"ledge", "rm_infantry"},
+                                           Case{"ledge", "dm_balance"}),
                          [](const ::testing::TestParamInfo<Case>& i) {
                            return std::string(i.param.task) + "_" + i.param.robot;
                          });
