@@ -36,6 +36,9 @@ constexpr std::size_t kMaxPatterns = 32;
 // kLdlRetryEvery such direct factorizations (the values may have become factorizable).
 constexpr int kMumpsDirectAfter = 2;
 constexpr int kLdlRetryEvery = 16;
+// A primal row whose diagonal is at most this times the largest |entry| of its row has no usable
+// 1x1 pivot: the 2x2-block analysis pairs it with a constraint row (PlanBlocks).
+constexpr double kZeroDiagonalRelative = 1e-6;
 
 // One analysed sparsity pattern: its two orderings and the current factor's identity.
 struct Entry {
@@ -50,9 +53,22 @@ struct Entry {
   // straight to MUMPS since the last LDL' attempt (see kMumpsDirectAfter).
   int ldl_failures_in_a_row = 0;
   int direct_since_ldl_try = 0;
-  int active = -1;          // solver holding the current factor: 0 camd, 1 amd, 2 mumps, -1 none
+  int active = -1;  // solver holding the current factor: 0 camd, 1 amd, 2 mumps, 3 blocks, -1 none
   std::uint64_t stamp = 0;  // identity of the current factor (written into IW)
-  SparseLdlSolver& solver(int which) { return which == 1 ? amd : camd; }
+  // The 2x2-block LDL' (PlanBlocks): used first once the 1x1 orders failed and it succeeded.
+  SparseLdlSolver blocks;
+  bool use_blocks = false;
+  int leading = 0;                            // TrailingDiagonalBlockStart: primal rows [0, leading)
+  std::vector<int> block_set, block_partner;  // of the blocks analysis (empty: none yet)
+  std::vector<int> pair_triplet;              // primal j of a pair: a triplet (j, partner)
+  // PlanBlocks workspace (sized at the first use; no allocation afterwards).
+  std::vector<int> adj_p, adj_other, adj_triplet;  // per row: off-diagonal triplets, CSR
+  std::vector<double> diag, row_max;
+  std::vector<int> required, mate, visit, new_set, new_partner, new_pair_triplet;
+  int visit_stamp = 0;
+  SparseLdlSolver& solver(int which) {
+    return which == 1 ? amd : (which == 3 ? blocks : camd);
+  }
 };
 
 struct Registry {
@@ -131,6 +147,7 @@ Entry* FindOrAnalyse(Registry& reg, int n, int nz, const int* irn, const int* ic
   entry->icn.assign(icn, icn + nz);
   const std::span<const int> rows(entry->irn), cols(entry->icn);
   const int leading = TrailingDiagonalBlockStart(n, rows, cols, 1);
+  entry->leading = leading;
   *status = entry->camd.Analyse(n, rows, cols, LdlOrdering::kConstrainedCamd, leading, 1);
   if (*status != LdlStatus::kOk) return nullptr;
   entry->generation = reg.next_generation++;
@@ -147,6 +164,160 @@ Entry* FindOrAnalyse(Registry& reg, int n, int nz, const int* irn, const int* ic
   }
   *slot = static_cast<int>(s);
   return reg.entries[s].get();
+}
+
+// Kuhn's augmenting path from row v (a primal row or a constraint row) to a free row of the
+// other side, through non-zero entries: true if v got a mate (others re-mated along the path).
+bool Augment(Entry& e, std::span<const double> values, int v) {
+  const bool primal = v < e.leading;
+  for (int p = e.adj_p[v]; p < e.adj_p[v + 1]; ++p) {
+    const int u = e.adj_other[p];
+    if ((u < e.leading) == primal || values[e.adj_triplet[p]] == 0.0) continue;
+    if (e.visit[u] == e.visit_stamp) continue;
+    e.visit[u] = e.visit_stamp;
+    if (e.mate[u] < 0 || Augment(e, values, e.mate[u])) {
+      e.mate[u] = v;
+      e.mate[v] = u;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Greedy mate of v: the free row of the other side with the largest |entry| (zero-diagonal
+// primal rows first when v is a constraint row).
+void GreedyMate(Entry& e, std::span<const double> values, int v) {
+  const bool primal = v < e.leading;
+  int best = -1;
+  double best_score = 0.0;
+  for (int p = e.adj_p[v]; p < e.adj_p[v + 1]; ++p) {
+    const int u = e.adj_other[p];
+    if ((u < e.leading) == primal || e.mate[u] >= 0) continue;
+    const double a = std::abs(values[e.adj_triplet[p]]);
+    if (a == 0.0) continue;
+    double score = a;
+    if (!primal && e.required[u] != 0) score *= 1e30;
+    if (score <= best_score) continue;
+    best = u;
+    best_score = score;
+  }
+  if (best >= 0) {
+    e.mate[best] = v;
+    e.mate[v] = best;
+  }
+}
+
+// The 2x2-block plan of the values (docs/linsolve.md section 1): a matching of the constraint
+// rows with primal rows through non-zero entries, the primal rows whose diagonal is (nearly)
+// zero matched first; each pair is one 2x2 pivot [d a; a c] (det = -a^2 < 0 when d = c = 0), and
+// CAMD orders the blocks freely (set 0, with the other primal rows: the fill of plain AMD, where
+// forcing all constraint rows after the primal ones had 20x its fill on the planner). Set 1: the
+// constraint rows left unpaired; set 2: zero-diagonal primal rows left unpaired (after the rows
+// containing them). The pairs of the current analysis are kept while every zero-diagonal primal
+// row is paired through a non-zero entry (no re-analysis). True if the current analysis serves.
+// Sizes the block workspace (first use of the pattern's 2x2-block path; no allocation after).
+void EnsureBlockWorkspace(Entry& e) {
+  if (!e.adj_p.empty()) return;
+  const int n = e.n, nz = static_cast<int>(e.irn.size());
+  e.adj_p.assign(n + 1, 0);  // the rows' off-diagonal triplets, CSR
+  for (int k = 0; k < nz; ++k) {
+    if (e.irn[k] == e.icn[k]) continue;
+    ++e.adj_p[e.irn[k]];
+    ++e.adj_p[e.icn[k]];
+  }
+  for (int i = 0; i < n; ++i) e.adj_p[i + 1] += e.adj_p[i];
+  e.adj_other.assign(std::max(e.adj_p[n], 1), 0);
+  e.adj_triplet.assign(std::max(e.adj_p[n], 1), 0);
+  std::vector<int> next(e.adj_p.begin(), e.adj_p.end() - 1);
+  for (int k = 0; k < nz; ++k) {
+    const int i = e.irn[k] - 1, j = e.icn[k] - 1;
+    if (i == j) continue;
+    e.adj_other[next[i]] = j;
+    e.adj_triplet[next[i]++] = k;
+    e.adj_other[next[j]] = i;
+    e.adj_triplet[next[j]++] = k;
+  }
+  for (auto* v : {&e.mate, &e.visit, &e.new_set, &e.new_partner, &e.new_pair_triplet}) {
+    v->assign(n, -1);
+  }
+  e.required.assign(n, 0);
+  e.diag.assign(n, 0.0);
+  e.row_max.assign(n, 0.0);
+}
+
+// Each row's diagonal and largest |off-diagonal| of the values; the first row whose values are
+// all zero (K is then singular, exactly), or -1.
+int ScanRows(Entry& e, std::span<const double> values) {
+  EnsureBlockWorkspace(e);
+  std::fill(e.diag.begin(), e.diag.end(), 0.0);
+  std::fill(e.row_max.begin(), e.row_max.end(), 0.0);
+  const int nz = static_cast<int>(e.irn.size());
+  for (int k = 0; k < nz; ++k) {
+    const int i = e.irn[k] - 1, j = e.icn[k] - 1;
+    if (i == j) {
+      e.diag[i] += values[k];
+    } else {
+      e.row_max[i] = std::max(e.row_max[i], std::abs(values[k]));
+      e.row_max[j] = std::max(e.row_max[j], std::abs(values[k]));
+    }
+  }
+  for (int i = 0; i < e.n; ++i) {
+    if (e.diag[i] == 0.0 && e.row_max[i] == 0.0) return i;
+  }
+  return -1;
+}
+
+// Needs ScanRows first (the diagonals and row maxima of the same values).
+bool PlanBlocks(Entry& e, std::span<const double> values) {
+  const int n = e.n;
+  bool keep = !e.block_partner.empty();
+  for (int j = 0; j < e.leading; ++j) {
+    e.required[j] = std::abs(e.diag[j]) <= kZeroDiagonalRelative * e.row_max[j] ? 1 : 0;
+    if (keep && e.required[j] != 0) {
+      keep = e.block_partner[j] >= 0 ? values[e.pair_triplet[j]] != 0.0 : e.block_set[j] == 2;
+    }
+    if (keep && e.block_partner[j] >= 0 && values[e.pair_triplet[j]] == 0.0) keep = false;
+  }
+  if (keep) return true;
+  std::fill(e.mate.begin(), e.mate.end(), -1);
+  for (int j = 0; j < e.leading; ++j) {
+    if (e.required[j] != 0) GreedyMate(e, values, j);
+  }
+  for (int j = 0; j < e.leading; ++j) {
+    if (e.required[j] == 0 || e.mate[j] >= 0) continue;
+    ++e.visit_stamp;
+    Augment(e, values, j);
+  }
+  for (int i = e.leading; i < n; ++i) {
+    if (e.mate[i] < 0) GreedyMate(e, values, i);
+  }
+  for (int i = e.leading; i < n; ++i) {
+    if (e.mate[i] >= 0) continue;
+    ++e.visit_stamp;
+    Augment(e, values, i);
+  }
+  for (int i = 0; i < n; ++i) {
+    e.new_partner[i] = e.mate[i];
+    e.new_pair_triplet[i] = -1;
+    if (e.mate[i] >= 0) {
+      e.new_set[i] = 0;
+    } else if (i >= e.leading) {
+      e.new_set[i] = 1;
+    } else {
+      e.new_set[i] = e.required[i] != 0 ? 2 : 0;
+    }
+  }
+  for (int j = 0; j < e.leading; ++j) {
+    if (e.mate[j] < 0) continue;
+    for (int p = e.adj_p[j]; p < e.adj_p[j + 1]; ++p) {
+      if (e.adj_other[p] == e.mate[j] && values[e.adj_triplet[p]] != 0.0) {
+        e.new_pair_triplet[j] = e.adj_triplet[p];
+        break;
+      }
+    }
+  }
+  return !e.block_partner.empty() && e.new_set == e.block_set &&
+         e.new_partner == e.block_partner;
 }
 
 void WriteIwHeader(int* iw, int slot, const Entry& e, int nz) {
@@ -272,6 +443,16 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
     ikeep[2] = e->generation;
   }
   ++reg.stats.factorizations;
+  if (const char* dump = std::getenv("PLSS_DUMP"); dump != nullptr) {  // TEMP debug
+    static int count = 0;
+    char name[256];
+    std::snprintf(name, sizeof(name), "%s_%03d.txt", dump, count++);
+    if (FILE* f = std::fopen(name, "w")) {
+      std::fprintf(f, "%d %d\n", *n, *nz);
+      for (int k = 0; k < *nz; ++k) std::fprintf(f, "%d %d %.17g\n", irn[k], icn[k], a[k]);
+      std::fclose(f);
+    }
+  }
   LdlOptions options;
   options.singular_pivot_tolerance = std::isfinite(cntl[2]) && cntl[2] > 0.0 ? cntl[2] : 0.0;
   const std::span<const double> values(a, static_cast<std::size_t>(*nz));
@@ -283,7 +464,8 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
   if (quality_request) ++reg.stats.quality_requests;
   LdlFactorResult r;
   r.status = LdlStatus::kNonFinite;
-  const bool direct = !quality_request && !reg.force_mumps &&
+  // A pattern whose 2x2-block LDL' has worked is always tried (its attempt is cheap).
+  const bool direct = !quality_request && !reg.force_mumps && !e->use_blocks &&
                       e->ldl_failures_in_a_row >= kMumpsDirectAfter &&
                       e->direct_since_ldl_try < kLdlRetryEvery;
   if (direct) {
@@ -291,30 +473,83 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
     ++reg.stats.mumps_direct;
   }
   const bool try_ldl = !quality_request && !direct;
-  if (try_ldl) {
-    e->direct_since_ldl_try = 0;
-    r = e->camd.Factor(values);
-  }
+  if (try_ldl) e->direct_since_ldl_try = 0;
   int which = 0;
-  if (try_ldl && (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite)) {
-    ++reg.stats.amd_retries;
-    if (!e->amd_analysed) {
-      e->amd_analysed =
-          e->amd.Analyse(*n, e->irn, e->icn, LdlOrdering::kAmd, 0, 1) == LdlStatus::kOk;
-    }
-    if (e->amd_analysed) {
-      e->amd.set_options(options);
-      const LdlFactorResult retry = e->amd.Factor(values);
-      if (retry.ok()) ++reg.stats.amd_retry_successes;
-      // A non-finite CAMD factor with a singular AMD one: the matrix is singular.
-      if (retry.ok() || retry.status == LdlStatus::kSingular) {
-        r = retry;
-        which = 1;
+  // 1x1 orders first, unless this pattern needed the 2x2 blocks before.
+  if (try_ldl && !e->use_blocks) {
+    r = e->camd.Factor(values);
+    if (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite) {
+      ++reg.stats.amd_retries;
+      if (!e->amd_analysed) {
+        e->amd_analysed =
+            e->amd.Analyse(*n, e->irn, e->icn, LdlOrdering::kAmd, 0, 1) == LdlStatus::kOk;
+      }
+      if (e->amd_analysed) {
+        e->amd.set_options(options);
+        const LdlFactorResult retry = e->amd.Factor(values);
+        if (retry.ok()) ++reg.stats.amd_retry_successes;
+        // A non-finite CAMD factor with a singular AMD one: the matrix is singular.
+        if (retry.ok() || retry.status == LdlStatus::kSingular) {
+          r = retry;
+          which = 1;
+        }
       }
     }
   }
-  if (try_ldl) e->ldl_failures_in_a_row = r.ok() ? 0 : e->ldl_failures_in_a_row + 1;
-  if (!r.ok() || reg.force_mumps || quality_request) {
+  // The 2x2-block LDL' (zero-diagonal primal rows paired with constraint rows).
+  const int empty_row = try_ldl && !r.ok() ? ScanRows(*e, values) : -1;
+  if (empty_row >= 0) {  // a row of zeros: singular whatever the pivoting (no MUMPS needed)
+    ++reg.stats.zero_rows;
+    r = LdlFactorResult{};
+    r.status = LdlStatus::kSingular;
+    r.zero_pivot = empty_row;
+  } else if (try_ldl && !r.ok()) {
+    ++reg.stats.block_factorizations;
+    // The current pairing is kept until a factorization with it fails (a primal row whose
+    // diagonal became small but is unpaired usually still has a good pivot once its
+    // neighbours are eliminated); then the values are paired anew once.
+    bool fresh = false;
+    auto replan = [&]() {
+      if (PlanBlocks(*e, values)) return false;
+      ++reg.stats.block_analyses;
+      const LdlStatus analysed =
+          e->blocks.AnalyseBlocks(*n, e->irn, e->icn, e->new_set, e->new_partner, 1);
+      if (analysed == LdlStatus::kOk) {
+        e->block_set = e->new_set;
+        e->block_partner = e->new_partner;
+        e->pair_triplet = e->new_pair_triplet;
+      } else {
+        e->block_set.clear();
+        e->block_partner.clear();
+      }
+      return true;
+    };
+    if (e->block_partner.empty()) fresh = replan();
+    LdlFactorResult b;
+    b.status = LdlStatus::kNotAnalysed;
+    for (int attempt = 0; attempt < 2 && !b.ok(); ++attempt) {
+      if (attempt == 1 && (fresh || !replan())) break;
+      if (e->block_partner.empty()) break;
+      e->blocks.set_options(options);
+      const Clock::time_point t0 = Clock::now();
+      b = e->blocks.Factor(values);
+      if (std::getenv("PLSS_STATS") != nullptr) {
+        std::fprintf(stderr, "BLK %s amdL %d nnzL %d blocks2 %d neg %d min %.3g max %.3g t %.4f total %.4f\n",
+                     ToString(b.status), e->amd.factor_nonzeros(), e->blocks.factor_nonzeros(), e->blocks.two_by_two_blocks(),
+                     b.negative_eigenvalues, b.min_abs_pivot, b.max_abs_pivot, Seconds(t0), Seconds(start));
+      }
+    }
+    if (b.ok()) {
+      ++reg.stats.block_factor_successes;
+      e->use_blocks = true;
+      r = b;
+      which = 3;
+    } else if (e->use_blocks && b.status != LdlStatus::kNotAnalysed) {
+      r = b;
+    }
+  }
+  if (try_ldl) e->ldl_failures_in_a_row = r.ok() || empty_row >= 0 ? 0 : e->ldl_failures_in_a_row + 1;
+  if ((!r.ok() && empty_row < 0) || reg.force_mumps || quality_request) {
     // Both unpivoted orderings met a zero / non-finite pivot (which does not prove K singular:
     // [0 1; 1 0] has no 1x1 pivot order): MUMPS with pivoting decides.
     ++reg.stats.mumps_fallbacks;
@@ -329,6 +564,8 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
       which = 2;
     } else if (m == internal::MumpsFallback::Result::kSingular) {
       r.status = LdlStatus::kSingular;
+      // K is singular: the LDL' failed rightly (not a reason to skip it next time).
+      if (try_ldl) e->ldl_failures_in_a_row = 0;
     } else {
       r.status = LdlStatus::kNonFinite;
     }
@@ -369,7 +606,7 @@ void Solve(int* n, double* a, int* la, int* iw, int* liw, double* /*w*/, int* /*
     ++reg.stats.solve_failures;
     reg.stats.solve_time_s += Seconds(start);
   };
-  if (*liw < ma27::kIwHeader || iw[0] != kMagicIw || iw[3] < 0 || iw[3] > 2) return fail();
+  if (*liw < ma27::kIwHeader || iw[0] != kMagicIw || iw[3] < 0 || iw[3] > 3) return fail();
   Entry* e = Lookup(reg, iw[1], iw[2], *n);
   const int nz = iw[6];
   if (e == nullptr || nz < 0 || nz > *la || e->irn.size() != static_cast<std::size_t>(nz)) {
@@ -387,7 +624,7 @@ void Solve(int* n, double* a, int* la, int* iw, int* liw, double* /*w*/, int* /*
     if (which == 2) {
       int negative = 0;
       ok = e->mumps && e->mumps->Factor(values, &negative) == internal::MumpsFallback::Result::kOk;
-    } else if (which == 0 || e->amd_analysed) {
+    } else if (which == 0 || which == 3 || e->amd_analysed) {
       ok = e->solver(which).Factor(values).ok();
     }
     if (!ok) return fail();
@@ -415,6 +652,23 @@ void ForceMumpsFallbackForTesting(bool force) {
 
 bool RegisterSuiteSparseMa27() {
   static const bool registered = [] {
+    if (std::getenv("PLSS_STATS") != nullptr) {  // TEMP debug
+      std::atexit([] {
+        const Ma27Statistics st = GetMa27Statistics();
+        std::fprintf(stderr,
+                     "STATS fact %llu amd %llu/%llu blocks %llu/%llu ban %llu mumps %llu/%llu "
+                     "direct %llu zr %llu quality %llu sing %llu fail %llu solves %llu ft %.3f st %.3f\n",
+                     (unsigned long long)st.factorizations, (unsigned long long)st.amd_retries,
+                     (unsigned long long)st.amd_retry_successes,
+                     (unsigned long long)st.block_factorizations,
+                     (unsigned long long)st.block_factor_successes,
+                     (unsigned long long)st.block_analyses, (unsigned long long)st.mumps_fallbacks,
+                     (unsigned long long)st.mumps_fallback_successes,
+                     (unsigned long long)st.mumps_direct, (unsigned long long)st.zero_rows, (unsigned long long)st.quality_requests,
+                     (unsigned long long)st.singular, (unsigned long long)st.failures,
+                     (unsigned long long)st.solves, st.factor_time_s, st.solve_time_s);
+      });
+    }
     LSL_setMA27(&ma27::Analyse, &ma27::Factor, &ma27::Solve, &ma27::Initialize);
     return LSL_isMA27available() != 0;
   }();

@@ -32,78 +32,187 @@ const char* ToString(LdlStatus status) {
       return "size_mismatch";
     case LdlStatus::kOrderingFailed:
       return "ordering_failed";
+    case LdlStatus::kInvalidBlocks:
+      return "invalid_blocks";
   }
   return "unknown";
 }
 
-LdlStatus SparseLdlSolver::Analyse(int dimension, std::span<const int> rows,
-                                   std::span<const int> cols, LdlOrdering ordering, int num_leading,
-                                   int index_base) {
-  if (dimension < 1 || num_leading < 0 || num_leading > dimension) {
-    return LdlStatus::kInvalidDimension;
-  }
-  if (rows.size() != cols.size()) return LdlStatus::kSizeMismatch;
-  const int n = dimension;
+namespace {
+
+// The pattern of K + K' without the diagonal, in compressed columns (duplicates allowed: AMD and
+// CAMD accept them). node[i]: the graph vertex of row i (rows of one 2x2 block share one);
+// edges inside a vertex are dropped.
+void SymmetricGraph(int num_nodes, std::span<const int> rows, std::span<const int> cols,
+                    int index_base, const std::vector<int>& node, std::vector<int>* sym_p,
+                    std::vector<int>* sym_i) {
+  std::vector<int>& count = *sym_p;
+  count.assign(num_nodes + 1, 0);
   const std::size_t nz = rows.size();
   for (std::size_t k = 0; k < nz; ++k) {
-    const int i = rows[k] - index_base, j = cols[k] - index_base;
-    if (i < 0 || i >= n || j < 0 || j >= n) return LdlStatus::kIndexOutOfRange;
-  }
-  // Valid input: from here the previous analysis and factor are replaced.
-  analysed_ = false;
-  factored_ = false;
-  factorizations_ = 0;
-  // Pattern of K + K' without the diagonal (duplicates allowed: AMD/CAMD accept them), CSC.
-  std::vector<int> count(n + 1, 0);
-  for (std::size_t k = 0; k < nz; ++k) {
-    const int i = rows[k] - index_base, j = cols[k] - index_base;
+    const int i = node[rows[k] - index_base], j = node[cols[k] - index_base];
     if (i == j) continue;
     ++count[i + 1];
     ++count[j + 1];
   }
-  for (int c = 0; c < n; ++c) count[c + 1] += count[c];
-  std::vector<int> sym_p(count), sym_i(count[n] > 0 ? count[n] : 1);
-  {
-    std::vector<int> next(count.begin(), count.end() - 1);
-    for (std::size_t k = 0; k < nz; ++k) {
-      const int i = rows[k] - index_base, j = cols[k] - index_base;
-      if (i == j) continue;
-      sym_i[next[j]++] = i;
-      sym_i[next[i]++] = j;
-    }
+  for (int c = 0; c < num_nodes; ++c) count[c + 1] += count[c];
+  sym_i->assign(count[num_nodes] > 0 ? count[num_nodes] : 1, 0);
+  std::vector<int> next(count.begin(), count.end() - 1);
+  for (std::size_t k = 0; k < nz; ++k) {
+    const int i = node[rows[k] - index_base], j = node[cols[k] - index_base];
+    if (i == j) continue;
+    (*sym_i)[next[j]++] = i;
+    (*sym_i)[next[i]++] = j;
   }
-  std::vector<int> perm(n);
-  int order_status = 0;
-  if (ordering == LdlOrdering::kConstrainedCamd) {
+}
+
+// Runs CAMD (set != null) or AMD on the graph; false if the ordering failed.
+bool Order(int num_nodes, std::vector<int>& sym_p, std::vector<int>& sym_i, const int* set,
+           std::vector<int>* perm) {
+  perm->assign(num_nodes, 0);
+  if (set != nullptr) {
     double control[CAMD_CONTROL], info[CAMD_INFO];
     camd_defaults(control);
-    std::vector<int> set(n);
-    for (int i = 0; i < n; ++i) set[i] = i < num_leading ? 0 : 1;
-    order_status =
-        camd_order(n, sym_p.data(), sym_i.data(), perm.data(), control, info, set.data());
-    if (order_status != CAMD_OK && order_status != CAMD_OK_BUT_JUMBLED) {
-      return LdlStatus::kOrderingFailed;
-    }
-  } else {
-    double control[AMD_CONTROL], info[AMD_INFO];
-    amd_defaults(control);
-    order_status = amd_order(n, sym_p.data(), sym_i.data(), perm.data(), control, info);
-    if (order_status != AMD_OK && order_status != AMD_OK_BUT_JUMBLED) {
-      return LdlStatus::kOrderingFailed;
-    }
+    const int status =
+        camd_order(num_nodes, sym_p.data(), sym_i.data(), perm->data(), control, info, set);
+    return status == CAMD_OK || status == CAMD_OK_BUT_JUMBLED;
   }
+  double control[AMD_CONTROL], info[AMD_INFO];
+  amd_defaults(control);
+  const int status = amd_order(num_nodes, sym_p.data(), sym_i.data(), perm->data(), control, info);
+  return status == AMD_OK || status == AMD_OK_BUT_JUMBLED;
+}
+
+LdlStatus CheckTriplets(int n, std::span<const int> rows, std::span<const int> cols,
+                        int index_base) {
+  if (rows.size() != cols.size()) return LdlStatus::kSizeMismatch;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const int i = rows[k] - index_base, j = cols[k] - index_base;
+    if (i < 0 || i >= n || j < 0 || j >= n) return LdlStatus::kIndexOutOfRange;
+  }
+  return LdlStatus::kOk;
+}
+
+// Inverse of a permutation; empty if perm is not one.
+std::vector<int> Inverse(const std::vector<int>& perm) {
+  const int n = static_cast<int>(perm.size());
   std::vector<int> pinv(n, -1);
   for (int k = 0; k < n; ++k) {
-    if (perm[k] < 0 || perm[k] >= n || pinv[perm[k]] != -1) return LdlStatus::kOrderingFailed;
+    if (perm[k] < 0 || perm[k] >= n || pinv[perm[k]] != -1) return {};
     pinv[perm[k]] = k;
   }
+  return pinv;
+}
+
+}  // namespace
+
+LdlStatus SparseLdlSolver::Analyse(int dimension, std::span<const int> rows,
+                                   std::span<const int> cols, LdlOrdering ordering, int num_leading,
+                                   int index_base) {
+  if (dimension < 1 || num_leading < 0 || num_leading > dimension ||
+      ordering == LdlOrdering::kBlockCamd) {
+    return LdlStatus::kInvalidDimension;
+  }
+  const int n = dimension;
+  if (const LdlStatus s = CheckTriplets(n, rows, cols, index_base); s != LdlStatus::kOk) return s;
+  // Valid input: from here the previous analysis and factor are replaced.
+  analysed_ = false;
+  factored_ = false;
+  factorizations_ = 0;
+  std::vector<int> node(n), sym_p, sym_i, perm, set;
+  for (int i = 0; i < n; ++i) node[i] = i;
+  SymmetricGraph(n, rows, cols, index_base, node, &sym_p, &sym_i);
+  if (ordering == LdlOrdering::kConstrainedCamd) {
+    set.resize(n);
+    for (int i = 0; i < n; ++i) set[i] = i < num_leading ? 0 : 1;
+  }
+  if (!Order(n, sym_p, sym_i, set.empty() ? nullptr : set.data(), &perm)) {
+    return LdlStatus::kOrderingFailed;
+  }
+  std::vector<int> pinv = Inverse(perm);
+  if (pinv.empty()) return LdlStatus::kOrderingFailed;
+  kind_.clear();
+  num_blocks2_ = 0;
+  BuildFactorPattern(rows, cols, index_base, std::move(perm), std::move(pinv));
+  ordering_ = ordering;
+  return LdlStatus::kOk;
+}
+
+LdlStatus SparseLdlSolver::AnalyseBlocks(int dimension, std::span<const int> rows,
+                                         std::span<const int> cols, std::span<const int> set,
+                                         std::span<const int> partner, int index_base) {
+  if (dimension < 1) return LdlStatus::kInvalidDimension;
+  const int n = dimension;
+  if (const LdlStatus s = CheckTriplets(n, rows, cols, index_base); s != LdlStatus::kOk) return s;
+  if (set.size() != static_cast<std::size_t>(n) || partner.size() != set.size()) {
+    return LdlStatus::kSizeMismatch;
+  }
+  for (int i = 0; i < n; ++i) {
+    const int j = partner[i];
+    if (set[i] < 0 || set[i] >= n) return LdlStatus::kInvalidBlocks;
+    if (j == -1) continue;
+    if (j < 0 || j >= n || j == i || partner[j] != i || set[j] != set[i]) {
+      return LdlStatus::kInvalidBlocks;
+    }
+  }
+  analysed_ = false;
+  factored_ = false;
+  factorizations_ = 0;
+  // One graph vertex per pivot block.
+  std::vector<int> node(n, -1), first_row, node_set;
+  for (int i = 0; i < n; ++i) {
+    if (node[i] >= 0) continue;
+    node[i] = static_cast<int>(first_row.size());
+    if (partner[i] >= 0) node[partner[i]] = node[i];
+    first_row.push_back(i);
+    node_set.push_back(set[i]);
+  }
+  const int num_nodes = static_cast<int>(first_row.size());
+  std::vector<int> sym_p, sym_i, node_perm;
+  SymmetricGraph(num_nodes, rows, cols, index_base, node, &sym_p, &sym_i);
+  if (!Order(num_nodes, sym_p, sym_i, node_set.data(), &node_perm)) {
+    return LdlStatus::kOrderingFailed;
+  }
+  std::vector<int> perm;
+  perm.reserve(n);
+  std::vector<signed char> kind;
+  kind.reserve(n);
+  for (const int v : node_perm) {
+    if (v < 0 || v >= num_nodes) return LdlStatus::kOrderingFailed;
+    const int i = first_row[v];
+    perm.push_back(i);
+    kind.push_back(partner[i] >= 0 ? 1 : 0);
+    if (partner[i] >= 0) {
+      perm.push_back(partner[i]);
+      kind.push_back(2);
+    }
+  }
+  std::vector<int> pinv = Inverse(perm);
+  if (static_cast<int>(perm.size()) != n || pinv.empty()) return LdlStatus::kOrderingFailed;
+  kind_ = std::move(kind);
+  num_blocks2_ = static_cast<int>(std::count(kind_.begin(), kind_.end(), 1));
+  BuildFactorPattern(rows, cols, index_base, std::move(perm), std::move(pinv));
+  ordering_ = LdlOrdering::kBlockCamd;
+  return LdlStatus::kOk;
+}
+
+void SparseLdlSolver::BuildFactorPattern(std::span<const int> rows, std::span<const int> cols,
+                                         int index_base, std::vector<int> perm,
+                                         std::vector<int> pinv) {
+  const int n = static_cast<int>(perm.size());
+  const std::size_t nz = rows.size();
   // The permuted upper triangle: triplet k lands in column max(pi, pj), row min(pi, pj);
-  // repeated elements share one slot.
+  // repeated elements share one slot. A 2x2 block's off-diagonal slot exists even without a
+  // triplet (triplet index -1): it makes the block's first row a child of its second in the
+  // elimination tree, so both rows' factor columns get one pattern.
   std::vector<std::tuple<int, int, int>> entries;  // (column, row, triplet)
   entries.reserve(nz + n);
   for (std::size_t k = 0; k < nz; ++k) {
     const int pi = pinv[rows[k] - index_base], pj = pinv[cols[k] - index_base];
     entries.emplace_back(std::max(pi, pj), std::min(pi, pj), static_cast<int>(k));
+  }
+  for (std::size_t k = 0; k < kind_.size(); ++k) {
+    if (kind_[k] == 1) entries.emplace_back(static_cast<int>(k) + 1, static_cast<int>(k), -1);
   }
   std::sort(entries.begin(), entries.end());
   ap_.assign(n + 1, 0);
@@ -117,7 +226,7 @@ LdlStatus SparseLdlSolver::Analyse(int dimension, std::span<const int> rows,
       ai_.push_back(r);
       ++ap_[c + 1];
     }
-    map_[k] = static_cast<int>(ai_.size()) - 1;
+    if (k >= 0) map_[k] = static_cast<int>(ai_.size()) - 1;
   }
   for (int c = 0; c < n; ++c) ap_[c + 1] += ap_[c];
   if (ai_.empty()) ai_.push_back(0);  // data() of an empty matrix must still be valid
@@ -129,6 +238,20 @@ LdlStatus SparseLdlSolver::Analyse(int dimension, std::span<const int> rows,
   pattern_.assign(n, 0);
   ldl_symbolic(n, ap_.data(), ai_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(),
                nullptr, nullptr);
+  if (!kind_.empty()) {
+    // A 2x2 block's first column holds the L entries of every row its second column holds
+    // (L(:, first) = the rows below the block that reach it, as for the second); the scalar
+    // count of the first column included the block's own off-diagonal, which lives in e_.
+    for (int k = 0; k + 1 < n; ++k) {
+      if (kind_[k] == 1) lnz_[k] = lnz_[k + 1];
+    }
+    for (int k = 0; k < n; ++k) lp_[k + 1] = lp_[k] + lnz_[k];
+    e_.assign(n, 0.0);
+    w_.assign(n, 0.0);
+  } else {
+    e_.clear();
+    w_.clear();
+  }
   const int lnz = std::max(lp_[n], 1);
   li_.assign(lnz, 0);
   lx_.assign(lnz, 0.0);
@@ -137,9 +260,7 @@ LdlStatus SparseLdlSolver::Analyse(int dimension, std::span<const int> rows,
   perm_ = std::move(perm);
   pinv_ = std::move(pinv);
   n_ = n;
-  ordering_ = ordering;
   analysed_ = true;
-  return LdlStatus::kOk;
 }
 
 LdlFactorResult SparseLdlSolver::Factor(std::span<const double> values) {
@@ -156,6 +277,7 @@ LdlFactorResult SparseLdlSolver::Factor(std::span<const double> values) {
   ++factorizations_;
   std::fill(ax_.begin(), ax_.end(), 0.0);
   for (std::size_t k = 0; k < map_.size(); ++k) ax_[map_[k]] += values[k];
+  if (!kind_.empty()) return FactorBlocks();
   const int n = n_;
   const int done = ldl_numeric(n, ap_.data(), ai_.data(), ax_.data(), lp_.data(), parent_.data(),
                                lnz_.data(), li_.data(), lx_.data(), d_.data(), y_.data(),
@@ -194,13 +316,147 @@ LdlFactorResult SparseLdlSolver::Factor(std::span<const double> values) {
   return r;
 }
 
+// Up-looking LDL' with the 2x2 blocks of the analysis (kind_), one row k of L at a time:
+// w = L(0:k, 0:k)^-1 K(0:k, k) by a sparse unit-triangular solve over the reach of column k in
+// the elimination tree (topological order from the stack in pattern_), then
+// L(k, i) = (D^-1 w)_i block by block and d_k = K(k, k) - L(k, 0:k) w. L is block-unit: inside a
+// block L(second, first) = 0 and the block's off-diagonal is D's (e_). A block's first row is a
+// child of its second (the forced slot), so both are in the reach of row k when either is; the
+// first's w waits in w_ until the second is reached. A 1x1 pivot is checked when its row is done,
+// a 2x2 block when its second row is: zero (|eigenvalue| <= tolerance, or det = 0) or
+// non-finite stops the factorization. Allocation-free.
+LdlFactorResult SparseLdlSolver::FactorBlocks() {
+  LdlFactorResult r;
+  const int n = n_;
+  const double tol = options_.singular_pivot_tolerance;
+  bool first_pivot = true;
+  auto record = [&](double abs_eig) {
+    r.min_abs_pivot = first_pivot ? abs_eig : std::min(r.min_abs_pivot, abs_eig);
+    r.max_abs_pivot = std::max(r.max_abs_pivot, abs_eig);
+    first_pivot = false;
+  };
+  for (int k = 0; k < n; ++k) {
+    y_[k] = 0.0;
+    int top = n;
+    flag_[k] = k;
+    lnz_[k] = 0;
+    for (int p = ap_[k]; p < ap_[k + 1]; ++p) {
+      int i = ai_[p];
+      y_[i] += ax_[p];
+      int len = 0;
+      for (; flag_[i] != k; i = parent_[i]) {
+        pattern_[len++] = i;
+        flag_[i] = k;
+      }
+      while (len > 0) pattern_[--top] = pattern_[--len];
+    }
+    double dk = y_[k];
+    y_[k] = 0.0;
+    for (; top < n; ++top) {
+      const int i = pattern_[top];
+      const double wi = y_[i];
+      y_[i] = 0.0;
+      const int col_end = lp_[i] + lnz_[i];
+      for (int p = lp_[i]; p < col_end; ++p) y_[li_[p]] -= lx_[p] * wi;
+      if (kind_[i] == 0) {
+        const double l = wi / d_[i];
+        dk -= l * wi;
+        li_[col_end] = k;
+        lx_[col_end] = l;
+        ++lnz_[i];
+      } else if (kind_[i] == 1) {
+        if (k == i + 1) {
+          e_[i] = wi;  // the block's own off-diagonal
+        } else {
+          w_[i] = wi;
+        }
+      } else {
+        const int q = i - 1;
+        const double wq = w_[q];
+        w_[q] = 0.0;
+        const double det = d_[q] * d_[i] - e_[q] * e_[q];
+        const double lq = (d_[i] * wq - e_[q] * wi) / det;
+        const double li = (d_[q] * wi - e_[q] * wq) / det;
+        dk -= lq * wq + li * wi;
+        const int qe = lp_[q] + lnz_[q];
+        li_[qe] = k;
+        lx_[qe] = lq;
+        ++lnz_[q];
+        li_[col_end] = k;
+        lx_[col_end] = li;
+        ++lnz_[i];
+      }
+    }
+    d_[k] = dk;
+    if (kind_[k] == 1) continue;  // checked with the block's second row
+    if (kind_[k] == 0) {
+      if (!std::isfinite(dk)) {
+        r.status = LdlStatus::kNonFinite;
+        r.zero_pivot = k;
+        return r;
+      }
+      if (std::abs(dk) <= tol || dk == 0.0) {
+        r.status = LdlStatus::kSingular;
+        r.zero_pivot = k;
+        return r;
+      }
+      record(std::abs(dk));
+      ++(dk < 0.0 ? r.negative_eigenvalues : r.positive_eigenvalues);
+      continue;
+    }
+    // A 2x2 block [a b; b c]: eigenvalues (a + c)/2 +- sqrt(((a - c)/2)^2 + b^2).
+    const double a = d_[k - 1], b = e_[k - 1], c = dk;
+    const double det = a * c - b * b;
+    const double mid = 0.5 * (a + c), rad = std::hypot(0.5 * (a - c), b);
+    if (!std::isfinite(det) || !std::isfinite(rad)) {
+      r.status = LdlStatus::kNonFinite;
+      r.zero_pivot = k - 1;
+      return r;
+    }
+    const double big = std::abs(mid) + rad;
+    const double small = big > 0.0 ? std::abs(det) / big : 0.0;  // |eig1 eig2| / |eig_max|
+    if (det == 0.0 || small <= tol) {
+      r.status = LdlStatus::kSingular;
+      r.zero_pivot = k - 1;
+      return r;
+    }
+    record(small);
+    record(big);
+    if (det < 0.0) {
+      ++r.negative_eigenvalues;
+      ++r.positive_eigenvalues;
+    } else if (mid < 0.0) {
+      r.negative_eigenvalues += 2;
+    } else {
+      r.positive_eigenvalues += 2;
+    }
+  }
+  factored_ = true;
+  r.status = LdlStatus::kOk;
+  return r;
+}
+
 LdlStatus SparseLdlSolver::Solve(std::span<double> rhs) {
   if (!factored_) return LdlStatus::kNotFactored;
   if (rhs.size() != static_cast<std::size_t>(n_)) return LdlStatus::kSizeMismatch;
   const int n = n_;
   ldl_perm(n, y_.data(), rhs.data(), perm_.data());
   ldl_lsolve(n, y_.data(), lp_.data(), li_.data(), lx_.data());
-  ldl_dsolve(n, y_.data(), d_.data());
+  if (kind_.empty()) {
+    ldl_dsolve(n, y_.data(), d_.data());
+  } else {
+    for (int k = 0; k < n; ++k) {
+      if (kind_[k] == 0) {
+        y_[k] /= d_[k];
+      } else if (kind_[k] == 1) {
+        const double a = d_[k], b = e_[k], c = d_[k + 1];
+        const double det = a * c - b * b;
+        const double u = y_[k], v = y_[k + 1];
+        y_[k] = (c * u - b * v) / det;
+        y_[k + 1] = (a * v - b * u) / det;
+      }
+    }
+  }
   ldl_ltsolve(n, y_.data(), lp_.data(), li_.data(), lx_.data());
   ldl_permt(n, rhs.data(), y_.data(), perm_.data());
   return LdlStatus::kOk;

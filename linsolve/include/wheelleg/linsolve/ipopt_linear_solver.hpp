@@ -66,7 +66,12 @@ struct Ma27Statistics {
   std::uint64_t factorizations = 0;       ///< ma27bd calls that factorized
   std::uint64_t amd_retries = 0;          ///< CAMD factor failed, re-factorized with AMD
   std::uint64_t amd_retry_successes = 0;  ///< ... and the AMD factor succeeded
-  std::uint64_t mumps_fallbacks = 0;      ///< both orderings failed, or quality request: to MUMPS
+  /// 1x1 orders failed (or skipped: the pattern needed blocks before): 2x2-block LDL' attempts
+  std::uint64_t block_factorizations = 0;
+  std::uint64_t block_factor_successes = 0;  ///< ... that factorized
+  std::uint64_t block_analyses = 0;  ///< ... that needed a new analysis (the pairing changed)
+  std::uint64_t zero_rows = 0;  ///< ... a row of K was all zeros: singular (INFO(1) = -5), no MUMPS
+  std::uint64_t mumps_fallbacks = 0;  ///< every LDL' attempt failed, or quality request: to MUMPS
   std::uint64_t mumps_fallback_successes = 0;  ///< ... and MUMPS factorized it
   /// ... of the MUMPS factorizations, those sent straight to MUMPS without the two LDL' attempts:
   /// the pattern's LDL' failed in both orders 2 times in a row (tried again every 16th).

@@ -35,12 +35,15 @@ enum class LdlStatus {
   kIndexOutOfRange,   ///< a triplet index outside [index_base, index_base + dimension)
   kSizeMismatch,      ///< rows/cols/values/rhs spans of the wrong length
   kOrderingFailed,    ///< AMD/CAMD rejected the pattern or ran out of memory
+  kInvalidBlocks,     ///< AnalyseBlocks: a set outside [0, n), a partner not mutual / not in
+                      ///< range / in another set
 };
 const char* ToString(LdlStatus status);
 
 enum class LdlOrdering {
   kConstrainedCamd,  ///< CAMD: rows [0, num_leading) before rows [num_leading, n)
   kAmd,              ///< plain AMD on the whole pattern
+  kBlockCamd,        ///< AnalyseBlocks: CAMD over pivot blocks (1x1 and 2x2) with constraint sets
 };
 
 struct LdlOptions {
@@ -56,8 +59,9 @@ struct LdlFactorResult {
   int negative_eigenvalues = 0;  ///< number of d_k < 0 (valid if kOk)
   int positive_eigenvalues = 0;  ///< number of d_k > 0 (valid if kOk)
   int zero_pivot = -1;           ///< kSingular / kNonFinite: elimination step of the pivot
-  double min_abs_pivot = 0.0;    ///< min |d_k| over the completed steps
-  double max_abs_pivot = 0.0;    ///< max |d_k| over the completed steps
+  /// min / max |eigenvalue| of the pivot blocks (|d_k| of a 1x1) over the completed steps
+  double min_abs_pivot = 0.0;
+  double max_abs_pivot = 0.0;
   [[nodiscard]] bool ok() const { return status == LdlStatus::kOk; }
 };
 
@@ -72,6 +76,17 @@ class SparseLdlSolver {
   [[nodiscard]] LdlStatus Analyse(int dimension, std::span<const int> rows,
                                   std::span<const int> cols, LdlOrdering ordering,
                                   int num_leading = 0, int index_base = 0);
+
+  /// Symbolic analysis with 2x2 pivot blocks (docs/linsolve.md section 1): partner[i] = j and
+  /// partner[j] = i (i != j) make rows i and j one 2x2 pivot block of D, eliminated as one step
+  /// (consecutive in perm(), whatever their values: [0 a; a 0] is a valid pivot); partner[i] = -1
+  /// a 1x1 pivot. set[i] in [0, dimension): CAMD eliminates every block of set s before any
+  /// block of set s + 1 (both rows of a pair in one set). Indices of partner are 0-based
+  /// whatever index_base. Bad rows/cols as Analyse; bad set/partner: kInvalidBlocks (nothing
+  /// changes). Allocates.
+  [[nodiscard]] LdlStatus AnalyseBlocks(int dimension, std::span<const int> rows,
+                                        std::span<const int> cols, std::span<const int> set,
+                                        std::span<const int> partner, int index_base = 0);
 
   /// Numeric factorization of the analysed pattern with values[k] for triplet k. A wrong
   /// values length changes nothing; a numeric failure (singular, non-finite) loses the previous
@@ -88,6 +103,8 @@ class SparseLdlSolver {
   [[nodiscard]] LdlOrdering ordering() const { return ordering_; }
   /// Strictly-lower nonzeros of L (valid after Analyse).
   [[nodiscard]] int factor_nonzeros() const { return lp_.empty() ? 0 : lp_[n_]; }
+  /// Number of 2x2 pivot blocks of the analysis (0 unless AnalyseBlocks with partners).
+  [[nodiscard]] int two_by_two_blocks() const { return num_blocks2_; }
   /// Number of successful and failed Factor calls since the last Analyse.
   [[nodiscard]] std::uint64_t factorizations() const { return factorizations_; }
   /// The permutation: elimination step k eliminates row perm()[k].
@@ -109,6 +126,18 @@ class SparseLdlSolver {
   // LDL: column pointers, elimination tree, column counts, row indices; values and workspace.
   std::vector<int> lp_, parent_, lnz_, li_, flag_, pattern_;
   std::vector<double> lx_, d_, y_;
+  // 2x2 blocks (permuted order): kind_[k] 0 a 1x1 pivot, 1 the first row of a block, 2 its
+  // second; e_[k] the block's off-diagonal (at its first row); w_ the first rows' pending
+  // values of the current row during Factor. Empty kind_: no blocks (SuiteSparse ldl_numeric).
+  std::vector<signed char> kind_;
+  std::vector<double> e_, w_;
+  int num_blocks2_ = 0;
+
+  // Shared tail of the analyses: the permuted upper triangle, the map, the symbolic factor.
+  // forced: (first, second) permuted slots a 2x2 block needs even without a triplet.
+  void BuildFactorPattern(std::span<const int> rows, std::span<const int> cols, int index_base,
+                          std::vector<int> perm, std::vector<int> pinv);
+  [[nodiscard]] LdlFactorResult FactorBlocks();
 };
 
 /// The start s of the trailing block of a KKT pattern: the smallest s such that no triplet
