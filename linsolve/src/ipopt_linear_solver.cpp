@@ -58,6 +58,7 @@ struct Entry {
   // The 2x2-block LDL' (PlanBlocks): used first once the 1x1 orders failed and it succeeded.
   SparseLdlSolver blocks;
   bool use_blocks = false;
+  bool diagonals_checked = false;  // the first factorization looked for zero primal diagonals
   int leading = 0;                            // TrailingDiagonalBlockStart: primal rows [0, leading)
   std::vector<int> block_set, block_partner;  // of the blocks analysis (empty: none yet)
   std::vector<int> pair_triplet;              // primal j of a pair: a triplet (j, partner)
@@ -475,8 +476,21 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
   const bool try_ldl = !quality_request && !direct;
   if (try_ldl) e->direct_since_ldl_try = 0;
   int which = 0;
-  // 1x1 orders first, unless this pattern needed the 2x2 blocks before.
-  if (try_ldl && !e->use_blocks) {
+  // 1x1 orders first, unless this pattern needed the 2x2 blocks before or (checked on the
+  // pattern's first factorization only: the MPC's hot path stays as it was) a primal row has a
+  // (nearly) zero diagonal: its 1x1 pivot would be zero or tiny (a "successful" factor with a
+  // pivot of round-off size loses all accuracy), whatever the order.
+  int empty_row = -1;
+  bool scanned = false, zero_diagonal = false;
+  if (try_ldl && !e->use_blocks && !e->diagonals_checked) {
+    e->diagonals_checked = true;
+    empty_row = ScanRows(*e, values);
+    scanned = true;
+    for (int j = 0; j < e->leading && !zero_diagonal; ++j) {
+      zero_diagonal = std::abs(e->diag[j]) <= kZeroDiagonalRelative * e->row_max[j];
+    }
+  }
+  if (try_ldl && !e->use_blocks && !zero_diagonal && empty_row < 0) {
     r = e->camd.Factor(values);
     if (r.status == LdlStatus::kSingular || r.status == LdlStatus::kNonFinite) {
       ++reg.stats.amd_retries;
@@ -497,7 +511,7 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
     }
   }
   // The 2x2-block LDL' (zero-diagonal primal rows paired with constraint rows).
-  const int empty_row = try_ldl && !r.ok() ? ScanRows(*e, values) : -1;
+  if (try_ldl && !r.ok() && !scanned) empty_row = ScanRows(*e, values);
   if (empty_row >= 0) {  // a row of zeros: singular whatever the pivoting (no MUMPS needed)
     ++reg.stats.zero_rows;
     r = LdlFactorResult{};

@@ -188,10 +188,46 @@ TEST(Ma27Contract, SingularMatrixGivesIflagMinus5) {
   EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 0u);
 }
 
-TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
-  // x1 enters only linearly (zero Hessian diagonal) and is coupled to nothing but the
-  // constraint: eliminated among the primal rows first (CAMD), its pivot is exactly 0; K itself
-  // is nonsingular (det = -1, hand calculation), so another order factorizes it.
+// No zero diagonal, but the primal block [1 1; 1 1] is singular: CAMD (primal rows first) meets
+// the exact zero pivot 1 - 1 at its second step. K = [1 1 1; 1 1 2; 1 2 0] itself is
+// nonsingular (det = -1, hand calculation), so the AMD retry or the 2x2-block LDL' (constraint
+// row 2 paired with primal row 1) factorizes it, without MUMPS.
+TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmdThenBlocks) {
+  Kkt k;
+  k.n = 3;
+  k.Add(0, 0, 1.0);
+  k.Add(1, 0, 1.0);
+  k.Add(1, 1, 1.0);
+  k.Add(2, 0, 1.0);
+  k.Add(2, 1, 2.0);
+  k.Add(2, 2, 0.0);
+  ASSERT_NEAR(k.Dense().determinant(), -1.0, 1e-14);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
+  EXPECT_EQ((after.amd_retry_successes - before.amd_retry_successes) +
+                (after.block_factor_successes - before.block_factor_successes),
+            1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(k.Dense());
+  int negative = 0;
+  for (int i = 0; i < 3; ++i) negative += eig.eigenvalues()(i) < 0.0 ? 1 : 0;
+  EXPECT_EQ(c.info[14], negative);
+  std::vector<double> rhs = {1.0, 2.0, 3.0};
+  c.Solve(&rhs);
+  // x0 + x1 + x2 = 1, x0 + x1 + 2 x2 = 2, x0 + 2 x1 = 3 -> x2 = 1, x1 = 3, x0 = -3.
+  EXPECT_NEAR(rhs[0], -3.0, 1e-13);
+  EXPECT_NEAR(rhs[1], 3.0, 1e-13);
+  EXPECT_NEAR(rhs[2], 1.0, 1e-13);
+}
+
+// x1 enters only linearly (zero Hessian diagonal) and is coupled to nothing but the constraint:
+// its 1x1 pivot would be exactly 0 among the primal rows, so the 1x1 orders are skipped and the
+// 2x2-block LDL' (x1 paired with the constraint row) factorizes K (det = -1, hand calculation).
+TEST(Ma27Contract, ZeroDiagonalPrimalGoesStraightToTheBlocks) {
   Kkt k;
   k.n = 3;
   k.Add(0, 0, 1.0);
@@ -203,14 +239,11 @@ TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
   Ma27Caller c;
   ASSERT_EQ(c.Analyse(k), 0);
   const Ma27Statistics before = GetMa27Statistics();
-  const int iflag = c.Factor(k);
+  ASSERT_EQ(c.Factor(k), 0);
   const Ma27Statistics after = GetMa27Statistics();
-  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
-  // Whichever order AMD picks for this 3x3, either it or the MUMPS fallback factorizes K.
-  ASSERT_EQ(iflag, 0);
-  EXPECT_EQ((after.amd_retry_successes - before.amd_retry_successes) +
-                (after.mumps_fallback_successes - before.mumps_fallback_successes),
-            1u);
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 0u);
+  EXPECT_EQ(after.block_factor_successes - before.block_factor_successes, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
   EXPECT_EQ(c.info[14], 1);  // det < 0 with a positive 1x1 minor: signs +, +, -
   std::vector<double> rhs = {1.0, 2.0, 3.0};
   c.Solve(&rhs);
@@ -220,9 +253,10 @@ TEST(Ma27Contract, ZeroPivotUnderCamdIsRetriedWithAmd) {
   EXPECT_NEAR(rhs[2], 2.0, 1e-14);
 }
 
-// [0 1; 1 0]: nonsingular (eigenvalues +1, -1) but without a 1x1 pivot in any order: both LDL'
-// orderings fail and MUMPS (2x2 pivots) factorizes it.
-TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
+// [0 1; 1 0]: nonsingular (eigenvalues +1, -1) but without a 1x1 pivot in any order: the 1x1
+// orders are skipped (zero diagonal) and the 2x2-block LDL' (the primal row paired with the
+// constraint row) factorizes it, without MUMPS.
+TEST(Ma27Contract, NoOneByOnePivotIsOneTwoByTwoBlock) {
   Kkt k;
   k.n = 2;
   k.Add(0, 0, 0.0);
@@ -233,9 +267,9 @@ TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
   const Ma27Statistics before = GetMa27Statistics();
   ASSERT_EQ(c.Factor(k), 0);
   const Ma27Statistics after = GetMa27Statistics();
-  EXPECT_EQ(after.amd_retries - before.amd_retries, 1u);
-  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 1u);
-  EXPECT_EQ(after.mumps_fallback_successes - before.mumps_fallback_successes, 1u);
+  EXPECT_EQ(after.amd_retries - before.amd_retries, 0u);
+  EXPECT_EQ(after.block_factor_successes - before.block_factor_successes, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
   EXPECT_EQ(c.info[14], 1);
   std::vector<double> rhs = {1.0, 2.0};
   c.Solve(&rhs);  // x1 = 1, x0 = 2
@@ -243,12 +277,14 @@ TEST(Ma27Contract, NoOneByOnePivotFallsBackToMumps) {
   EXPECT_NEAR(rhs[1], 1.0, 1e-15);
 }
 
-// A pattern whose LDL' keeps failing in both orders goes straight to MUMPS after 2 failures in a
-// row (the planner's KKT matrices: every factorization used to try CAMD and AMD first), trying
+// A pattern whose LDL' keeps failing (1x1 orders and 2x2 blocks) goes straight to MUMPS after 2
+// failures in a row, trying
 // the LDL' again every 16th; once the values are factorizable the LDL' takes over again. Counts:
 // factorizations 1-2 try both orders; 3-18 go direct; 19 tries again (fails); 20 direct.
 TEST(Ma27Contract, PatternsThatKeepFailingGoStraightToMumps) {
-  // Two [0 1; 1 0] blocks (no 1x1 pivot in any order, previous test), a pattern of its own: the
+  // Two [0 1; 1 0] blocks (no 1x1 pivot in any order, previous test), a pattern of its own (its
+  // trailing block is row 3 only: rows 0-2 count as primal rows, row 0 has no constraint row to
+  // pair with, so the 2x2-block plan cannot help either): the
   // analysis cache is process-wide and keyed by pattern, so the 2 x 2 of the previous test
   // (same process without ctest) would carry its failure count into this one.
   Kkt k;
@@ -273,7 +309,8 @@ TEST(Ma27Contract, PatternsThatKeepFailingGoStraightToMumps) {
     EXPECT_NEAR(rhs[3], 3.0, 1e-15) << f;
   }
   const Ma27Statistics mid = GetMa27Statistics();
-  EXPECT_EQ(mid.amd_retries - before.amd_retries, 3u);
+  EXPECT_EQ(mid.amd_retries - before.amd_retries, 0u);  // zero diagonals: no 1x1 attempt
+  EXPECT_EQ(mid.block_factorizations - before.block_factorizations, 3u);
   EXPECT_EQ(mid.mumps_direct - before.mumps_direct, 17u);
   EXPECT_EQ(mid.mumps_fallbacks - before.mumps_fallbacks, 20u);
   // Factorizable values on the same pattern, blocks [2 1; 1 0] (det -1 each: one negative
@@ -296,6 +333,115 @@ TEST(Ma27Contract, PatternsThatKeepFailingGoStraightToMumps) {
   EXPECT_EQ(after.mumps_direct - mid.mumps_direct, 15u);
   EXPECT_EQ(after.mumps_fallbacks - mid.mumps_fallbacks, 15u);
   EXPECT_EQ(after.factorizations - mid.factorizations, 17u);
+}
+
+// RandomKkt with the primal rows r < m (A(r, r) != 0) given an exact zero diagonal (both of
+// their diagonal triplets 0) with probability zero_prob: primal variables without a Hessian
+// diagonal and without a bound, as in the jump planner.
+Kkt RandomKktWithZeroDiagonals(std::mt19937* rng, int nx, int m, double delta, double zero_prob) {
+  Kkt k = RandomKkt(rng, nx, m, delta);
+  std::uniform_real_distribution<double> prob(0.0, 1.0);
+  std::vector<bool> zero(nx, false);
+  for (int r = 0; r < m; ++r) zero[r] = prob(*rng) < zero_prob;
+  for (std::size_t e = 0; e < k.a.size(); ++e) {
+    if (k.irn[e] == k.icn[e] && k.irn[e] <= nx && zero[k.irn[e] - 1]) k.a[e] = 0.0;
+  }
+  return k;
+}
+
+// The planner's case through the contract: no 1x1 pivot order (zero-diagonal primal rows), so
+// the 2x2-block LDL' factorizes; INFO(15) against the dense eigenvalue count, the solution
+// against a dense LU, and no factorization went to MUMPS.
+TEST(Ma27Contract, ZeroDiagonalPrimalsInertiaAndSolutionMatchDenseAlgebra) {
+  std::mt19937 rng(99);
+  int checked = 0, blocks = 0;
+  const Ma27Statistics before = GetMa27Statistics();
+  for (int trial = 0; trial < 100; ++trial) {
+    const int nx = std::uniform_int_distribution<int>(2, 25)(rng);
+    const int m = std::uniform_int_distribution<int>(1, nx)(rng);
+    const Kkt k = RandomKktWithZeroDiagonals(&rng, nx, m, trial % 2 == 0 ? 0.0 : 1e-8, 0.6);
+    const Eigen::MatrixXd dense = k.Dense();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(dense);
+    const double cond = svd.singularValues()(0) / svd.singularValues()(k.n - 1);
+    if (!(eig.eigenvalues().cwiseAbs().minCoeff() > 1e-6) || cond > 1e8) continue;
+    int negative = 0;
+    for (int i = 0; i < k.n; ++i) negative += eig.eigenvalues()(i) < 0.0 ? 1 : 0;
+    Ma27Caller c;
+    ASSERT_EQ(c.Analyse(k), 0);
+    const Ma27Statistics b0 = GetMa27Statistics();
+    ASSERT_EQ(c.Factor(k), 0) << "trial " << trial;
+    blocks += static_cast<int>(GetMa27Statistics().block_factor_successes -
+                               b0.block_factor_successes);
+    EXPECT_EQ(c.info[14], negative) << "INFO(15), trial " << trial;
+    std::vector<double> rhs(k.n);
+    for (int i = 0; i < k.n; ++i) rhs[i] = std::cos(0.5 + i);
+    const Eigen::VectorXd b = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+    const Eigen::VectorXd expected = dense.fullPivLu().solve(b);
+    c.Solve(&rhs);
+    const Eigen::VectorXd x = Eigen::Map<Eigen::VectorXd>(rhs.data(), k.n);
+    EXPECT_LE((dense * x - b).norm(), 1e-10 * (dense.norm() * x.norm() + b.norm()));
+    EXPECT_LE((x - expected).norm(), 1e-12 * cond * (1.0 + expected.norm())) << "trial " << trial;
+    ++checked;
+  }
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_GE(checked, 70);
+  EXPECT_GE(blocks, 40);  // most draws had no 1x1 pivot order
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
+}
+
+// On the 2x2-block path too, MA27BD and MA27CD allocate nothing after the first factorization,
+// with new values of the same zero-diagonal structure (the pairing is kept).
+TEST(Ma27Contract, BlockFactorAndSolveAllocateNothingAfterTheFirst) {
+  std::mt19937 rng(35);
+  Kkt k = RandomKktWithZeroDiagonals(&rng, 40, 20, 0.0, 1.0);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  ASSERT_EQ(c.Factor(k), 0);
+  ASSERT_EQ(GetMa27Statistics().block_factor_successes - before.block_factor_successes, 1u);
+  std::vector<double> rhs(k.n, 1.0), w(1);
+  std::vector<int> iw1(2 * k.n);
+  c.Solve(&rhs);
+  const testing::AllocationScope scope;
+  for (int round = 0; round < 3; ++round) {
+    for (std::size_t e = 0; e < k.a.size(); ++e) c.a[e] = k.a[e] * (1.0 + 0.1 * round);
+    ma27::Factor(&c.n, &c.nz, k.irn.data(), k.icn.data(), c.a.data(), &c.la, c.iw.data(), &c.liw,
+                 c.ikeep.data(), &c.nsteps, &c.maxfrt, iw1.data(), c.icntl, c.cntl, c.info);
+    ASSERT_EQ(c.info[0], 0);
+    ma27::Solve(&c.n, c.a.data(), &c.la, c.iw.data(), &c.liw, w.data(), &c.maxfrt, rhs.data(),
+                iw1.data(), &c.nsteps, c.icntl, c.cntl);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(std::isfinite(rhs[0]));
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.block_factor_successes - before.block_factor_successes, 4u);
+  EXPECT_EQ(after.block_analyses - before.block_analyses, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
+}
+
+// A row of zeros (Ipopt's first KKT matrices of the planner: constraint rows whose Jacobian is 0
+// at the initial point, delta_c = 0) is singular in any order: -5 without MUMPS.
+TEST(Ma27Contract, ZeroRowIsSingularWithoutMumps) {
+  Kkt k;
+  k.n = 3;
+  k.Add(0, 0, 0.0);  // x0 without a diagonal, in the constraint row 1 only
+  k.Add(1, 0, 1.0);
+  k.Add(1, 1, 0.0);
+  k.Add(2, 0, 0.0);  // constraint row 2: structurally present, all values 0
+  k.Add(2, 2, 0.0);
+  Ma27Caller c;
+  ASSERT_EQ(c.Analyse(k), 0);
+  const Ma27Statistics before = GetMa27Statistics();
+  EXPECT_EQ(c.Factor(k), -5);
+  const Ma27Statistics after = GetMa27Statistics();
+  EXPECT_EQ(after.zero_rows - before.zero_rows, 1u);
+  EXPECT_EQ(after.singular - before.singular, 1u);
+  EXPECT_EQ(after.mumps_fallbacks - before.mumps_fallbacks, 0u);
+  k.a[3] = 1.0;  // row 2 = [1 0 0]: K = [0 1 1; 1 0 0; 1 0 0] still singular (rows 1 = 2)
+  k.a[1] = 1.0;
+  EXPECT_EQ(c.Factor(k), -5);  // now decided by MUMPS (rank-deficient, no zero row)
+  EXPECT_EQ(GetMa27Statistics().zero_rows - after.zero_rows, 0u);
 }
 
 // Ipopt raises CNTL(1) (IncreaseQuality) after a failed residual test: MUMPS factorizes.

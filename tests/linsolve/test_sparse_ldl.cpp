@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -128,6 +129,197 @@ INSTANTIATE_TEST_SUITE_P(Orderings, RandomKktTest,
                                            RandomCase{LdlOrdering::kConstrainedCamd, 1e-8},
                                            RandomCase{LdlOrdering::kConstrainedCamd, 0.1},
                                            RandomCase{LdlOrdering::kAmd, 0.5}));
+
+// KKT matrices whose primal block has zero diagonals (primal variables without a Hessian
+// diagonal and without a bound, as in the jump planner): RandomKkt with the diagonal of each
+// primal row r < m (those with A(r, r) != 0) set to exactly 0 with probability zero_prob.
+Triplets RandomKktWithZeroDiagonals(std::mt19937* rng, int nx, int m, double delta,
+                                    double zero_prob, int* zeros) {
+  Triplets t = RandomKkt(rng, nx, m, delta);
+  std::uniform_real_distribution<double> prob(0.0, 1.0);
+  *zeros = 0;
+  std::vector<bool> zero(nx, false);
+  for (int r = 0; r < m; ++r) zero[r] = prob(*rng) < zero_prob;
+  for (std::size_t k = 0; k < t.rows.size(); ++k) {
+    if (t.rows[k] == t.cols[k] && t.rows[k] < nx && zero[t.rows[k]]) t.values[k] = 0.0;
+  }
+  for (int r = 0; r < m; ++r) *zeros += zero[r] ? 1 : 0;
+  return t;
+}
+
+// The 2x2-block analysis: each constraint row r paired with primal row r (A(r, r) != 0), the
+// other primal rows 1x1, no constraint sets (pairs_only_zero: only the zero-diagonal primal rows
+// paired, the other constraint rows in set 1, after every block).
+struct BlockCase {
+  double delta;
+  bool pairs_only_zero;
+};
+class RandomKktBlockTest : public ::testing::TestWithParam<BlockCase> {};
+
+TEST_P(RandomKktBlockTest, InertiaAndSolutionMatchDenseAlgebraWithZeroDiagonals) {
+  const BlockCase param = GetParam();
+  std::mt19937 rng(4321);
+  std::uniform_int_distribution<int> nx_dist(1, 30);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int checked = 0, max_neg = 0, camd_failures = 0, max_zeros = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int nx = nx_dist(rng);
+    const int m = std::uniform_int_distribution<int>(0, nx)(rng);
+    int zeros = 0;
+    const Triplets t = RandomKktWithZeroDiagonals(&rng, nx, m, param.delta, 0.5, &zeros);
+    const Eigen::MatrixXd k = t.Dense();
+    double min_abs_eig = 0.0;
+    const int negative = DenseNegativeEigenvalues(k, &min_abs_eig);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(k);
+    const double cond = svd.singularValues()(0) / svd.singularValues()(k.rows() - 1);
+    if (!(min_abs_eig > 1e-6) || cond > 1e8) continue;
+    // The 1x1 order with the primal rows first meets the zero diagonals (the old path).
+    SparseLdlSolver one_by_one;
+    ASSERT_EQ(one_by_one.Analyse(t.n, t.rows, t.cols, LdlOrdering::kConstrainedCamd, nx),
+              LdlStatus::kOk);
+    camd_failures += one_by_one.Factor(t.values).ok() ? 0 : 1;
+    std::vector<int> set(t.n, 0), partner(t.n, -1);
+    std::vector<double> diag(t.n, 0.0);
+    for (std::size_t e = 0; e < t.rows.size(); ++e) {
+      if (t.rows[e] == t.cols[e]) diag[t.rows[e]] += t.values[e];
+    }
+    for (int r = 0; r < m; ++r) {
+      if (param.pairs_only_zero && diag[r] != 0.0) {
+        set[nx + r] = 1;
+        continue;
+      }
+      partner[r] = nx + r;
+      partner[nx + r] = r;
+    }
+    SparseLdlSolver solver;
+    ASSERT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, partner), LdlStatus::kOk);
+    EXPECT_EQ(solver.ordering(), LdlOrdering::kBlockCamd);
+    // Every pair is consecutive in the elimination order.
+    std::vector<int> step(t.n);
+    for (int s = 0; s < t.n; ++s) step[solver.perm()[s]] = s;
+    for (int i = 0; i < t.n; ++i) {
+      if (partner[i] >= 0) {
+        EXPECT_EQ(std::abs(step[i] - step[partner[i]]), 1) << "trial " << trial;
+      }
+    }
+    const LdlFactorResult f = solver.Factor(t.values);
+    ASSERT_EQ(f.status, LdlStatus::kOk) << "trial " << trial << " nx " << nx << " m " << m;
+    EXPECT_EQ(f.negative_eigenvalues, negative) << "trial " << trial;
+    EXPECT_EQ(f.positive_eigenvalues, t.n - negative) << "trial " << trial;
+    Eigen::VectorXd b(t.n);
+    for (int i = 0; i < t.n; ++i) b(i) = unit(rng);
+    const Eigen::VectorXd x_dense = k.fullPivLu().solve(b);
+    Eigen::VectorXd x = b;
+    ASSERT_EQ(solver.Solve(std::span<double>(x.data(), x.size())), LdlStatus::kOk);
+    EXPECT_LE((x - x_dense).norm(), 1e-12 * cond * (1.0 + x_dense.norm())) << "trial " << trial;
+    EXPECT_LE((k * x - b).norm(), 1e-9 * (k.norm() * x.norm() + b.norm())) << "trial " << trial;
+    max_neg = std::max(max_neg, negative);
+    max_zeros = std::max(max_zeros, zeros);
+    ++checked;
+  }
+  EXPECT_GE(checked, 200);
+  EXPECT_GE(max_neg, 5);
+  EXPECT_GE(max_zeros, 5);
+  EXPECT_GE(camd_failures, 50);  // the draws need the 2x2 blocks
+}
+
+INSTANTIATE_TEST_SUITE_P(Deltas, RandomKktBlockTest,
+                         ::testing::Values(BlockCase{0.0, false}, BlockCase{1e-8, false},
+                                           BlockCase{0.1, false}, BlockCase{0.0, true}));
+
+// [0 a; a 0] blocks by hand: K = [0 2 0; 2 0 1; 0 1 3] with rows 0 and 1 one block: the block
+// [0 2; 2 0] (eigenvalues +-2), then row 2's pivot 3 - [0 1] [0 2; 2 0]^-1 [0; 1] = 3 - 0 = 3.
+// Inertia (2 positive, 1 negative): det K = -12 (hand calculation), two positive pivots' worth.
+TEST(SparseLdl, TwoByTwoBlockWithZeroDiagonalByHand) {
+  Triplets t;
+  t.n = 3;
+  t.Add(0, 0, 0.0);
+  t.Add(1, 0, 2.0);
+  t.Add(1, 1, 0.0);
+  t.Add(2, 1, 1.0);
+  t.Add(2, 2, 3.0);
+  const std::vector<int> set = {0, 0, 0}, partner = {1, 0, -1};
+  SparseLdlSolver solver;
+  ASSERT_EQ(solver.AnalyseBlocks(3, t.rows, t.cols, set, partner), LdlStatus::kOk);
+  EXPECT_EQ(solver.two_by_two_blocks(), 1);
+  const LdlFactorResult f = solver.Factor(t.values);
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f.negative_eigenvalues, 1);
+  EXPECT_EQ(f.positive_eigenvalues, 2);
+  // K x = (2, 3, 4): 2 x1 = 2; 2 x0 + x2 = 3; x1 + 3 x2 = 4 -> x1 = 1, x2 = 1, x0 = 1.
+  std::vector<double> x = {2.0, 3.0, 4.0};
+  ASSERT_EQ(solver.Solve(x), LdlStatus::kOk);
+  EXPECT_NEAR(x[0], 1.0, 1e-15);
+  EXPECT_NEAR(x[1], 1.0, 1e-15);
+  EXPECT_NEAR(x[2], 1.0, 1e-15);
+  // A singular block: [1 1; 1 1] (det 0) is a zero pivot at the block's first step.
+  Triplets s = t;
+  s.values = {1.0, 1.0, 1.0, 0.0, 3.0};
+  const LdlFactorResult g = solver.Factor(s.values);
+  EXPECT_EQ(g.status, LdlStatus::kSingular);
+  EXPECT_FALSE(solver.factored());
+}
+
+TEST(SparseLdl, BadBlocksAreRejectedAndChangeNothing) {
+  std::mt19937 rng(3);
+  const Triplets t = RandomKkt(&rng, 6, 3, 0.0);
+  std::vector<int> set(t.n, 0), partner(t.n, -1);
+  for (int r = 0; r < 3; ++r) {
+    partner[r] = 6 + r;
+    partner[6 + r] = r;
+  }
+  SparseLdlSolver solver;
+  ASSERT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, partner), LdlStatus::kOk);
+  ASSERT_TRUE(solver.Factor(t.values).ok());
+  const std::vector<int> perm = solver.perm();
+  std::vector<int> bad = partner;
+  bad[0] = 7;  // 0 -> 7 but 7 -> 1: not mutual
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, bad), LdlStatus::kInvalidBlocks);
+  bad = partner;
+  bad[0] = 0;  // itself
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, bad), LdlStatus::kInvalidBlocks);
+  bad = partner;
+  bad[0] = t.n;  // out of range
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, bad), LdlStatus::kInvalidBlocks);
+  std::vector<int> bad_set = set;
+  bad_set[6] = 1;  // the pair (0, 6) in two sets
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner),
+            LdlStatus::kInvalidBlocks);
+  bad_set = set;
+  bad_set[1] = -1;
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner),
+            LdlStatus::kInvalidBlocks);
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, std::span<const int>(set).first(2), partner),
+            LdlStatus::kSizeMismatch);
+  EXPECT_EQ(solver.Analyse(t.n, t.rows, t.cols, LdlOrdering::kBlockCamd, 0),
+            LdlStatus::kInvalidDimension);  // blocks need AnalyseBlocks
+  EXPECT_TRUE(solver.factored());  // nothing changed
+  EXPECT_EQ(solver.perm(), perm);
+  EXPECT_EQ(std::string(ToString(LdlStatus::kInvalidBlocks)), "invalid_blocks");
+}
+
+TEST(SparseLdl, BlockFactorAndSolveAllocateNothingAfterAnalyse) {
+  std::mt19937 rng(55);
+  int zeros = 0;
+  const Triplets t = RandomKktWithZeroDiagonals(&rng, 30, 12, 0.0, 1.0, &zeros);
+  ASSERT_EQ(zeros, 12);
+  std::vector<int> set(t.n, 0), partner(t.n, -1);
+  for (int r = 0; r < 12; ++r) {
+    partner[r] = 30 + r;
+    partner[30 + r] = r;
+  }
+  SparseLdlSolver solver;
+  ASSERT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, partner), LdlStatus::kOk);
+  std::vector<double> rhs(t.n, 1.0);
+  ASSERT_TRUE(solver.Factor(t.values).ok());
+  ASSERT_EQ(solver.Solve(rhs), LdlStatus::kOk);
+  const testing::AllocationScope scope;
+  for (int round = 0; round < 3; ++round) {
+    ASSERT_TRUE(solver.Factor(t.values).ok());
+    ASSERT_EQ(solver.Solve(rhs), LdlStatus::kOk);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+}
 
 TEST(SparseLdl, ConstrainedOrderingEliminatesPrimalRowsFirst) {
   std::mt19937 rng(7);

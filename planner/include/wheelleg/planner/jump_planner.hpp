@@ -201,6 +201,11 @@ class JumpPlanner {
   /// The NLP itself (variable and row layout as documented at the top of this file), e.g. to
   /// check its exact derivatives against finite differences. Evaluating it changes no solution.
   [[nodiscard]] optim::SparseNlp& nlp();
+  /// The last solve's multipliers (sparse_nlp.hpp's signs and the NLP's row / variable order):
+  /// lambda of the constraint rows, z_lower / z_upper of the variable bounds.
+  [[nodiscard]] const std::vector<double>& constraint_multipliers() const { return lambda_; }
+  [[nodiscard]] const std::vector<double>& lower_bound_multipliers() const { return zl_; }
+  [[nodiscard]] const std::vector<double>& upper_bound_multipliers() const { return zu_; }
 
  private:
   PlanarModel model_;
