@@ -74,6 +74,7 @@ control:
   anti_split: {stiffness_ratio: 5.0, damping_ratio: 0.7}
   speed: {max_mps: 1.0, max_accel_mps2: 1.0, max_position_error_m: 0.3}
   mpc: {max_age_s: 0.05, blend_s: 0.02}
+  planner: {linear_solver: suitesparse}  # 2x2-block LDL': faster than mumps (docs/bench.md)
   modes: {fall_pitch_rad: 0.6, fall_leg_angle_rad: 0.9, fall_roll_rad: 1.0, motor_max_age_s: 0.01,
           imu_max_age_s: 0.01, operator_max_age_s: 0.25}
 

@@ -59,7 +59,7 @@ struct Entry {
   SparseLdlSolver blocks;
   bool use_blocks = false;
   bool diagonals_checked = false;  // the first factorization looked for zero primal diagonals
-  int leading = 0;                            // TrailingDiagonalBlockStart: primal rows [0, leading)
+  int leading = 0;                 // TrailingDiagonalBlockStart: primal rows [0, leading)
   std::vector<int> block_set, block_partner;  // of the blocks analysis (empty: none yet)
   std::vector<int> pair_triplet;              // primal j of a pair: a triplet (j, partner)
   // PlanBlocks workspace (sized at the first use; no allocation afterwards).
@@ -67,9 +67,7 @@ struct Entry {
   std::vector<double> diag, row_max;
   std::vector<int> required, mate, visit, new_set, new_partner, new_pair_triplet;
   int visit_stamp = 0;
-  SparseLdlSolver& solver(int which) {
-    return which == 1 ? amd : (which == 3 ? blocks : camd);
-  }
+  SparseLdlSolver& solver(int which) { return which == 1 ? amd : (which == 3 ? blocks : camd); }
 };
 
 struct Registry {
@@ -317,8 +315,7 @@ bool PlanBlocks(Entry& e, std::span<const double> values) {
       }
     }
   }
-  return !e.block_partner.empty() && e.new_set == e.block_set &&
-         e.new_partner == e.block_partner;
+  return !e.block_partner.empty() && e.new_set == e.block_set && e.new_partner == e.block_partner;
 }
 
 void WriteIwHeader(int* iw, int slot, const Entry& e, int nz) {
@@ -444,16 +441,6 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
     ikeep[2] = e->generation;
   }
   ++reg.stats.factorizations;
-  if (const char* dump = std::getenv("PLSS_DUMP"); dump != nullptr) {  // TEMP debug
-    static int count = 0;
-    char name[256];
-    std::snprintf(name, sizeof(name), "%s_%03d.txt", dump, count++);
-    if (FILE* f = std::fopen(name, "w")) {
-      std::fprintf(f, "%d %d\n", *n, *nz);
-      for (int k = 0; k < *nz; ++k) std::fprintf(f, "%d %d %.17g\n", irn[k], icn[k], a[k]);
-      std::fclose(f);
-    }
-  }
   LdlOptions options;
   options.singular_pivot_tolerance = std::isfinite(cntl[2]) && cntl[2] > 0.0 ? cntl[2] : 0.0;
   const std::span<const double> values(a, static_cast<std::size_t>(*nz));
@@ -545,13 +532,7 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
       if (attempt == 1 && (fresh || !replan())) break;
       if (e->block_partner.empty()) break;
       e->blocks.set_options(options);
-      const Clock::time_point t0 = Clock::now();
       b = e->blocks.Factor(values);
-      if (std::getenv("PLSS_STATS") != nullptr) {
-        std::fprintf(stderr, "BLK %s amdL %d nnzL %d blocks2 %d neg %d min %.3g max %.3g t %.4f total %.4f\n",
-                     ToString(b.status), e->amd.factor_nonzeros(), e->blocks.factor_nonzeros(), e->blocks.two_by_two_blocks(),
-                     b.negative_eigenvalues, b.min_abs_pivot, b.max_abs_pivot, Seconds(t0), Seconds(start));
-      }
     }
     if (b.ok()) {
       ++reg.stats.block_factor_successes;
@@ -562,7 +543,8 @@ void Factor(int* n, int* nz, const int* irn, const int* icn, double* a, int* la,
       r = b;
     }
   }
-  if (try_ldl) e->ldl_failures_in_a_row = r.ok() || empty_row >= 0 ? 0 : e->ldl_failures_in_a_row + 1;
+  if (try_ldl)
+    e->ldl_failures_in_a_row = r.ok() || empty_row >= 0 ? 0 : e->ldl_failures_in_a_row + 1;
   if ((!r.ok() && empty_row < 0) || reg.force_mumps || quality_request) {
     // Both unpivoted orderings met a zero / non-finite pivot (which does not prove K singular:
     // [0 1; 1 0] has no 1x1 pivot order): MUMPS with pivoting decides.
@@ -666,23 +648,6 @@ void ForceMumpsFallbackForTesting(bool force) {
 
 bool RegisterSuiteSparseMa27() {
   static const bool registered = [] {
-    if (std::getenv("PLSS_STATS") != nullptr) {  // TEMP debug
-      std::atexit([] {
-        const Ma27Statistics st = GetMa27Statistics();
-        std::fprintf(stderr,
-                     "STATS fact %llu amd %llu/%llu blocks %llu/%llu ban %llu mumps %llu/%llu "
-                     "direct %llu zr %llu quality %llu sing %llu fail %llu solves %llu ft %.3f st %.3f\n",
-                     (unsigned long long)st.factorizations, (unsigned long long)st.amd_retries,
-                     (unsigned long long)st.amd_retry_successes,
-                     (unsigned long long)st.block_factorizations,
-                     (unsigned long long)st.block_factor_successes,
-                     (unsigned long long)st.block_analyses, (unsigned long long)st.mumps_fallbacks,
-                     (unsigned long long)st.mumps_fallback_successes,
-                     (unsigned long long)st.mumps_direct, (unsigned long long)st.zero_rows, (unsigned long long)st.quality_requests,
-                     (unsigned long long)st.singular, (unsigned long long)st.failures,
-                     (unsigned long long)st.solves, st.factor_time_s, st.solve_time_s);
-      });
-    }
     LSL_setMA27(&ma27::Analyse, &ma27::Factor, &ma27::Solve, &ma27::Initialize);
     return LSL_isMA27available() != 0;
   }();

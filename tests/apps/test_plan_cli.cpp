@@ -112,11 +112,15 @@ TEST(PlanCli, BadFlagsAndFilesAreNamed) {
   fs::remove(bad_task);
 }
 
-/// config/dm_balance.yaml with `planner_line` inserted into its control: section, written to a
-/// temporary file (its path returned).
+/// config/dm_balance.yaml with its control: section's `planner:` line replaced by `planner_line`
+/// (inserted if it has none), written to a temporary file (its path returned).
 fs::path RobotWithPlannerLine(const std::string& name, const std::string& planner_line) {
   std::ifstream in("config/dm_balance.yaml");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string line = "\n  planner: {";
+  if (const std::size_t old = text.find(line); old != std::string::npos) {
+    text.erase(old + 1, text.find('\n', old + 1) - old);
+  }
   const std::string key = "\ncontrol:\n";
   const std::size_t at = text.find(key);
   EXPECT_NE(at, std::string::npos);
@@ -134,9 +138,17 @@ fs::path RobotWithPlannerLine(const std::string& name, const std::string& planne
 TEST(PlanCli, TheRobotFileChoosesTheLinearSolverAndTheFlagOverridesIt) {
   const std::string task = " --task config/tasks/vertical_jump_dm_balance.yaml --time-limit-s 0.01";
   const fs::path ss = RobotWithPlannerLine("ss", "  planner: {linear_solver: suitesparse}\n");
+  const fs::path mumps = RobotWithPlannerLine("mumps", "  planner: {linear_solver: mumps}\n");
   const fs::path bad = RobotWithPlannerLine("bad", "  planner: {linear_solver: ma57}\n");
-  {
+  {  // the shipped robot file chooses SuiteSparse (faster on every task, docs/bench.md)
     const auto r = RunCli("plan --robot config/dm_balance.yaml" + task);
+    EXPECT_NE(
+        r.err.find("plan: linear solver suitesparse (robot file control.planner.linear_solver)"),
+        std::string::npos)
+        << r.err;
+  }
+  {
+    const auto r = RunCli("plan --robot " + mumps.string() + task);
     EXPECT_NE(r.err.find("plan: linear solver mumps (robot file control.planner.linear_solver)"),
               std::string::npos)
         << r.err;
@@ -161,6 +173,7 @@ TEST(PlanCli, TheRobotFileChoosesTheLinearSolverAndTheFlagOverridesIt) {
     EXPECT_EQ(r.err.find("plan: linear solver"), std::string::npos) << r.err;
   }
   fs::remove(ss);
+  fs::remove(mumps);
   fs::remove(bad);
 }
 

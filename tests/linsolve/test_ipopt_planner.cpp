@@ -84,13 +84,14 @@ TEST_P(PlannerLinearSolver, SuiteSparseGivesTheMumpsPlanWithoutMumps) {
   const auto factorizations = after.factorizations - before.factorizations;
   const auto blocks = after.block_factor_successes - before.block_factor_successes;
   const auto zero_rows = after.zero_rows - before.zero_rows;
-  std::printf("[ stats    ] %s: %llu factorizations, %llu 2x2-block, %llu zero-row singular, "
-              "%llu MUMPS, %llu analyses; iterations %d (MUMPS %d)\n",
-              GetParam().task, static_cast<unsigned long long>(factorizations),
-              static_cast<unsigned long long>(blocks), static_cast<unsigned long long>(zero_rows),
-              static_cast<unsigned long long>(after.mumps_fallbacks - before.mumps_fallbacks),
-              static_cast<unsigned long long>(after.block_analyses - before.block_analyses),
-              b.iterations, a.iterations);
+  std::printf(
+      "[ stats    ] %s: %llu factorizations, %llu 2x2-block, %llu zero-row singular, "
+      "%llu MUMPS, %llu analyses; iterations %d (MUMPS %d)\n",
+      GetParam().task, static_cast<unsigned long long>(factorizations),
+      static_cast<unsigned long long>(blocks), static_cast<unsigned long long>(zero_rows),
+      static_cast<unsigned long long>(after.mumps_fallbacks - before.mumps_fallbacks),
+      static_cast<unsigned long long>(after.block_analyses - before.block_analyses), b.iterations,
+      a.iterations);
   EXPECT_GT(factorizations, 10u);
   EXPECT_EQ(blocks + zero_rows, factorizations);
   EXPECT_GT(blocks, zero_rows);

@@ -309,7 +309,9 @@ TEST(Ma27Contract, PatternsThatKeepFailingGoStraightToMumps) {
     EXPECT_NEAR(rhs[3], 3.0, 1e-15) << f;
   }
   const Ma27Statistics mid = GetMa27Statistics();
-  EXPECT_EQ(mid.amd_retries - before.amd_retries, 0u);  // zero diagonals: no 1x1 attempt
+  // The zero diagonals are looked for at the pattern's first factorization only (1x1 orders
+  // skipped there); the LDL' attempts 2 and 19 try CAMD and AMD, then the blocks.
+  EXPECT_EQ(mid.amd_retries - before.amd_retries, 2u);
   EXPECT_EQ(mid.block_factorizations - before.block_factorizations, 3u);
   EXPECT_EQ(mid.mumps_direct - before.mumps_direct, 17u);
   EXPECT_EQ(mid.mumps_fallbacks - before.mumps_fallbacks, 20u);
@@ -371,8 +373,8 @@ TEST(Ma27Contract, ZeroDiagonalPrimalsInertiaAndSolutionMatchDenseAlgebra) {
     ASSERT_EQ(c.Analyse(k), 0);
     const Ma27Statistics b0 = GetMa27Statistics();
     ASSERT_EQ(c.Factor(k), 0) << "trial " << trial;
-    blocks += static_cast<int>(GetMa27Statistics().block_factor_successes -
-                               b0.block_factor_successes);
+    blocks +=
+        static_cast<int>(GetMa27Statistics().block_factor_successes - b0.block_factor_successes);
     EXPECT_EQ(c.info[14], negative) << "INFO(15), trial " << trial;
     std::vector<double> rhs(k.n);
     for (int i = 0; i < k.n; ++i) rhs[i] = std::cos(0.5 + i);

@@ -283,17 +283,15 @@ TEST(SparseLdl, BadBlocksAreRejectedAndChangeNothing) {
   EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, set, bad), LdlStatus::kInvalidBlocks);
   std::vector<int> bad_set = set;
   bad_set[6] = 1;  // the pair (0, 6) in two sets
-  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner),
-            LdlStatus::kInvalidBlocks);
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner), LdlStatus::kInvalidBlocks);
   bad_set = set;
   bad_set[1] = -1;
-  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner),
-            LdlStatus::kInvalidBlocks);
+  EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, bad_set, partner), LdlStatus::kInvalidBlocks);
   EXPECT_EQ(solver.AnalyseBlocks(t.n, t.rows, t.cols, std::span<const int>(set).first(2), partner),
             LdlStatus::kSizeMismatch);
   EXPECT_EQ(solver.Analyse(t.n, t.rows, t.cols, LdlOrdering::kBlockCamd, 0),
             LdlStatus::kInvalidDimension);  // blocks need AnalyseBlocks
-  EXPECT_TRUE(solver.factored());  // nothing changed
+  EXPECT_TRUE(solver.factored());           // nothing changed
   EXPECT_EQ(solver.perm(), perm);
   EXPECT_EQ(std::string(ToString(LdlStatus::kInvalidBlocks)), "invalid_blocks");
 }

@@ -17,14 +17,20 @@
 /// the cache entry (one per pattern); a back-solve whose factor was replaced by another Ipopt
 /// interface with the same pattern re-factorizes from its own values first.
 ///
-/// Ordering, retry and fallback (each counted in Ma27Statistics):
+/// Ordering, retry and fallback (each counted in Ma27Statistics; docs/linsolve.md section 2):
 ///  1. CAMD with the primal rows before the constraint rows (the trailing diagonal block of the
-///     pattern, TrailingDiagonalBlockStart), unpivoted LDL'.
+///     pattern, TrailingDiagonalBlockStart), unpivoted 1x1 LDL'. Skipped if the pattern's first
+///     factorization has a primal row with a (nearly) zero diagonal, and once step 3 worked.
 ///  2. On a zero or non-finite pivot: the same values once more with plain AMD (amd_retries).
-///  3. Still a zero or non-finite pivot: sequential MUMPS (LDL' with 1x1 / 2x2 pivoting) on the
+///  3. The 2x2-block LDL' (SparseLdlSolver::AnalyseBlocks): zero-diagonal primal rows and then
+///     all constraint rows paired with primal rows by a matching, each pair one 2x2 pivot, CAMD
+///     on the compressed graph; the pairing is kept until a factorization with it fails. A row
+///     of zeros: INFO(1) = -5 at once (zero_rows). The jump planner's KKT matrices: every
+///     factorization here.
+///  3b. Still a zero or non-finite pivot: sequential MUMPS (LDL' with 1x1 / 2x2 pivoting) on the
 ///     same triplets (mumps_fallbacks); its inertia (INFOG(12)) goes into INFO(15) and the
-///     back-solves of that factor use MUMPS. An unpivoted zero pivot does not prove K singular
-///     ([0 1; 1 0]); MUMPS decides. MUMPS singular (INFO -10): INFO(1) = -5 (Ipopt perturbs the
+///     back-solves of that factor use MUMPS. An unpivoted zero pivot does not prove K singular;
+///     MUMPS decides. MUMPS singular (INFO -10): INFO(1) = -5 (Ipopt perturbs the
 ///     KKT matrix, as with MUMPS as its solver). MUMPS error: a fatal INFO(1) (failures), the
 ///     Ipopt solve ends with an error status; optim::IpoptSolver then re-runs it with MUMPS
 ///     (Ipopt 3.11 cannot switch its solver inside a solve).

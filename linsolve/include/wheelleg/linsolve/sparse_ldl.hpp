@@ -3,9 +3,10 @@
 /// Sparse symmetric indefinite linear solver: P K P' = L D L' with 1x1 pivots (SuiteSparse LDL),
 /// fill-reducing ordering by AMD or by CAMD with a constraint set (the leading rows, e.g. the
 /// primal variables of a KKT matrix [H A'; A -delta I], are all eliminated before the trailing
-/// ones, the constraint rows). No pivoting at factorization time: the ordering is fixed by the
-/// analysis, so a zero pivot is reported as singular rather than worked around. The inertia is
-/// the signs of D (Sylvester's law of inertia).
+/// ones, the constraint rows); or with 2x2 pivot blocks fixed at analysis (AnalyseBlocks: e.g.
+/// a zero-diagonal primal row paired with a constraint row). No pivoting at factorization time: the
+/// ordering is fixed by the analysis, so a zero pivot is reported as singular rather than worked
+/// around. The inertia is the signs of D (Sylvester's law of inertia).
 ///
 /// Life cycle: Analyse(pattern) once per sparsity pattern (allocates: ordering, symbolic
 /// factorization, the triplet -> factor-input map), then any number of Factor(values) /
