@@ -30,10 +30,10 @@ using Clock = std::chrono::steady_clock;
 constexpr int kMagicKeep = 0x4c444c4b;  // "LDLK": IKEEP written by Analyse
 constexpr int kMagicIw = 0x4c444c57;    // "LDLW": IW header written by a successful Factor
 constexpr std::size_t kMaxPatterns = 32;
-// A pattern whose LDL' failed in both orders this many times in a row goes straight to MUMPS
-// (the two unpivoted attempts only cost time: the planner's KKT matrices, whose primal block has
-// variables without a Hessian diagonal, fail every time), with an LDL' attempt again after every
-// kLdlRetryEvery such direct factorizations (the values may have become factorizable).
+// A pattern whose LDL' (1x1 orders and 2x2 blocks) failed this many times in a row, MUMPS then
+// succeeding, goes straight to MUMPS (the attempts only cost time), with an LDL' attempt again
+// after every kLdlRetryEvery such direct factorizations (the values may have become
+// factorizable). Never for a pattern whose 2x2 blocks have worked (the planner's).
 constexpr int kMumpsDirectAfter = 2;
 constexpr int kLdlRetryEvery = 16;
 // A primal row whose diagonal is at most this times the largest |entry| of its row has no usable
