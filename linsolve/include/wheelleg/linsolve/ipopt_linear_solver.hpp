@@ -17,14 +17,20 @@
 /// the cache entry (one per pattern); a back-solve whose factor was replaced by another Ipopt
 /// interface with the same pattern re-factorizes from its own values first.
 ///
-/// Ordering, retry and fallback (each counted in Ma27Statistics):
+/// Ordering, retry and fallback (each counted in Ma27Statistics; docs/linsolve.md section 2):
 ///  1. CAMD with the primal rows before the constraint rows (the trailing diagonal block of the
-///     pattern, TrailingDiagonalBlockStart), unpivoted LDL'.
+///     pattern, TrailingDiagonalBlockStart), unpivoted 1x1 LDL'. Skipped if the pattern's first
+///     factorization has a primal row with a (nearly) zero diagonal, and once step 3 worked.
 ///  2. On a zero or non-finite pivot: the same values once more with plain AMD (amd_retries).
-///  3. Still a zero or non-finite pivot: sequential MUMPS (LDL' with 1x1 / 2x2 pivoting) on the
+///  3. The 2x2-block LDL' (SparseLdlSolver::AnalyseBlocks): zero-diagonal primal rows and then
+///     all constraint rows paired with primal rows by a matching, each pair one 2x2 pivot, CAMD
+///     on the compressed graph; the pairing is kept until a factorization with it fails. A row
+///     of zeros: INFO(1) = -5 at once (zero_rows). The jump planner's KKT matrices: every
+///     factorization here.
+///  3b. Still a zero or non-finite pivot: sequential MUMPS (LDL' with 1x1 / 2x2 pivoting) on the
 ///     same triplets (mumps_fallbacks); its inertia (INFOG(12)) goes into INFO(15) and the
-///     back-solves of that factor use MUMPS. An unpivoted zero pivot does not prove K singular
-///     ([0 1; 1 0]); MUMPS decides. MUMPS singular (INFO -10): INFO(1) = -5 (Ipopt perturbs the
+///     back-solves of that factor use MUMPS. An unpivoted zero pivot does not prove K singular;
+///     MUMPS decides. MUMPS singular (INFO -10): INFO(1) = -5 (Ipopt perturbs the
 ///     KKT matrix, as with MUMPS as its solver). MUMPS error: a fatal INFO(1) (failures), the
 ///     Ipopt solve ends with an error status; optim::IpoptSolver then re-runs it with MUMPS
 ///     (Ipopt 3.11 cannot switch its solver inside a solve).
@@ -66,7 +72,12 @@ struct Ma27Statistics {
   std::uint64_t factorizations = 0;       ///< ma27bd calls that factorized
   std::uint64_t amd_retries = 0;          ///< CAMD factor failed, re-factorized with AMD
   std::uint64_t amd_retry_successes = 0;  ///< ... and the AMD factor succeeded
-  std::uint64_t mumps_fallbacks = 0;      ///< both orderings failed, or quality request: to MUMPS
+  /// 1x1 orders failed (or skipped: the pattern needed blocks before): 2x2-block LDL' attempts
+  std::uint64_t block_factorizations = 0;
+  std::uint64_t block_factor_successes = 0;  ///< ... that factorized
+  std::uint64_t block_analyses = 0;  ///< ... that needed a new analysis (the pairing changed)
+  std::uint64_t zero_rows = 0;  ///< ... a row of K was all zeros: singular (INFO(1) = -5), no MUMPS
+  std::uint64_t mumps_fallbacks = 0;  ///< every LDL' attempt failed, or quality request: to MUMPS
   std::uint64_t mumps_fallback_successes = 0;  ///< ... and MUMPS factorized it
   /// ... of the MUMPS factorizations, those sent straight to MUMPS without the two LDL' attempts:
   /// the pattern's LDL' failed in both orders 2 times in a row (tried again every 16th).
