@@ -126,6 +126,16 @@ struct Distribution {
 
 // --- MPC -----------------------------------------------------------------------------------
 
+/// Thread page faults and context switches (getrusage RUSAGE_THREAD), read around a solve.
+struct ThreadUsage {
+  long minor_faults = 0, major_faults = 0, involuntary_switches = 0, voluntary_switches = 0;
+};
+ThreadUsage ReadThreadUsage() {
+  rusage u{};
+  getrusage(RUSAGE_THREAD, &u);
+  return {u.ru_minflt, u.ru_majflt, u.ru_nivcsw, u.ru_nvcsw};
+}
+
 struct MpcRun {
   int n = 0;
   mpc::CollocationScheme scheme = mpc::CollocationScheme::kTrapezoidal;
@@ -141,7 +151,16 @@ struct MpcRun {
   double kkt_rounds = 0.0;  ///< summed KKT factorizations of the refinement
   std::map<std::string, int> kkt_statuses;
   int linear_solver_fallbacks = 0;  ///< SuiteSparse solves re-run with MUMPS
-  void Add(const mpc::MpcSolution& s, double wall) {
+  /// Summed over the counted solves (getrusage RUSAGE_THREAD around each): minor page faults,
+  /// involuntary context switches.
+  double minor_faults = 0.0, involuntary_switches = 0.0;
+  std::vector<mpc::Input> u0;  ///< u0_mpc of each counted solve (NaN on a fallback)
+  void Add(const mpc::MpcSolution& s, double wall, const ThreadUsage& before,
+           const ThreadUsage& after) {
+    minor_faults += static_cast<double>(after.minor_faults - before.minor_faults);
+    involuntary_switches +=
+        static_cast<double>(after.involuntary_switches - before.involuntary_switches);
+    u0.push_back(s.u0_mpc);
     wall_s.push_back(wall);
     iterations += s.iterations;
     max_iterations = std::max(max_iterations, s.iterations);
@@ -201,11 +220,13 @@ std::array<MpcRun, 2> MeasureMpc(const robot::RobotConfig& robot,
     const mpc::State& x = states[k % states.size()];
     for (std::size_t s = 0; s < 2; ++s) {
       if (first_of_run) controllers[s]->ResetWarmStart();  // a warm run starts cold
+      const ThreadUsage u0 = ReadThreadUsage();
       const Clock::time_point t0 = Clock::now();
       const mpc::MpcSolution& sol = controllers[s]->Solve(x, {}, leg_m);
       const Clock::time_point t1 = Clock::now();
+      const ThreadUsage u1 = ReadThreadUsage();
       if (warm && first_of_run) continue;  // the cold start of a warm run is not counted
-      runs[s].Add(sol, Seconds(t0, t1));
+      runs[s].Add(sol, Seconds(t0, t1), u0, u1);
     }
   }
   return runs;
@@ -231,6 +252,8 @@ Json MpcJson(const MpcRun& r) {
   j["kkt_statuses"] = r.kkt_statuses;
   j["kkt_rounds"] = r.kkt_rounds / count;
   j["linear_solver_fallbacks"] = r.linear_solver_fallbacks;
+  j["minor_faults_per_solve"] = r.minor_faults / count;
+  j["involuntary_switches_per_solve"] = r.involuntary_switches / count;
   j["shares"] = SharesJson(r);
   return j;
 }
@@ -242,16 +265,6 @@ std::string Ms(double s) {
 }
 
 // --- levers of the warm N = 20 solve ------------------------------------------------------------
-
-/// Thread page faults and context switches (getrusage RUSAGE_THREAD), read around a solve.
-struct ThreadUsage {
-  long minor_faults = 0, major_faults = 0, involuntary_switches = 0, voluntary_switches = 0;
-};
-ThreadUsage ReadThreadUsage() {
-  rusage u{};
-  getrusage(RUSAGE_THREAD, &u);
-  return {u.ru_minflt, u.ru_majflt, u.ru_nivcsw, u.ru_nvcsw};
-}
 
 /// Two variants of the warm N = 20 trapezoidal MPC, alternating on the same states (one
 /// controller each); `before(v)` runs before each solve of variant v (0: the lever on, 1: off).
@@ -287,7 +300,7 @@ LeverRun MeasureLever(const robot::RobotConfig& robot, const std::vector<mpc::St
       const Clock::time_point t1 = Clock::now();
       const ThreadUsage u1 = ReadThreadUsage();
       if (first_of_run) continue;
-      out.runs[v].Add(sol, Seconds(t0, t1));
+      out.runs[v].Add(sol, Seconds(t0, t1), u0, u1);
       if (v == 0) {
         out.detail.push_back(
             {Seconds(t0, t1), static_cast<double>(sol.iterations),
@@ -317,10 +330,28 @@ Json LeverJson(const std::string& name, const std::string& on, const std::string
       (l.runs[0].ipopt - l.runs[0].callbacks - l.runs[0].linear) / count(l.runs[0]);
   jb["ipopt_itself_s"] =
       (l.runs[1].ipopt - l.runs[1].callbacks - l.runs[1].linear) / count(l.runs[1]);
+  ja["minor_faults_per_solve"] = l.runs[0].minor_faults / count(l.runs[0]);
+  jb["minor_faults_per_solve"] = l.runs[1].minor_faults / count(l.runs[1]);
+  ja["involuntary_switches_per_solve"] = l.runs[0].involuntary_switches / count(l.runs[0]);
+  jb["involuntary_switches_per_solve"] = l.runs[1].involuntary_switches / count(l.runs[1]);
   j["with"] = ja;
   j["without"] = jb;
   j["gain_median_s"] = b.median_s - a.median_s;
   j["gain_p99_s"] = b.p99_s - a.p99_s;
+  // The two variants solved the same states in turn: how far apart their first inputs are
+  // (absolute, and relative to max(|u0 without|, 0.01 N*m)); null if a variant fell back.
+  double du = 0.0, rel = 0.0;
+  bool comparable = l.runs[0].u0.size() == l.runs[1].u0.size();
+  for (std::size_t i = 0; comparable && i < l.runs[0].u0.size(); ++i) {
+    const mpc::Input& x = l.runs[0].u0[i];
+    const mpc::Input& y = l.runs[1].u0[i];
+    if (!x.allFinite() || !y.allFinite()) continue;
+    const double d = (x - y).cwiseAbs().maxCoeff();
+    du = std::max(du, d);
+    rel = std::max(rel, d / std::max(1e-2, y.cwiseAbs().maxCoeff()));
+  }
+  j["max_du0_nm"] = comparable ? Json(du) : Json(nullptr);
+  j["max_du0_rel"] = comparable ? Json(rel) : Json(nullptr);
   return j;
 }
 
@@ -401,6 +432,18 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
     const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, o}, nothing);
     list.push_back(LeverJson("max_soc_0", "max_soc 0 (no second-order corrections)",
                              "max_soc 4 (Ipopt's default)", l));
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
+    // Stop 17: the warm start's initial barrier parameter (docs/mpc.md section 3).
+    err << "bench: lever warm_mu_init ..." << std::flush;
+    mpc::MpcOptions on = o, off = o;
+    on.warm_mu_init = 1e-9;
+    off.warm_mu_init = 1e-4;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, nothing);
+    list.push_back(LeverJson("warm_mu_init", "mu_init 1e-9 for a warm start",
+                             "mu_init 1e-4 (before stop 17)", l));
     err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }
@@ -708,6 +751,26 @@ std::string Pct(double share) {
   return os.str();
 }
 
+/// The lever table of the text output.
+void PrintLevers(const Json& levers, std::ostream& out) {
+  out << "levers (warm N=20 trapezoidal, alternating)   with [ms] median/p99   without [ms]"
+         "   iters with/without  max |du0| [N*m]\n";
+  for (const Json& l : levers["levers"]) {
+    out << "  " << std::left << std::setw(44) << l["lever"].get<std::string>() << std::right
+        << std::setw(8) << Ms(l["with"]["median_s"].get<double>()) << std::setw(8)
+        << Ms(l["with"]["p99_s"].get<double>()) << std::setw(10)
+        << Ms(l["without"]["median_s"].get<double>()) << std::setw(8)
+        << Ms(l["without"]["p99_s"].get<double>());
+    std::ostringstream cols;
+    cols << std::fixed << std::setprecision(2) << l["with"]["iterations"].get<double>() << "/"
+         << l["without"]["iterations"].get<double>() << "  " << std::scientific
+         << std::setprecision(1)
+         << (l["max_du0_nm"].is_null() ? std::nan("") : l["max_du0_nm"].get<double>());
+    out << std::setw(22) << cols.str() << "\n";
+  }
+  out << "\n";
+}
+
 }  // namespace
 
 int RunBench(Args args, std::ostream& out, std::ostream& err) {
@@ -723,12 +786,15 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
       {{"robot", "FILE", "robot file (config/*.yaml)", "config/dm_balance.yaml", false},
        {"json", "", "machine-readable result on stdout", "", false},
        {"plot", "DIR", "PNG plots of every distribution into DIR (created)", "", false},
-       {"quick", "", "a few samples per configuration (tests, smoke runs)", "", false}});
+       {"quick", "", "a few samples per configuration (tests, smoke runs)", "", false},
+       {"levers-only", "", "only the lever runs of the warm N = 20 solve (no table, planner, loop)",
+        "", false}});
   if (!cl.Parse(args, out)) return 0;
   const Clock::time_point start = Clock::now();
   const std::string robot_file = cl.GetOr("robot", "config/dm_balance.yaml");
   const robot::RobotConfig robot = robot::LoadRobotConfig(robot_file);
   const bool quick = cl.Has("quick");
+  const bool levers_only = cl.Has("levers-only");
   const Counts counts = quick ? QuickCounts() : Counts{};
   std::optional<fs::path> plot_dir;
   if (cl.Has("plot")) {
@@ -758,6 +824,7 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
                                                          mpc::CollocationScheme::kHermiteSimpson};
   int index = 0;
   for (const int n : horizons) {
+    if (levers_only) break;
     for (const auto scheme : schemes) {
       for (const bool warm : {false, true}) {
         ++index;
@@ -797,12 +864,13 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
                                     &mumps_without_kmpc_n20, &suitesparse_in_lever_n20);
 
   const fs::path tasks_dir = fs::path(robot_file).parent_path() / "tasks";
-  const Json planner = MeasurePlanner(robot, tasks_dir, counts, err, &plots);
+  const Json planner =
+      levers_only ? Json::array() : MeasurePlanner(robot, tasks_dir, counts, err, &plots);
 
   Json loop = nullptr;
   std::optional<double> loop_median;
 #ifdef WHEELLEG_HAVE_SIM
-  {
+  if (!levers_only) {
     err << "bench: loop step (Runtime::Step on the SIL) ..." << std::flush;
     std::vector<double> samples;
     loop = MeasureLoopStep(robot, counts.loop_steps, &samples);
@@ -814,9 +882,12 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
   loop = Json{{"available", false}, {"reason", "built without MuJoCo (no SIL)"}};
 #endif
 
-  err << "bench: LQR step, kinematics, codecs ...\n";
   std::map<std::string, Stats> micro_table;
-  const Json micro = MeasureMicro(robot, states, counts, &plots, &micro_table);
+  Json micro;
+  if (!levers_only) {
+    err << "bench: LQR step, kinematics, codecs ...\n";
+    micro = MeasureMicro(robot, states, counts, &plots, &micro_table);
+  }
 
   std::vector<std::string> pngs;
   if (plot_dir) {
@@ -830,6 +901,7 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
     Json j;
     j["robot"] = robot.name;
     j["quick"] = quick;
+    j["levers_only"] = levers_only;
     j["load"] = {{"before", load_before},
                  {"after", load_after},
                  {"cpus", std::thread::hardware_concurrency()},
@@ -862,6 +934,10 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
       << LoadText(load_before) << " -> " << LoadText(load_after) << " (1/5/15 min) on "
       << std::thread::hardware_concurrency() << " CPUs, " << std::fixed << std::setprecision(0)
       << total_s << " s\n\n";
+  if (levers_only) {
+    PrintLevers(levers, out);
+    return 0;
+  }
   out << "MPC Solve() [ms]; shares of the solve: lin = linear solver, ipopt = Ipopt itself,\n"
          "kkt = K_mpc refinement, cb = model callbacks, oth = rest of Solve()\n";
   out << "  N  scheme           start  solver        median     p99     max  iters  lin ipopt "
@@ -883,15 +959,7 @@ int RunBench(Args args, std::ostream& out, std::ostream& err) {
       << (mumps_n20 / fastest_n20) << " (fastest: " << fastest_name << ")\n"
       << "  against the MUMPS path without K_mpc (a lower bound for the filing-time path): "
       << (mumps_without_kmpc_n20 / suitesparse_in_lever_n20) << "\n\n";
-  out << "levers (warm N=20 trapezoidal, alternating)   with [ms] median/p99   without [ms]\n";
-  for (const Json& l : levers["levers"]) {
-    out << "  " << std::left << std::setw(44) << l["lever"].get<std::string>() << std::right
-        << std::setw(8) << Ms(l["with"]["median_s"].get<double>()) << std::setw(8)
-        << Ms(l["with"]["p99_s"].get<double>()) << std::setw(10)
-        << Ms(l["without"]["median_s"].get<double>()) << std::setw(8)
-        << Ms(l["without"]["p99_s"].get<double>()) << "\n";
-  }
-  out << "\n";
+  PrintLevers(levers, out);
   out << "planner [ms]              solver       cold median  warm median  iters cold/warm\n";
   for (const Json& p : planner) {
     out << "  " << std::left << std::setw(32) << p["task"].get<std::string>() << std::setw(12)

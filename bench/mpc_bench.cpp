@@ -19,6 +19,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -193,6 +194,67 @@ BENCHMARK(BM_MpcSolveDeadline)
     ->Arg(8)
     ->Arg(3)
     ->Iterations(300)
+    ->Unit(benchmark::kMillisecond);
+
+// Warm-start tuning (stop 17): the warm N = 20 trapezoidal SuiteSparse sequence with the warm
+// mu_init 10^-range(0) and tolerance 10^-range(1), against a tight reference controller (tol
+// 1e-10, u0 and K_mpc from the verified active-set KKT refinement: exact to about 1e-9) on the
+// same states: iterations and the largest u0 / K_mpc differences.
+void BM_MpcWarmStartTuning(benchmark::State& st) {
+  const dynamics::WheelLegModel model(Config().dynamics);
+  mpc::MpcOptions o = SolveOptions(static_cast<int>(st.range(3)), st.range(2) != 0, true);
+  o.linear_solver = optim::LinearSolver::kSuiteSparse;
+  mpc::MpcOptions tight = o;
+  tight.tolerance = 1e-10;
+  tight.acceptable_tolerance = 1e-10;
+  tight.sensitivity = mpc::SensitivityMethod::kActiveSet;  // u0 refined, K_mpc exact
+  o.warm_mu_init = std::pow(10.0, -static_cast<double>(st.range(0)));
+  o.tolerance = std::pow(10.0, -static_cast<double>(st.range(1)));
+  mpc::MpcController controller(model, Config().limits, Config().lqr, o);
+  mpc::MpcController reference(model, Config().limits, Config().lqr, tight);
+  controller.WarmUp(MidLeg());
+  reference.WarmUp(MidLeg());
+  const std::vector<mpc::State>& traj = Trajectory();
+  std::vector<double> times;
+  double iterations = 0, worst_u = 0, worst_rel = 0, worst_k = 0;
+  int max_iter = 0, fallbacks = 0, zero_iter = 0, active_set = 0;
+  std::size_t k = 0;
+  for ([[maybe_unused]] auto _ : st) {
+    if (k % traj.size() == 0) {
+      controller.ResetWarmStart();
+      reference.ResetWarmStart();
+    }
+    const bool first_of_run = k % traj.size() == 0;
+    const mpc::MpcSolution& s = controller.Solve(traj[k % traj.size()], {}, MidLeg());
+    const mpc::MpcSolution& r = reference.Solve(traj[k % traj.size()], {}, MidLeg());
+    ++k;
+    if (first_of_run) continue;
+    times.push_back(s.solve_time_s);
+    iterations += s.iterations;
+    max_iter = std::max(max_iter, s.iterations);
+    zero_iter += s.iterations == 0 ? 1 : 0;
+    active_set += s.kkt == mpc::KktStatus::kVerified ? 1 : 0;
+    fallbacks += s.fallback ? 1 : 0;
+    if (s.fallback || r.fallback) continue;
+    const double du = (s.u0_mpc - r.u0_mpc).cwiseAbs().maxCoeff();
+    worst_u = std::max(worst_u, du);
+    worst_rel = std::max(worst_rel, du / std::max(1e-2, r.u0_mpc.cwiseAbs().maxCoeff()));
+    worst_k = std::max(worst_k, (s.k_mpc - r.k_mpc).norm() / std::max(1.0, r.k_mpc.norm()));
+  }
+  SetTimeCounters(st, &times);
+  st.counters["iters"] = iterations / static_cast<double>(times.size());
+  st.counters["max_iters"] = max_iter;
+  st.counters["du0_max_nm"] = worst_u;
+  st.counters["du0_rel"] = worst_rel;
+  st.counters["dK_rel"] = worst_k;
+  st.counters["fallbacks"] = fallbacks;
+  st.counters["zero_iter"] = zero_iter;
+  st.counters["kkt_active_set"] = active_set;
+}
+BENCHMARK(BM_MpcWarmStartTuning)
+    ->ArgNames({"mu_exp", "tol_exp", "hermite", "N"})
+    ->ArgsProduct({{4, 9}, {6}, {0, 1}, {10, 20, 80}})
+    ->Iterations(200)
     ->Unit(benchmark::kMillisecond);
 
 // The LQR law beside it for scale: u = sat(-K (x - x_ref)).

@@ -227,6 +227,9 @@ struct MpcController::BarrierSystem {
     bool hessian;
   };
   std::array<std::vector<Term>, kNx> terms;  // per x0 entry
+  /// Every Hessian term lies in point 0's block (x0 belongs to point 0 and W is block diagonal
+  /// per point): only that block is evaluated.
+  bool point0_hessian = true;
   std::vector<int> hr, hc, jr, jc;
 
   explicit BarrierSystem(const Transcription& t)
@@ -264,6 +267,14 @@ struct MpcController::BarrierSystem {
         if (jc[e] == c) list.push_back({num_free + jr[e], static_cast<int>(e), false});
       }
     }
+    point0_hessian = true;
+    for (const std::vector<Term>& list : terms) {
+      for (const Term& term : list) {
+        if (term.hessian && term.value >= Transcription::kPointHessianNonzeros) {
+          point0_hessian = false;
+        }
+      }
+    }
   }
 };
 
@@ -284,6 +295,10 @@ MpcController::MpcController(const dynamics::WheelLegModel& model,
   if (!(options.kkt_max_rounds >= 1)) {
     throw std::invalid_argument("mpc: kkt_max_rounds = " + std::to_string(options.kkt_max_rounds) +
                                 ", must be >= 1");
+  }
+  if (!(options.warm_mu_init > 0.0 && std::isfinite(options.warm_mu_init))) {
+    throw std::invalid_argument("mpc: warm_mu_init = " + std::to_string(options.warm_mu_init) +
+                                ", must be finite and > 0");
   }
   if (!(options.deadline_s > 0.0)) {
     throw std::invalid_argument("mpc: deadline_s = " + std::to_string(options.deadline_s) +
@@ -572,17 +587,28 @@ KktStatus MpcController::BarrierSensitivity() {
   if (solver.last_kkt_dimension() != b.num_free + b.m) return KktStatus::kFailed;
   const int u0 = b.internal[kNx], u1 = b.internal[kNx + 1];
   if (u0 < 0 || u1 < 0) return KktStatus::kFailed;  // u0 fixed: no sensitivity to report
-  t.HessianValues(primal_.data(), 1.0, lambda_.data(), b.hess_values.data());
-  t.Prepare(primal_.data());
+  if (b.point0_hessian) {
+    t.PointHessianValues(0, primal_.data(), 1.0, lambda_.data(), b.hess_values.data());
+  } else {
+    t.HessianValues(primal_.data(), 1.0, lambda_.data(), b.hess_values.data());
+  }
+  t.EnsurePrepared(primal_.data());  // usually Ipopt's last point: no new evaluation
   t.JacobianValues(b.jac_values.data());
-  for (int c = 0; c < kNx; ++c) {
+  // K_mpc(r, c) = e_r' K^-1 (-rhs_c) = (K^-1 e_r)' (-rhs_c) (K is symmetric): two back-solves
+  // with the unit vectors of the u0 rows instead of six with the right-hand sides.
+  const std::array<int, kNu> rows = {u0, u1};
+  for (int r = 0; r < kNu; ++r) {
     std::fill(b.rhs.begin(), b.rhs.end(), 0.0);
-    for (const BarrierSystem::Term& term : b.terms[c]) {
-      b.rhs[term.rhs_row] -= term.hessian ? b.hess_values[term.value] : b.jac_values[term.value];
-    }
+    b.rhs[rows[r]] = 1.0;
     if (!solver.SolveWithLastKktFactor(b.rhs)) return KktStatus::kFailed;
-    solution_.k_mpc(0, c) = b.rhs[u0];
-    solution_.k_mpc(1, c) = b.rhs[u1];
+    for (int c = 0; c < kNx; ++c) {
+      double k = 0.0;
+      for (const BarrierSystem::Term& term : b.terms[c]) {
+        k -= (term.hessian ? b.hess_values[term.value] : b.jac_values[term.value]) *
+             b.rhs[term.rhs_row];
+      }
+      solution_.k_mpc(r, c) = k;
+    }
   }
   if (!solution_.k_mpc.allFinite()) return KktStatus::kFailed;
   return KktStatus::kBarrier;
@@ -695,7 +721,7 @@ const MpcSolution& MpcController::Solve(const State& x, const MpcReference& refe
     // Ipopt must leave time for the checks after it (defects, copies): the longest recent one.
     optim::SolveControl control;
     control.warm_start = warm;
-    control.mu_init = warm ? 1e-4 : 0.1;
+    control.mu_init = warm ? options_.warm_mu_init : 0.1;
     control.deadline =
         std::isfinite(options_.deadline_s) ? deadline - seconds(post_ipopt_s_.Max()) : deadline;
     control.now = options_.clock_for_testing ? options_.clock_for_testing : &Clock::now;

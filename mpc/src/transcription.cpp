@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -136,6 +137,7 @@ Transcription::Transcription(const TranscriptionOptions& options) : options_(opt
   f_.assign(num_points_, State::Zero());
   fx_.assign(num_points_, StateMatrix::Zero());
   fu_.assign(num_points_, InputMatrix::Zero());
+  prepared_w_.assign(static_cast<std::size_t>(num_variables()), 0.0);
 
   // Jacobian structure: per interval, per row block, per row, per term, 8 columns (dense blocks,
   // zeros kept so the pattern never changes).
@@ -206,6 +208,16 @@ void Transcription::Prepare(const double* w) {
     const Eigen::Map<const Input> u(w + Offset(j) + kNx);
     model_->Jacobians(x, u, &f_[j], &fx_[j], &fu_[j]);
   }
+  std::copy(w, w + num_variables(), prepared_w_.begin());
+  prepared_valid_ = true;
+}
+
+void Transcription::EnsurePrepared(const double* w) {
+  if (prepared_valid_ &&
+      std::memcmp(w, prepared_w_.data(), sizeof(double) * prepared_w_.size()) == 0) {
+    return;
+  }
+  Prepare(w);
 }
 
 double Transcription::Objective(const double* w) const {
@@ -293,41 +305,44 @@ void Transcription::HessianStructure(int* rows, int* cols) const {
 
 void Transcription::HessianValues(const double* w, double objective_factor, const double* lambda,
                                   double* values) {
+  for (int j = 0; j < num_points_; ++j) PointHessianValues(j, w, objective_factor, lambda, values);
+}
+
+void Transcription::PointHessianValues(int j, const double* w, double objective_factor,
+                                       const double* lambda, double* values) const {
   const RowBlock* blocks[2];
   const int num_blocks = Blocks(options_.scheme, blocks);
-  int idx = 0;
-  for (int j = 0; j < num_points_; ++j) {
-    // Multiplier weights on f_j: sum over the row blocks that contain point j of b * lambda.
-    State weights = State::Zero();
-    const int k_min = j == 0 ? 0 : (j - 1) / stride_;
-    const int k_max = std::min(options_.horizon_intervals - 1, j / stride_);
-    for (int k = k_min; k <= k_max; ++k) {
-      const int first = stride_ * k;
-      const double h = intervals_s_[k];
-      for (int bl = 0; bl < num_blocks; ++bl) {
-        for (int t = 0; t < blocks[bl]->num_terms; ++t) {
-          const Term& term = blocks[bl]->terms[t];
-          if (first + term.point_offset != j || term.b_per_h == 0.0) continue;
-          weights += (term.b_per_h * h) *
-                     Eigen::Map<const State>(lambda + rows_per_interval_ * k + kNx * bl);
-        }
+  // Multiplier weights on f_j: sum over the row blocks that contain point j of b * lambda.
+  State weights = State::Zero();
+  const int k_min = j == 0 ? 0 : (j - 1) / stride_;
+  const int k_max = std::min(options_.horizon_intervals - 1, j / stride_);
+  for (int k = k_min; k <= k_max; ++k) {
+    const int first = stride_ * k;
+    const double h = intervals_s_[k];
+    for (int bl = 0; bl < num_blocks; ++bl) {
+      for (int t = 0; t < blocks[bl]->num_terms; ++t) {
+        const Term& term = blocks[bl]->terms[t];
+        if (first + term.point_offset != j || term.b_per_h == 0.0) continue;
+        weights += (term.b_per_h * h) *
+                   Eigen::Map<const State>(lambda + rows_per_interval_ * k + kNx * bl);
       }
     }
-    ZMatrix block;
-    model_->WeightedHessian(Eigen::Map<const State>(w + Offset(j)),
-                            Eigen::Map<const Input>(w + Offset(j) + kNx), weights, &block);
-    const double s = 2.0 * objective_factor * quad_weights_[j];
-    block.topLeftCorner<kNx, kNx>() += s * q_;
-    block.bottomRightCorner<kNu, kNu>() += s * r_;
-    if (j == num_points_ - 1) block.topLeftCorner<kNx, kNx>() += (2.0 * objective_factor) * p_;
-    for (int r = 0; r < kNz; ++r) {
-      for (int c = 0; c <= r; ++c) values[idx++] = block(r, c);
-    }
+  }
+  ZMatrix block;
+  model_->WeightedHessian(Eigen::Map<const State>(w + Offset(j)),
+                          Eigen::Map<const Input>(w + Offset(j) + kNx), weights, &block);
+  const double s = 2.0 * objective_factor * quad_weights_[j];
+  block.topLeftCorner<kNx, kNx>() += s * q_;
+  block.bottomRightCorner<kNu, kNu>() += s * r_;
+  if (j == num_points_ - 1) block.topLeftCorner<kNx, kNx>() += (2.0 * objective_factor) * p_;
+  int idx = kPointHessianNonzeros * j;
+  for (int r = 0; r < kNz; ++r) {
+    for (int c = 0; c <= r; ++c) values[idx++] = block(r, c);
   }
 }
 
 double Transcription::MaxDefect(const double* w) {
-  Prepare(w);
+  EnsurePrepared(w);
   double worst = 0.0;
   State defect;
   for (int k = 0; k < options_.horizon_intervals; ++k) {

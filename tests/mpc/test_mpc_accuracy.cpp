@@ -235,5 +235,62 @@ TEST(MpcAccuracy, NonlinearSensitivityAcrossTheOnsetOfSaturation) {
       worst, compared, at_bound);
 }
 
+// The warm start of the SuiteSparse path (issue 12, stop 17: tol 1e-8 and warm_mu_init 1e-9,
+// docs/mpc.md section 3): u0 is Ipopt's own there (no KKT refinement), so the tolerance and the
+// warm start's barrier parameter decide how close it comes to the optimum. Against the exact QP
+// (exact_qp.hpp, independent of Ipopt), along warm-started sequences from the bound cases
+// (saturated torques), per robot: the worst |u0 - u0_exact| and the mean Ipopt iterations per
+// warm solve. Measured with the configuration before stop 17 (tol 1e-6, mu_init 1e-4): dm_balance
+// 1.7e-5 N*m / 3.00 iterations, rm_infantry 1.4e-3 N*m / 3.51; with the new defaults 1.8e-7 /
+// 2.00 and 1.6e-5 / 2.66. Bounds: dm 1e-6 N*m, 2.0 iterations; rm 5e-5 N*m, 3.0 iterations.
+TEST(MpcAccuracy, WarmStartedSuiteSparseFirstInputMatchesTheExactQp) {
+  if (!optim::LinearSolverAvailable(optim::LinearSolver::kSuiteSparse)) {
+    GTEST_SKIP() << "SuiteSparse linear solver not available in this build";
+  }
+  for (const auto& robot : {testing::DmBalance(), testing::RmInfantry()}) {
+    const double l0 = MidLeg(robot);
+    const bool dm = robot.name == "dm_balance";
+    const double max_error_nm = dm ? 1e-6 : 5e-5, max_mean_iterations = dm ? 2.0 : 3.0;
+    MpcOptions o = Linearized();
+    o.linear_solver = optim::LinearSolver::kSuiteSparse;
+    o.solve_period_s = 0.0075;  // node 4 of the default grid (0.5 ms doubling): 7.5 ms
+    const dynamics::WheelLegModel model(robot.dynamics);
+    MpcController mpc(model, robot.limits, robot.lqr, o);
+    ExactMpcQp exact(robot, o, l0);
+    ASSERT_NEAR(mpc.transcription().PointTime(4), o.solve_period_s, 1e-12);
+    double worst = 0.0;
+    int warm_solves = 0, warm_iterations = 0, saturated = 0;
+    for (const auto& [x_start, ref] : BoundCases()) {
+      mpc.ResetWarmStart();
+      State x = x_start;
+      for (int step = 0; step < 6; ++step) {  // step 0 cold, then warm along the prediction
+        const MpcSolution& s = mpc.Solve(x, ref, l0);
+        ASSERT_TRUE(MpcSucceeded(s.status)) << robot.name << " " << ToString(s.status);
+        const testing::ExactQpResult qp = exact.Solve(x, ref);
+        ASSERT_TRUE(qp.verified) << robot.name;
+        const Input u_exact = qp.w.segment<kNu>(kNx);
+        const double err = (s.u0_mpc - u_exact).cwiseAbs().maxCoeff();
+        saturated += std::abs(std::abs(u_exact(0)) - robot.limits.wheel_torque_max_nm) < 1e-9 ||
+                     std::abs(std::abs(u_exact(1)) - robot.limits.hip_torque_max_nm) < 1e-9;
+        if (step > 0) {
+          worst = std::max(worst, err);
+          ++warm_solves;
+          warm_iterations += s.iterations;
+          EXPECT_LT(err, max_error_nm)
+              << robot.name << " x0 = " << x.transpose() << " step " << step << "\nmpc   "
+              << s.u0_mpc.transpose() << "\nexact " << u_exact.transpose();
+        }
+        // The next measured state: the prediction one solve period ahead.
+        x = s.x_pred.col(4);
+      }
+    }
+    EXPECT_GT(saturated, 0) << "the sequences must include saturated first torques";
+    const double mean_iterations = static_cast<double>(warm_iterations) / warm_solves;
+    EXPECT_LE(mean_iterations, max_mean_iterations) << robot.name;
+    std::printf("%s: warm SuiteSparse worst |u0 - u0_exact| = %.3g N*m, %.2f iterations\n",
+                robot.name.c_str(), worst, mean_iterations);
+  }
+}
+
 }  // namespace
 }  // namespace wheelleg::mpc

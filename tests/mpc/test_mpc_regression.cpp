@@ -3,7 +3,8 @@
 // commit 3c30606 on main). It is NOT an independent golden value: it pins that commit's
 // behaviour (status, iterations, KKT status, u0, K_mpc) so the port can show it changed nothing.
 // A set of solves: dm_balance and rm_infantry, both schemes, nonlinear model, default options
-// with the deadline off (deterministic), each sequence one cold solve and three warm ones.
+// with the deadline off (deterministic) and that commit's tol 1e-6 and warm-start mu_init 1e-4,
+// each sequence one cold solve and three warm ones.
 //
 // Re-recording (only when a behaviour change is intended, and then say so in the commit):
 //   WHEELLEG_RECORD_MPC_FIXTURE=tests/mpc/data/<new file>
@@ -43,6 +44,11 @@ std::vector<Record> RunSolves() {
       MpcOptions o;
       o.transcription.scheme = scheme;
       o.deadline_s = std::numeric_limits<double>::infinity();
+      // The fixture's tolerance and warm start (tol 1e-6, mu_init 1e-4; the defaults are 1e-8
+      // and 1e-9 since stop 17 of issue 12, which changes the solves on purpose:
+      // MpcAccuracy.WarmStartedSuiteSparseFirstInputMatchesTheExactQp).
+      o.tolerance = 1e-6;
+      o.warm_mu_init = 1e-4;
       MpcController mpc(model, robot.limits, robot.lqr, o);
       // Start states: small tilt, large tilt with saturated torques, moving with a speed command.
       const std::vector<std::pair<State, MpcReference>> starts = {

@@ -215,9 +215,106 @@ TEST(Transcription, EvaluationAllocatesNothing) {
     t.Constraints(w.data(), c.data());
     t.JacobianValues(jv.data());
     t.HessianValues(w.data(), 1.0, lambda.data(), hv.data());
+    t.PointHessianValues(0, w.data(), 1.0, lambda.data(), hv.data());
+    t.EnsurePrepared(w.data());
     const double defect = t.MaxDefect(w.data());
     EXPECT_EQ(scope.count(), 0u);
     EXPECT_TRUE(std::isfinite(f + defect));
+  }
+}
+
+/// Counts the model's Jacobian evaluations (Prepare's work) and forwards to a real model.
+class CountingModel final : public CollocationModel {
+ public:
+  explicit CountingModel(const CollocationModel* model) : model_(model) {}
+  void Dynamics(const State& x, const Input& u, State* xdot) const override {
+    model_->Dynamics(x, u, xdot);
+  }
+  void Jacobians(const State& x, const Input& u, State* xdot, StateMatrix* fx,
+                 InputMatrix* fu) const override {
+    ++jacobians;
+    model_->Jacobians(x, u, xdot, fx, fu);
+  }
+  void WeightedHessian(const State& x, const Input& u, const State& weights,
+                       ZMatrix* hessian) const override {
+    model_->WeightedHessian(x, u, weights, hessian);
+  }
+  mutable int jacobians = 0;
+
+ private:
+  const CollocationModel* model_;
+};
+
+// EnsurePrepared re-evaluates the model only for a new point or after SetModel, and leaves the
+// same cache as Prepare (the defects and Jacobian bit for bit).
+TEST(Transcription, EnsurePreparedSkipsOnlyTheSamePointOfTheSameModel) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const NonlinearWheelLeg short_legs(model, 0.1), long_legs(model, 0.16);
+  CountingModel counted(&short_legs), other(&long_legs);
+  Transcription t({6, 0.02, CollocationScheme::kTrapezoidal});
+  const int points = t.num_points();
+  std::vector<double> w(t.num_variables());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.01 * static_cast<double>(i % 7) - 0.02;
+  std::vector<double> c_prepare(t.num_constraints()), c_ensure(t.num_constraints());
+  std::vector<double> j_prepare(t.jacobian_nonzeros()), j_ensure(t.jacobian_nonzeros());
+  t.SetModel(&counted);
+  t.EnsurePrepared(w.data());  // nothing cached yet
+  EXPECT_EQ(counted.jacobians, points);
+  t.Prepare(w.data());
+  EXPECT_EQ(counted.jacobians, 2 * points);
+  t.Constraints(w.data(), c_prepare.data());
+  t.JacobianValues(j_prepare.data());
+  t.EnsurePrepared(w.data());
+  (void)t.MaxDefect(w.data());
+  EXPECT_EQ(counted.jacobians, 2 * points) << "the same point was evaluated again";
+  t.Constraints(w.data(), c_ensure.data());
+  t.JacobianValues(j_ensure.data());
+  EXPECT_EQ(c_ensure, c_prepare);
+  EXPECT_EQ(j_ensure, j_prepare);
+  std::vector<double> w2 = w;
+  w2.back() += 1e-12;  // any change of the point re-evaluates
+  t.EnsurePrepared(w2.data());
+  EXPECT_EQ(counted.jacobians, 3 * points);
+  // A new model at the same point: evaluated with the new model.
+  t.SetModel(&other);
+  t.EnsurePrepared(w2.data());
+  EXPECT_EQ(other.jacobians, points);
+  t.Constraints(w2.data(), c_ensure.data());
+  Transcription fresh({6, 0.02, CollocationScheme::kTrapezoidal});
+  fresh.SetModel(&long_legs);
+  fresh.Prepare(w2.data());
+  fresh.Constraints(w2.data(), c_prepare.data());
+  EXPECT_EQ(c_ensure, c_prepare);
+}
+
+// PointHessianValues(j) writes exactly HessianValues' entries of point j and nothing else.
+TEST(Transcription, PointHessianValuesAreTheBlockOfHessianValues) {
+  const robot::RobotConfig robot = testing::DmBalance();
+  const dynamics::WheelLegModel model(robot.dynamics);
+  const NonlinearWheelLeg nonlinear(model, 0.12);
+  for (auto scheme : {CollocationScheme::kTrapezoidal, CollocationScheme::kHermiteSimpson}) {
+    Transcription t({5, 0.02, scheme});
+    t.SetModel(&nonlinear);
+    t.SetWeights(StateMatrix::Identity(), Eigen::Matrix2d::Identity(),
+                 2.0 * StateMatrix::Identity());
+    std::vector<double> w(t.num_variables()), lambda(t.num_constraints());
+    for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.03 * static_cast<double>(i % 5) - 0.05;
+    for (std::size_t i = 0; i < lambda.size(); ++i) {
+      lambda[i] = 0.2 * static_cast<double>(i % 3) - 0.1;
+    }
+    std::vector<double> all(t.hessian_nonzeros());
+    t.HessianValues(w.data(), 0.7, lambda.data(), all.data());
+    const int per_point = Transcription::kPointHessianNonzeros;
+    ASSERT_EQ(per_point * t.num_points(), t.hessian_nonzeros());
+    for (int j : {0, 1, t.num_points() - 1}) {
+      std::vector<double> one(t.hessian_nonzeros(), -1234.5);
+      t.PointHessianValues(j, w.data(), 0.7, lambda.data(), one.data());
+      for (int e = 0; e < t.hessian_nonzeros(); ++e) {
+        const bool in_block = e / per_point == j;
+        EXPECT_EQ(one[e], in_block ? all[e] : -1234.5) << ToString(scheme) << " point " << j;
+      }
+    }
   }
 }
 

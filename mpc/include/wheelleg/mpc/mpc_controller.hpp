@@ -120,7 +120,10 @@ struct MpcOptions {
   MpcModelKind model = MpcModelKind::kNonlinear;
   double deadline_s = 0.008;  ///< wall clock per solve (inf: none)
   int max_iterations = 30;
-  double tolerance = 1e-6;  ///< Ipopt tol
+  /// Ipopt tol. 1e-8 since stop 17 of issue 12 (with warm_mu_init 1e-9: fewer warm iterations
+  /// and a first input closer to the exact optimum than tol 1e-6 with mu_init 1e-4; docs/mpc.md
+  /// section 3).
+  double tolerance = 1e-8;
   double acceptable_tolerance = 1e-4;
   double max_defect = 1e-6;         ///< a solution with a larger collocation defect is rejected
   bool warm_start = true;           ///< shifted primal and dual of the previous success
@@ -143,6 +146,9 @@ struct MpcOptions {
   /// 4; a lever that gave 0.02-0.06 ms, left at the default). docs/bench.md.
   bool fast_step_computation = true;
   int max_second_order_corrections = 4;
+  /// Ipopt's initial barrier parameter mu_init of a warm-started solve (> 0; a cold solve starts
+  /// at 0.1; 1e-4 before stop 17). docs/mpc.md section 3, docs/bench.md "Levers of stop 17".
+  double warm_mu_init = 1e-9;
 };
 
 /// Result of one Solve. Horizon-sized members are allocated once by the controller.

@@ -142,7 +142,11 @@ class Transcription {
   [[nodiscard]] double QuadratureWeight(int j) const { return quad_weights_[j]; }
 
   /// Everything that changes between solves. The model must outlive the transcription's use.
-  void SetModel(const CollocationModel* model) { model_ = model; }
+  /// Also forgets the point cached by Prepare (call it again after changing the model object).
+  void SetModel(const CollocationModel* model) {
+    model_ = model;
+    prepared_valid_ = false;
+  }
   void SetWeights(const StateMatrix& q, const Eigen::Matrix2d& r, const StateMatrix& p_terminal);
   void SetInitialState(const State& x0) { x0_ = x0; }
   void SetLimits(const BoxLimits& limits) { limits_ = limits; }
@@ -155,6 +159,11 @@ class Transcription {
   /// Evaluates and caches f, df/dx, df/du at every point of w (call before the functions below
   /// when w changed; the `new_x` flag of Ipopt).
   void Prepare(const double* w);
+  /// Prepare(w) unless the cache already holds exactly this w (bitwise) from a Prepare since the
+  /// last SetModel: the same cache either way, without re-evaluating the model at the same point
+  /// (the MPC checks the defects and builds K_mpc at Ipopt's last point). Assumes the model
+  /// object did not change since that Prepare (SetModel after changing it).
+  void EnsurePrepared(const double* w);
   [[nodiscard]] double Objective(const double* w) const;
   void ObjectiveGradient(const double* w, double* gradient) const;
   /// Defects (needs Prepare(w)).
@@ -167,7 +176,14 @@ class Transcription {
   /// Values of the Lagrangian Hessian sigma * d2 J + sum_i lambda_i d2 c_i (lower triangle).
   void HessianValues(const double* w, double objective_factor, const double* lambda,
                      double* values);
-  /// max |c_i(w)| (calls Prepare).
+  /// The entries of point j's block alone (kPointHessianNonzeros values, written to
+  /// values[kPointHessianNonzeros * j ...]; the other entries untouched): the same numbers
+  /// HessianValues writes there.
+  void PointHessianValues(int j, const double* w, double objective_factor, const double* lambda,
+                          double* values) const;
+  /// Hessian entries per point (the lower triangle of an 8 x 8 block).
+  static constexpr int kPointHessianNonzeros = kNz * (kNz + 1) / 2;
+  /// max |c_i(w)| (EnsurePrepared(w)).
   double MaxDefect(const double* w);
 
   /// Offset of point j's block in w.
@@ -194,6 +210,8 @@ class Transcription {
   std::vector<State> f_;
   std::vector<StateMatrix> fx_;
   std::vector<InputMatrix> fu_;
+  std::vector<double> prepared_w_;  // the w of the last Prepare (valid: since the last SetModel)
+  bool prepared_valid_ = false;
   // Structures (built once).
   std::vector<int> jac_rows_, jac_cols_;
   std::vector<int> hess_rows_, hess_cols_;
