@@ -436,14 +436,27 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }
   {
-    // Stop 17: the warm start's initial barrier parameter (docs/mpc.md section 3).
-    err << "bench: lever warm_mu_init ..." << std::flush;
+    // Stop 17: the warm start's initial barrier parameter with the tolerance (docs/mpc.md
+    // section 3): today's defaults against the configuration before.
+    err << "bench: lever warm_start ..." << std::flush;
+    mpc::MpcOptions before = o;
+    before.tolerance = 1e-6;
+    before.warm_mu_init = 1e-4;
+    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, before}, nothing);
+    list.push_back(LeverJson("warm_start", "tol 1e-8, mu_init 1e-9 for a warm start",
+                             "tol 1e-6, mu_init 1e-4 (before stop 17)", l));
+    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
+        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+  }
+  {
+    err << "bench: lever warm_mu_init alone ..." << std::flush;
     mpc::MpcOptions on = o, off = o;
+    on.tolerance = off.tolerance = 1e-6;
     on.warm_mu_init = 1e-9;
     off.warm_mu_init = 1e-4;
     const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, nothing);
-    list.push_back(LeverJson("warm_mu_init", "mu_init 1e-9 for a warm start",
-                             "mu_init 1e-4 (before stop 17)", l));
+    list.push_back(LeverJson("warm_mu_init_at_tol_1e-6", "tol 1e-6, mu_init 1e-9",
+                             "tol 1e-6, mu_init 1e-4", l));
     err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }

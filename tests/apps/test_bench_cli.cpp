@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -211,6 +212,45 @@ TEST(BenchCli, QuickJsonRunIsCompleteAndConsistent) {
   EXPECT_NE(r.err.find("bench: [16/16] mpc N=80"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("load "), std::string::npos) << r.err;
   fs::remove_all(PlotDir());
+}
+
+// --levers-only: the warm N = 20 lever runs alone (stop 17: warm_start among them), each with the
+// iterations, page faults and context switches per solve of both variants and how far apart their
+// first inputs are; no MPC table, planner or loop step.
+TEST(BenchCli, LeversOnlyRunsTheLeversWithTheirDetail) {
+  const CliResult r = RunCli("bench --quick --levers-only --json --robot " + kRobot);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << r.out;
+  EXPECT_TRUE(j["levers_only"].get<bool>());
+  EXPECT_TRUE(j["mpc"].empty());
+  EXPECT_TRUE(j["planner"].empty());
+  EXPECT_EQ(r.err.find("bench: [1/16]"), std::string::npos) << r.err;
+  std::set<std::string> names;
+  for (const auto& l : j["levers"]["levers"]) {
+    names.insert(l["lever"].get<std::string>());
+    for (const char* side : {"with", "without"}) {
+      EXPECT_GE(l[side]["iterations"].get<double>(), 0.0);
+      EXPECT_GE(l[side]["minor_faults_per_solve"].get<double>(), 0.0);
+      EXPECT_GE(l[side]["involuntary_switches_per_solve"].get<double>(), 0.0);
+    }
+    ASSERT_TRUE(l["max_du0_nm"].is_number()) << l.dump();
+    // The timers and ReOptimizeTNLP do not change Ipopt's iterates: the same u0 bit for bit.
+    if (l["lever"] == "ipopt_timers" || l["lever"] == "reoptimize") {
+      EXPECT_EQ(l["max_du0_nm"].get<double>(), 0.0) << l["lever"];
+    }
+  }
+  for (const char* name :
+       {"ipopt_timers", "reoptimize", "fast_step_computation", "max_soc_0", "warm_start",
+        "warm_mu_init_at_tol_1e-6", "suitesparse_vs_mumps_without_kmpc"}) {
+    EXPECT_EQ(names.count(name), 1u) << name;
+  }
+  const auto warm =
+      std::find_if(j["levers"]["levers"].begin(), j["levers"]["levers"].end(),
+                   [](const nlohmann::json& l) { return l["lever"] == "warm_start"; });
+  ASSERT_NE(warm, j["levers"]["levers"].end());
+  EXPECT_LT((*warm)["with"]["iterations"].get<double>(),
+            (*warm)["without"]["iterations"].get<double>());
 }
 
 // The table: one row per MPC configuration, the load in the first line.
