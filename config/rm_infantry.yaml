@@ -76,7 +76,7 @@ control:
   leg_length: {natural_frequency_radps: 30, damping_ratio: 1.0, max_rate_mps: 0.2}
   anti_split: {stiffness_ratio: 5.0, damping_ratio: 0.7}
   speed: {max_mps: 1.0, max_accel_mps2: 1.0, max_position_error_m: 0.3}
-  mpc: {max_age_s: 0.05, blend_s: 0.02}
+  mpc: {max_age_s: 0.05, blend_s: 0.02, linear_solver: suitesparse}  # issue 12: the fast path
   modes: {fall_pitch_rad: 0.6, fall_leg_angle_rad: 0.9, fall_roll_rad: 1.0, motor_max_age_s: 0.01,
           imu_max_age_s: 0.01, operator_max_age_s: 0.25}
 

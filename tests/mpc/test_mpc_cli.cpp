@@ -119,7 +119,7 @@ TEST(MpcCli, LinearSolverFromTheRobotFileAndTheFlag) {
     std::stringstream text;
     text << in.rdbuf();
     std::string yaml = text.str();
-    const std::string from = "mpc: {max_age_s: 0.05, blend_s: 0.02}";
+    const std::string from = "mpc: {max_age_s: 0.05, blend_s: 0.02, linear_solver: suitesparse}";
     const std::size_t at = yaml.find(from);
     EXPECT_NE(at, std::string::npos);
     yaml.replace(at, from.size(),
@@ -131,22 +131,22 @@ TEST(MpcCli, LinearSolverFromTheRobotFileAndTheFlag) {
   const CliResult dflt = RunCli(step + "config/dm_balance.yaml");
   ASSERT_EQ(dflt.exit_code, 0) << dflt.err;
   const auto jd = nlohmann::json::parse(dflt.out);
-  EXPECT_EQ(jd["linear_solver"], "mumps");
-  EXPECT_EQ(jd["kkt"], "verified");
+  EXPECT_EQ(jd["linear_solver"], "suitesparse");  // the robot file's (issue 12, stop 17)
+  EXPECT_EQ(jd["kkt"], "barrier");
   for (const char* key : {"solve_time_s", "ipopt_time_s", "callback_time_s", "linear_solver_time_s",
                           "kkt_time_s", "linear_solver_fallback"}) {
     EXPECT_TRUE(jd.contains(key)) << key;
   }
   EXPECT_GT(jd["linear_solver_time_s"].get<double>(), 0.0);
-  const std::string suitesparse = robot_with("suitesparse");
-  const CliResult file = RunCli(step + suitesparse);
+  const std::string mumps = robot_with("mumps");
+  const CliResult file = RunCli(step + mumps);
   ASSERT_EQ(file.exit_code, 0) << file.err;
   const auto jf = nlohmann::json::parse(file.out);
-  EXPECT_EQ(jf["linear_solver"], "suitesparse");
-  EXPECT_EQ(jf["kkt"], "barrier");
-  const CliResult flag = RunCli(step + suitesparse + " --linear-solver mumps");
+  EXPECT_EQ(jf["linear_solver"], "mumps");
+  EXPECT_EQ(jf["kkt"], "verified");
+  const CliResult flag = RunCli(step + mumps + " --linear-solver suitesparse");
   ASSERT_EQ(flag.exit_code, 0) << flag.err;
-  EXPECT_EQ(nlohmann::json::parse(flag.out)["linear_solver"], "mumps");
+  EXPECT_EQ(nlohmann::json::parse(flag.out)["linear_solver"], "suitesparse");
   const CliResult bad_flag = RunCli(step + "config/dm_balance.yaml --linear-solver ma27");
   EXPECT_EQ(bad_flag.exit_code, 2);
   EXPECT_NE(bad_flag.err.find("--linear-solver"), std::string::npos) << bad_flag.err;

@@ -197,6 +197,9 @@ namespace {
 // only the `mpc` CLI), with the period and the warm-up leg length of the same file.
 TEST(MpcWorkerOptionsFor, TakesTheLinearSolverPeriodAndWarmUpFromTheRobotFile) {
   robot::RobotConfig robot = robot::LoadRobotConfig("config/dm_balance.yaml");
+  // The robot files choose the SuiteSparse path (issue 12, stop 17); the key reaches the worker.
+  EXPECT_EQ(MpcWorkerOptionsFor(robot, 0.02).mpc.linear_solver, optim::LinearSolver::kSuiteSparse);
+  robot.control.mpc_linear_solver = "mumps";
   EXPECT_EQ(MpcWorkerOptionsFor(robot, 0.02).mpc.linear_solver, optim::LinearSolver::kMumps);
   robot.control.mpc_linear_solver = "suitesparse";
   const MpcWorkerOptions wo = MpcWorkerOptionsFor(robot, 0.025);
