@@ -124,7 +124,7 @@ TEST(MpcCli, LinearSolverFromTheRobotFileAndTheFlag) {
     EXPECT_NE(at, std::string::npos);
     yaml.replace(at, from.size(),
                  "mpc: {max_age_s: 0.05, blend_s: 0.02, linear_solver: " + value + "}");
-    const std::string path = dir + "/robot_" + value + ".yaml";
+    std::string path = dir + "/robot_" + value + ".yaml";
     std::ofstream(path) << yaml;
     return path;
   };
