@@ -66,7 +66,8 @@ TEST(MpcCli, StepWithDefaultsDoesNotDependOnTheMachineSpeed) {
   EXPECT_EQ(ja["status"], "optimal");
   EXPECT_TRUE(ja["deadline_s"].is_null());
   EXPECT_EQ(ja["u0"], jb["u0"]);
-  EXPECT_EQ(ja["kkt"], "verified");
+  // The robot file's linear solver is suitesparse (issue 12, stop 17): K_mpc from Ipopt's factor.
+  EXPECT_EQ(ja["kkt"], "barrier");
 }
 
 // The README's `mpc roa` with default limits reports region edges, not the search limit (with
