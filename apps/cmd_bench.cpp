@@ -393,86 +393,67 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
   const auto nothing = [](int) {};
   Json list = Json::array();
   Json tail;
-  {
-    err << "bench: lever ipopt_timers ..." << std::flush;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, o}, [](int v) {
-      optim::SetIpoptTimers(v == 0 ? optim::IpoptTimers::kWallClock : optim::IpoptTimers::kLibrary);
-    });
-    list.push_back(LeverJson("ipopt_timers", "CpuTime = steady clock, SysTime = 0",
-                             "libipopt's getrusage timers", l));
-    tail = TailJson(l);
+  // One lever: progress on the terminal, the alternating run, its JSON entry, the two medians.
+  const auto lever = [&](const char* name, const char* on_text, const char* off_text,
+                         const mpc::MpcOptions& on, const mpc::MpcOptions& off,
+                         const std::function<void(int)>& before) {
+    err << "bench: lever " << name << " ..." << std::flush;
+    LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, before);
+    list.push_back(LeverJson(name, on_text, off_text, l));
     err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
         << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
-  }
+    return l;
+  };
+  tail = TailJson(lever("ipopt_timers", "CpuTime = steady clock, SysTime = 0",
+                        "libipopt's getrusage timers", o, o, [](int v) {
+                          optim::SetIpoptTimers(v == 0 ? optim::IpoptTimers::kWallClock
+                                                       : optim::IpoptTimers::kLibrary);
+                        }));
   {
-    err << "bench: lever reoptimize ..." << std::flush;
     mpc::MpcOptions off = o;
     off.reoptimize = false;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, off}, nothing);
-    list.push_back(LeverJson("reoptimize", "ReOptimizeTNLP after the first solve",
-                             "OptimizeTNLP every solve", l));
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+    lever("reoptimize", "ReOptimizeTNLP after the first solve", "OptimizeTNLP every solve", o, off,
+          nothing);
   }
   {
-    err << "bench: lever fast_step_computation ..." << std::flush;
     mpc::MpcOptions on = o, off = o;
     on.fast_step_computation = true;
     off.fast_step_computation = false;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, nothing);
-    list.push_back(LeverJson("fast_step_computation", "fast_step_computation yes",
-                             "no (Ipopt's default: residual check of each KKT solve)", l));
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+    lever("fast_step_computation", "fast_step_computation yes",
+          "no (Ipopt's default: residual check of each KKT solve)", on, off, nothing);
   }
   {
-    err << "bench: lever max_soc 0 ..." << std::flush;
     mpc::MpcOptions on = o;
     on.max_second_order_corrections = 0;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, o}, nothing);
-    list.push_back(LeverJson("max_soc_0", "max_soc 0 (no second-order corrections)",
-                             "max_soc 4 (Ipopt's default)", l));
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+    lever("max_soc_0", "max_soc 0 (no second-order corrections)", "max_soc 4 (Ipopt's default)", on,
+          o, nothing);
   }
   {
     // Stop 17: the warm start's initial barrier parameter with the tolerance (docs/mpc.md
     // section 3): today's defaults against the configuration before.
-    err << "bench: lever warm_start ..." << std::flush;
     mpc::MpcOptions before = o;
     before.tolerance = 1e-6;
     before.warm_mu_init = 1e-4;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, before}, nothing);
-    list.push_back(LeverJson("warm_start", "tol 1e-8, mu_init 1e-9 for a warm start",
-                             "tol 1e-6, mu_init 1e-4 (before stop 17)", l));
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+    lever("warm_start", "tol 1e-8, mu_init 1e-9 for a warm start",
+          "tol 1e-6, mu_init 1e-4 (before stop 17)", o, before, nothing);
   }
   {
-    err << "bench: lever warm_mu_init alone ..." << std::flush;
     mpc::MpcOptions on = o, off = o;
     on.tolerance = off.tolerance = 1e-6;
     on.warm_mu_init = 1e-9;
     off.warm_mu_init = 1e-4;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {on, off}, nothing);
-    list.push_back(LeverJson("warm_mu_init_at_tol_1e-6", "tol 1e-6, mu_init 1e-9",
-                             "tol 1e-6, mu_init 1e-4", l));
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
+    lever("warm_mu_init_at_tol_1e-6", "tol 1e-6, mu_init 1e-9", "tol 1e-6, mu_init 1e-4", on, off,
+          nothing);
   }
   {
-    err << "bench: SuiteSparse path against MUMPS without K_mpc ..." << std::flush;
     mpc::MpcOptions without = o;
     without.linear_solver = optim::LinearSolver::kMumps;
     without.compute_sensitivity = false;
-    const LeverRun l = MeasureLever(robot, states, leg_m, samples, {o, without}, nothing);
-    list.push_back(LeverJson("suitesparse_vs_mumps_without_kmpc",
-                             "SuiteSparse path (K_mpc from Ipopt's factor)",
-                             "MUMPS path without K_mpc (compute_sensitivity off)", l));
+    const LeverRun l =
+        lever("suitesparse_vs_mumps_without_kmpc", "SuiteSparse path (K_mpc from Ipopt's factor)",
+              "MUMPS path without K_mpc (compute_sensitivity off)", o, without, nothing);
     *fastest_in_lever_s = StatsOf(l.runs[0].wall_s).median_s;
     *mumps_without_kmpc_s = StatsOf(l.runs[1].wall_s).median_s;
-    err << " " << Ms(StatsOf(l.runs[0].wall_s).median_s) << " vs "
-        << Ms(StatsOf(l.runs[1].wall_s).median_s) << " ms\n";
   }
   Json j;
   j["configuration"] = "warm N=20 trapezoidal, suitesparse unless named";
@@ -484,9 +465,10 @@ Json MeasureLevers(const robot::RobotConfig& robot, const std::vector<mpc::State
 // --- planner ---------------------------------------------------------------------------------
 
 /// The planner tasks of `robot` (the files <tasks_dir>/{vertical_jump,step_up,bar,ledge}_<robot
-/// name>.yaml: the tasks that are solved; highest_jump is not yet, the infeasible one only runs
-/// into its time limit), cold and warm (a re-plan from the previous solution: for a target apex
-/// alternating +1 cm, else the same task), with both linear solvers, the hip-motor rows included.
+/// name>.yaml: the fixed-target tasks; highest_jump, a homotopy of several solves, and the
+/// infeasible task, which only runs into its time limit, are not among them), cold and warm (a
+/// re-plan from the previous solution: for a target apex alternating +1 cm, else the same task),
+/// with both linear solvers, the hip-motor rows included.
 Json MeasurePlanner(const robot::RobotConfig& robot, const fs::path& tasks_dir,
                     const Counts& counts, std::ostream& err, std::vector<Distribution>* plots) {
   Json list = Json::array();
