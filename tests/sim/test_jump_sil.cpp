@@ -394,13 +394,7 @@ TEST(StepUpScenario, TheTasksStepIsPlacedRelativeToThePositionTriggeredJump) {
   MujocoPlant plant = MujocoPlant::FromXml(xml, robot, "generated");
   ASSERT_EQ(plant.Reset(InitialPose{robot.control.stand_leg_length_m, 0.0, 0.0, 3.6, 0.199}),
             SimStatus::kOk);
-  double force = 0.0;
-  for (int k = 0; k < 5; ++k) {
-    ASSERT_EQ(plant.Step1(), SimStatus::kOk);
-    ASSERT_EQ(plant.Step2(), SimStatus::kOk);
-    force = std::max(force, plant.FloorNormalForce());
-  }
-  EXPECT_GT(force, 1.0);
+  EXPECT_GT(testing::PeakFloorForce(plant, 5), 1.0);
 }
 
 TEST(StepUpScenario, TerrainTasksNeedAPositionTriggeredJumpAndNameTheirErrors) {

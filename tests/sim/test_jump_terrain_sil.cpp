@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "sim_test_util.hpp"
 #include "wheelleg/common/config_section.hpp"
 #include "wheelleg/sim/mjcf_model.hpp"
 #include "wheelleg/sim/plan_file.hpp"
@@ -263,13 +264,7 @@ TEST(LedgeScenario, ThePlatformIsPlacedUnderTheStartAndTheLandingIsTheFloor) {
   GroundTruth gt;
   plant.GetGroundTruth(&gt);
   EXPECT_NEAR(gt.axle_height_m, rm.dynamics.wheel_radius_m + 0.30, 1e-9);
-  double force = 0.0;
-  for (int k = 0; k < 5; ++k) {
-    ASSERT_EQ(plant.Step1(), SimStatus::kOk);
-    ASSERT_EQ(plant.Step2(), SimStatus::kOk);
-    force = std::max(force, plant.FloorNormalForce());
-  }
-  EXPECT_GT(force, 1.0);
+  EXPECT_GT(testing::PeakFloorForce(plant, 5), 1.0);
 }
 
 TEST(LedgeScenario, LedgeTasksNameTheirErrors) {
