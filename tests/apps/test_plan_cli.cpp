@@ -20,7 +20,9 @@ const std::string kRobot = "--robot config/dm_balance.yaml";
 // No wall-clock limit: the exit code must not depend on the machine's load.
 const std::string kTask = "--task config/tasks/vertical_jump_dm_balance.yaml --time-limit-s 3600";
 
-TEST(PlanCli, JsonSummaryHasExactlyTheIssueKeys) {
+// The issue's keys in its order, then the clearance detail per part (docs/planner.md), then the
+// binding report; no other key.
+TEST(PlanCli, JsonSummaryHasExactlyTheIssueKeysAndTheClearanceDetail) {
   const auto r = RunCli("plan " + kRobot + " " + kTask + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::ordered_json j = nlohmann::ordered_json::parse(r.out);
@@ -33,6 +35,12 @@ TEST(PlanCli, JsonSummaryHasExactlyTheIssueKeys) {
                                              "constraints",
                                              "apex_height_m",
                                              "clearance_m",
+                                             "clearance_wheel_m",
+                                             "clearance_leg_m",
+                                             "clearance_body_m",
+                                             "clearance_at",
+                                             "corner_clearance_m",
+                                             "collision",
                                              "peak_joint_torque_nm",
                                              "peak_joint_speed_radps",
                                              "landing_impulse_ns",
@@ -40,7 +48,11 @@ TEST(PlanCli, JsonSummaryHasExactlyTheIssueKeys) {
                                              "binding"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["status"], "optimal");
-  EXPECT_TRUE(j["clearance_m"].is_null());  // no obstacle in a vertical jump
+  // No obstacle in a vertical jump: no clearance of any part, no collision.
+  for (const char* k : {"clearance_m", "clearance_wheel_m", "clearance_leg_m", "clearance_body_m",
+                        "clearance_at", "corner_clearance_m", "collision"}) {
+    EXPECT_TRUE(j[k].is_null()) << k;
+  }
   EXPECT_LE(j["max_defect"].get<double>(), 1e-6);
   EXPECT_TRUE(j["binding"].is_array());
 }
